@@ -1,0 +1,25 @@
+//! A safe Rust wrapper over Ipopt's C interface (`IpStdCInterface.h`).
+//!
+//! All `unsafe` code of the project lives in this crate. The wrapper:
+//! - takes a [`Problem`] (sizes, bounds, sparsity given once, callbacks);
+//! - takes typed options and reports Ipopt's own message when one is rejected;
+//! - warm-starts from primal *and* dual values ([`StartingPoint`]);
+//! - can stop a solve between iterations (deadline, cancellation flag, or a
+//!   user callback) and says why it stopped;
+//! - catches panics in callbacks: the solve ends with [`StopReason::Panic`],
+//!   nothing unwinds through C;
+//! - serialises solves process-wide. Ipopt 3.11 with Debian's sequential MUMPS
+//!   is not thread-safe (two concurrent solves in one process crash), so a
+//!   second thread calling [`Solver::solve`] waits for the first. For
+//!   parallelism, run several processes.
+//!
+//! Builds against Ipopt 3.11 (Debian 12) and 3.14 (Debian 13).
+
+mod problem;
+mod solver;
+mod status;
+mod sys;
+
+pub use problem::{Multipliers, Problem, StartingPoint};
+pub use solver::{Iteration, OptionValue, Solution, SolveError, Solver, StopReason};
+pub use status::Status;

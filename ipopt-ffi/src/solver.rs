@@ -1,0 +1,616 @@
+//! The solve: options, callbacks (trampolines into [`Problem`]), results.
+use crate::problem::{Multipliers, Problem, StartingPoint};
+use crate::status::Status;
+use crate::sys::{self, IpBool};
+use std::any::Any;
+use std::ffi::CString;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Ipopt 3.11 + sequential MUMPS crashes when two solves overlap in one
+/// process: every solve holds this lock from problem creation to free.
+static SOLVE_LOCK: Mutex<()> = Mutex::new(());
+
+/// A typed Ipopt option value.
+#[derive(Debug, Clone, PartialEq)]
+pub enum OptionValue {
+    Str(String),
+    Int(i32),
+    Num(f64),
+}
+
+impl std::fmt::Display for OptionValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Str(s) => write!(f, "{s}"),
+            Self::Int(i) => write!(f, "{i}"),
+            Self::Num(x) => write!(f, "{x}"),
+        }
+    }
+}
+
+/// Why a solve was stopped before Ipopt finished on its own.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum StopReason {
+    /// The deadline given with [`Solver::deadline`] passed.
+    Deadline,
+    /// The flag given with [`Solver::cancel_flag`] was set.
+    Cancelled,
+    /// The iteration callback returned `false`.
+    Callback,
+    /// A callback panicked; the message is kept.
+    Panic(String),
+}
+
+/// What Ipopt reports once per iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iteration {
+    /// 0 regular, 1 restoration phase.
+    pub alg_mod: i32,
+    pub iter: i32,
+    pub objective: f64,
+    pub inf_pr: f64,
+    pub inf_du: f64,
+    pub mu: f64,
+}
+
+/// Errors that prevent a solve from starting.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    #[error("Ipopt rejected option {name} = {value}: {message}")]
+    InvalidOption {
+        name: String,
+        value: String,
+        message: String,
+    },
+    #[error("{what} has length {got}, expected {expected}")]
+    Dimension {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("problem too large for Ipopt's 32-bit indices ({0})")]
+    TooLarge(&'static str),
+    #[error("structure entry ({row}, {col}) of the {what} is out of range")]
+    Structure {
+        what: &'static str,
+        row: usize,
+        col: usize,
+    },
+    #[error("Ipopt could not create the problem (CreateIpoptProblem returned NULL)")]
+    Create,
+    #[error("option name or value contains a NUL byte: {0}")]
+    Nul(String),
+}
+
+/// The outcome of a solve that ran.
+#[derive(Debug, Clone)]
+pub struct Solution {
+    pub status: Status,
+    /// Set when the wrapper (deadline, cancel, callback, panic) stopped it.
+    pub stop: Option<StopReason>,
+    pub x: Vec<f64>,
+    pub objective: f64,
+    /// Constraint values g(x).
+    pub g: Vec<f64>,
+    pub multipliers: Multipliers,
+    /// Iterations Ipopt reported (last `iter_count` of the iteration callback).
+    pub iterations: u32,
+    /// Wall time of `IpoptSolve`.
+    pub solve_time: Duration,
+    /// Part of `solve_time` spent in the problem's callbacks.
+    pub callback_time: Duration,
+}
+
+type IterFn<'a> = dyn FnMut(&Iteration) -> bool + 'a;
+
+/// Configures and runs solves. Quiet by default (`print_level 0`, `sb yes`):
+/// a library must not write to stdout; set `print_level` to see Ipopt's log.
+pub struct Solver<'a> {
+    options: Vec<(String, OptionValue)>,
+    on_iteration: Option<Box<IterFn<'a>>>,
+    deadline: Option<Instant>,
+    cancel: Option<Arc<AtomicBool>>,
+}
+
+impl Default for Solver<'_> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<'a> Solver<'a> {
+    pub fn new() -> Self {
+        Self {
+            options: vec![
+                ("print_level".into(), OptionValue::Int(0)),
+                ("sb".into(), OptionValue::Str("yes".into())),
+            ],
+            on_iteration: None,
+            deadline: None,
+            cancel: None,
+        }
+    }
+
+    /// Sets an option; later settings of the same name win.
+    pub fn option(&mut self, name: &str, value: OptionValue) -> &mut Self {
+        self.options.retain(|(n, _)| n != name);
+        self.options.push((name.to_owned(), value));
+        self
+    }
+    pub fn str_option(&mut self, name: &str, value: &str) -> &mut Self {
+        self.option(name, OptionValue::Str(value.to_owned()))
+    }
+    pub fn int_option(&mut self, name: &str, value: i32) -> &mut Self {
+        self.option(name, OptionValue::Int(value))
+    }
+    pub fn num_option(&mut self, name: &str, value: f64) -> &mut Self {
+        self.option(name, OptionValue::Num(value))
+    }
+
+    /// Called once per iteration; returning `false` stops the solve
+    /// (`User_Requested_Stop`, [`StopReason::Callback`]).
+    pub fn on_iteration(&mut self, f: impl FnMut(&Iteration) -> bool + 'a) -> &mut Self {
+        self.on_iteration = Some(Box::new(f));
+        self
+    }
+
+    /// Stops the solve at the first iteration after `at`.
+    pub fn deadline(&mut self, at: Instant) -> &mut Self {
+        self.deadline = Some(at);
+        self
+    }
+
+    /// Stops the solve at the first iteration after `flag` is set.
+    pub fn cancel_flag(&mut self, flag: Arc<AtomicBool>) -> &mut Self {
+        self.cancel = Some(flag);
+        self
+    }
+
+    /// Solves `problem` from `start`. Waits while another thread solves.
+    pub fn solve(
+        &mut self,
+        problem: &dyn Problem,
+        start: &StartingPoint,
+    ) -> Result<Solution, SolveError> {
+        let n = problem.num_variables();
+        let m = problem.num_constraints();
+        check_len("x0", n, start.x.len())?;
+        if let Some(mu) = &start.multipliers {
+            check_len("z_l", n, mu.z_l.len())?;
+            check_len("z_u", n, mu.z_u.len())?;
+            check_len("lambda", m, mu.lambda.len())?;
+        }
+        let jac = index_pairs(problem.jacobian_structure(), m, n, "Jacobian")?;
+        let hess = index_pairs(problem.hessian_structure(), n, n, "Hessian")?;
+        let (mut x_l, mut x_u) = (vec![0.0; n], vec![0.0; n]);
+        problem.variable_bounds(&mut x_l, &mut x_u);
+        let (mut g_l, mut g_u) = (vec![0.0; m], vec![0.0; m]);
+        problem.constraint_bounds(&mut g_l, &mut g_u);
+
+        let mut options = self.options.clone();
+        if start.multipliers.is_some() && !options.iter().any(|(k, _)| k == "warm_start_init_point")
+        {
+            options.push((
+                "warm_start_init_point".into(),
+                OptionValue::Str("yes".into()),
+            ));
+        }
+        let options = options
+            .into_iter()
+            .map(|(k, v)| {
+                let key = CString::new(k.clone()).map_err(|_| SolveError::Nul(k.clone()))?;
+                let sval = match &v {
+                    OptionValue::Str(s) => {
+                        Some(CString::new(s.clone()).map_err(|_| SolveError::Nul(s.clone()))?)
+                    }
+                    _ => None,
+                };
+                Ok((k, key, v, sval))
+            })
+            .collect::<Result<Vec<_>, SolveError>>()?;
+
+        let mut ctx = Ctx {
+            problem,
+            n,
+            m,
+            jac,
+            hess,
+            iterations: 0,
+            stop: None,
+            on_iteration: self.on_iteration.as_deref_mut(),
+            deadline: self.deadline,
+            cancel: self.cancel.clone(),
+            callback_time: Duration::ZERO,
+        };
+        let mut x = start.x.clone();
+        let mut mult = start.multipliers.clone().unwrap_or_else(|| Multipliers {
+            z_l: vec![0.0; n],
+            z_u: vec![0.0; n],
+            lambda: vec![0.0; m],
+        });
+        let mut g = vec![0.0; m];
+        let mut obj = 0.0;
+
+        let _guard = SOLVE_LOCK.lock().unwrap_or_else(|p| p.into_inner());
+        let log = ErrorLog::new();
+        // SAFETY: every pointer handed to Ipopt points into a live, correctly
+        // sized buffer owned by this frame; `ctx` outlives the IpoptSolve call;
+        // the problem is freed on every path by `ProblemHandle::drop`.
+        let status = unsafe {
+            let raw = sys::CreateIpoptProblem(
+                n as sys::Index,
+                x_l.as_mut_ptr(),
+                x_u.as_mut_ptr(),
+                m as sys::Index,
+                g_l.as_mut_ptr(),
+                g_u.as_mut_ptr(),
+                ctx.jac.len() as sys::Index,
+                ctx.hess.len() as sys::Index,
+                0,
+                Some(eval_f),
+                Some(eval_g),
+                Some(eval_grad_f),
+                Some(eval_jac_g),
+                Some(eval_h),
+            );
+            if raw.is_null() {
+                return Err(SolveError::Create);
+            }
+            let handle = ProblemHandle(raw);
+            if let Some(path) = &log.path {
+                sys::OpenIpoptOutputFile(raw, path.as_ptr() as _, 1);
+            }
+            for (name, key, value, sval) in &options {
+                let ok = match (value, sval) {
+                    (_, Some(s)) => sys::AddIpoptStrOption(raw, key.as_ptr() as _, s.as_ptr() as _),
+                    (OptionValue::Int(i), None) => {
+                        sys::AddIpoptIntOption(raw, key.as_ptr() as _, *i as _)
+                    }
+                    (OptionValue::Num(v), None) => {
+                        sys::AddIpoptNumOption(raw, key.as_ptr() as _, *v)
+                    }
+                    (OptionValue::Str(_), None) => sys::Bool::from_rust(false),
+                };
+                if !ok.to_rust() {
+                    drop(handle); // closes (and so flushes) Ipopt's error file
+                    return Err(SolveError::InvalidOption {
+                        name: name.clone(),
+                        value: value.to_string(),
+                        message: log.read(),
+                    });
+                }
+            }
+            sys::SetIntermediateCallback(raw, Some(intermediate));
+            let t0 = Instant::now();
+            let status = sys::IpoptSolve(
+                raw,
+                x.as_mut_ptr(),
+                g.as_mut_ptr(),
+                &mut obj,
+                mult.lambda.as_mut_ptr(),
+                mult.z_l.as_mut_ptr(),
+                mult.z_u.as_mut_ptr(),
+                (&mut ctx as *mut Ctx).cast(),
+            );
+            drop(handle);
+            (status, t0.elapsed())
+        };
+        Ok(Solution {
+            status: Status::from_raw(status.0),
+            stop: ctx.stop,
+            x,
+            objective: obj,
+            g,
+            multipliers: mult,
+            iterations: ctx.iterations.max(0) as u32,
+            solve_time: status.1,
+            callback_time: ctx.callback_time,
+        })
+    }
+}
+
+fn check_len(what: &'static str, expected: usize, got: usize) -> Result<(), SolveError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(SolveError::Dimension {
+            what,
+            expected,
+            got,
+        })
+    }
+}
+
+fn index_pairs(
+    pairs: Vec<(usize, usize)>,
+    rows: usize,
+    cols: usize,
+    what: &'static str,
+) -> Result<Vec<(sys::Index, sys::Index)>, SolveError> {
+    if rows > i32::MAX as usize || cols > i32::MAX as usize || pairs.len() > i32::MAX as usize {
+        return Err(SolveError::TooLarge(what));
+    }
+    pairs
+        .into_iter()
+        .map(|(r, c)| {
+            if r < rows && c < cols {
+                Ok((r as sys::Index, c as sys::Index))
+            } else {
+                Err(SolveError::Structure {
+                    what,
+                    row: r,
+                    col: c,
+                })
+            }
+        })
+        .collect()
+}
+
+struct ProblemHandle(sys::IpoptProblem);
+
+impl Drop for ProblemHandle {
+    fn drop(&mut self) {
+        // SAFETY: created by CreateIpoptProblem and freed exactly once here.
+        unsafe { sys::FreeIpoptProblem(self.0) }
+    }
+}
+
+/// A per-solve file Ipopt writes its errors to, so that a rejected option
+/// can be reported with Ipopt's own words.
+struct ErrorLog {
+    path: Option<CString>,
+    file: std::path::PathBuf,
+}
+
+impl ErrorLog {
+    fn new() -> Self {
+        static COUNTER: AtomicU64 = AtomicU64::new(0);
+        let file = std::env::temp_dir().join(format!(
+            "ipopt-ffi-{}-{}.log",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let path = CString::new(file.to_string_lossy().into_owned()).ok();
+        Self { path, file }
+    }
+
+    fn read(&self) -> String {
+        let text = std::fs::read_to_string(&self.file).unwrap_or_default();
+        let text = text.trim();
+        if text.is_empty() {
+            "unknown option name or invalid value".into()
+        } else {
+            text.split_whitespace().collect::<Vec<_>>().join(" ")
+        }
+    }
+}
+
+impl Drop for ErrorLog {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.file);
+    }
+}
+
+/// State the trampolines reach through Ipopt's `user_data` pointer.
+struct Ctx<'p, 'f, 'a> {
+    problem: &'p dyn Problem,
+    n: usize,
+    m: usize,
+    jac: Vec<(sys::Index, sys::Index)>,
+    hess: Vec<(sys::Index, sys::Index)>,
+    iterations: i32,
+    stop: Option<StopReason>,
+    on_iteration: Option<&'f mut IterFn<'a>>,
+    deadline: Option<Instant>,
+    cancel: Option<Arc<AtomicBool>>,
+    callback_time: Duration,
+}
+
+fn panic_message(p: Box<dyn Any + Send>) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "callback panicked".to_owned()
+    }
+}
+
+/// Runs `f` on the context unless an earlier callback panicked; a panic is
+/// caught here and recorded, so it never unwinds into Ipopt.
+///
+/// # Safety
+/// `ud` must be the `Ctx` pointer passed to `IpoptSolve`.
+unsafe fn with_ctx(ud: sys::UserDataPtr, f: impl FnOnce(&mut Ctx) -> bool) -> sys::Bool {
+    let ctx = &mut *(ud as *mut Ctx);
+    if matches!(ctx.stop, Some(StopReason::Panic(_))) {
+        return sys::Bool::from_rust(false);
+    }
+    let t0 = Instant::now();
+    let r = catch_unwind(AssertUnwindSafe(|| f(&mut *ctx)));
+    ctx.callback_time += t0.elapsed();
+    sys::Bool::from_rust(match r {
+        Ok(ok) => ok,
+        Err(p) => {
+            ctx.stop = Some(StopReason::Panic(panic_message(p)));
+            false
+        }
+    })
+}
+
+/// # Safety
+/// Ipopt guarantees `p` points to `len` values (or is null when `len == 0`).
+unsafe fn slice<'s>(p: *const sys::Number, len: usize) -> &'s [f64] {
+    if len == 0 || p.is_null() {
+        &[]
+    } else {
+        std::slice::from_raw_parts(p, len)
+    }
+}
+
+/// # Safety
+/// As [`slice`], for writing.
+unsafe fn slice_mut<'s>(p: *mut sys::Number, len: usize) -> &'s mut [f64] {
+    if len == 0 || p.is_null() {
+        &mut []
+    } else {
+        std::slice::from_raw_parts_mut(p, len)
+    }
+}
+
+unsafe extern "C" fn eval_f(
+    _n: sys::Index,
+    x: *mut sys::Number,
+    _new_x: sys::Bool,
+    obj: *mut sys::Number,
+    ud: sys::UserDataPtr,
+) -> sys::Bool {
+    with_ctx(ud, |c| match c.problem.objective(slice(x, c.n)) {
+        Some(v) => {
+            *obj = v;
+            true
+        }
+        None => false,
+    })
+}
+
+unsafe extern "C" fn eval_grad_f(
+    _n: sys::Index,
+    x: *mut sys::Number,
+    _new_x: sys::Bool,
+    grad: *mut sys::Number,
+    ud: sys::UserDataPtr,
+) -> sys::Bool {
+    with_ctx(ud, |c| {
+        c.problem.gradient(slice(x, c.n), slice_mut(grad, c.n))
+    })
+}
+
+unsafe extern "C" fn eval_g(
+    _n: sys::Index,
+    x: *mut sys::Number,
+    _new_x: sys::Bool,
+    _m: sys::Index,
+    g: *mut sys::Number,
+    ud: sys::UserDataPtr,
+) -> sys::Bool {
+    with_ctx(ud, |c| {
+        c.problem.constraints(slice(x, c.n), slice_mut(g, c.m))
+    })
+}
+
+/// Writes the structure into Ipopt's index arrays when `values` is null.
+///
+/// # Safety
+/// `rows`, `cols` point to `pairs.len()` indices.
+unsafe fn write_structure(
+    pairs: &[(sys::Index, sys::Index)],
+    rows: *mut sys::Index,
+    cols: *mut sys::Index,
+) {
+    if rows.is_null() || cols.is_null() {
+        return;
+    }
+    let rows = std::slice::from_raw_parts_mut(rows, pairs.len());
+    let cols = std::slice::from_raw_parts_mut(cols, pairs.len());
+    for (k, &(r, c)) in pairs.iter().enumerate() {
+        rows[k] = r;
+        cols[k] = c;
+    }
+}
+
+unsafe extern "C" fn eval_jac_g(
+    _n: sys::Index,
+    x: *mut sys::Number,
+    _new_x: sys::Bool,
+    _m: sys::Index,
+    _nele: sys::Index,
+    i_row: *mut sys::Index,
+    j_col: *mut sys::Index,
+    values: *mut sys::Number,
+    ud: sys::UserDataPtr,
+) -> sys::Bool {
+    with_ctx(ud, |c| {
+        if values.is_null() {
+            write_structure(&c.jac, i_row, j_col);
+            true
+        } else {
+            c.problem
+                .jacobian_values(slice(x, c.n), slice_mut(values, c.jac.len()))
+        }
+    })
+}
+
+unsafe extern "C" fn eval_h(
+    _n: sys::Index,
+    x: *mut sys::Number,
+    _new_x: sys::Bool,
+    obj_factor: sys::Number,
+    _m: sys::Index,
+    lambda: *mut sys::Number,
+    _new_lambda: sys::Bool,
+    _nele: sys::Index,
+    i_row: *mut sys::Index,
+    j_col: *mut sys::Index,
+    values: *mut sys::Number,
+    ud: sys::UserDataPtr,
+) -> sys::Bool {
+    with_ctx(ud, |c| {
+        if values.is_null() {
+            write_structure(&c.hess, i_row, j_col);
+            true
+        } else {
+            c.problem.hessian_values(
+                slice(x, c.n),
+                obj_factor,
+                slice(lambda, c.m),
+                slice_mut(values, c.hess.len()),
+            )
+        }
+    })
+}
+
+unsafe extern "C" fn intermediate(
+    alg_mod: sys::Index,
+    iter_count: sys::Index,
+    obj_value: sys::Number,
+    inf_pr: sys::Number,
+    inf_du: sys::Number,
+    mu: sys::Number,
+    _d_norm: sys::Number,
+    _regularization_size: sys::Number,
+    _alpha_du: sys::Number,
+    _alpha_pr: sys::Number,
+    _ls_trials: sys::Index,
+    ud: sys::UserDataPtr,
+) -> sys::Bool {
+    with_ctx(ud, |c| {
+        c.iterations = iter_count;
+        if c.deadline.is_some_and(|d| Instant::now() >= d) {
+            c.stop = Some(StopReason::Deadline);
+            return false;
+        }
+        if c.cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+            c.stop = Some(StopReason::Cancelled);
+            return false;
+        }
+        if let Some(f) = c.on_iteration.as_mut() {
+            let it = Iteration {
+                alg_mod,
+                iter: iter_count,
+                objective: obj_value,
+                inf_pr,
+                inf_du,
+                mu,
+            };
+            if !f(&it) {
+                c.stop = Some(StopReason::Callback);
+                return false;
+            }
+        }
+        true
+    })
+}

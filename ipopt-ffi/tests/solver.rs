@@ -1,0 +1,322 @@
+//! FFI tests on small problems whose answers are known independently.
+use ipopt_ffi::{Problem, SolveError, Solver, StartingPoint, Status, StopReason};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// HS071, Ipopt's own example: min x1 x4 (x1+x2+x3) + x3,
+/// s.t. x1 x2 x3 x4 >= 25, Σ x_i² = 40, 1 <= x <= 5.
+/// Known optimum (Hock & Schittkowski): f* = 17.0140173, x* ≈ (1, 4.743, 3.8211, 1.3794).
+#[derive(Default)]
+struct Hs071 {
+    /// Panic in the objective from this evaluation on (test of panic safety).
+    panic_after: Option<usize>,
+    evals: std::cell::Cell<usize>,
+    /// Sleep per objective evaluation (test of deadlines).
+    slow: Option<Duration>,
+}
+
+impl Problem for Hs071 {
+    fn num_variables(&self) -> usize {
+        4
+    }
+    fn num_constraints(&self) -> usize {
+        2
+    }
+    fn variable_bounds(&self, lo: &mut [f64], hi: &mut [f64]) {
+        lo.fill(1.0);
+        hi.fill(5.0);
+    }
+    fn constraint_bounds(&self, lo: &mut [f64], hi: &mut [f64]) {
+        lo.copy_from_slice(&[25.0, 40.0]);
+        hi.copy_from_slice(&[2e19, 40.0]);
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        (0..2).flat_map(|r| (0..4).map(move |c| (r, c))).collect()
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        (0..4).flat_map(|r| (0..=r).map(move |c| (r, c))).collect()
+    }
+    fn objective(&self, x: &[f64]) -> Option<f64> {
+        let k = self.evals.get() + 1;
+        self.evals.set(k);
+        if self.panic_after.is_some_and(|p| k > p) {
+            panic!("objective exploded at evaluation {k}");
+        }
+        if let Some(d) = self.slow {
+            std::thread::sleep(d);
+        }
+        Some(x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2])
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> bool {
+        g[0] = x[0] * x[3] + x[3] * (x[0] + x[1] + x[2]);
+        g[1] = x[0] * x[3];
+        g[2] = x[0] * x[3] + 1.0;
+        g[3] = x[0] * (x[0] + x[1] + x[2]);
+        true
+    }
+    fn constraints(&self, x: &[f64], g: &mut [f64]) -> bool {
+        g[0] = x[0] * x[1] * x[2] * x[3];
+        g[1] = x.iter().map(|v| v * v).sum();
+        true
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) -> bool {
+        v.copy_from_slice(&[
+            x[1] * x[2] * x[3],
+            x[0] * x[2] * x[3],
+            x[0] * x[1] * x[3],
+            x[0] * x[1] * x[2],
+            2.0 * x[0],
+            2.0 * x[1],
+            2.0 * x[2],
+            2.0 * x[3],
+        ]);
+        true
+    }
+    fn hessian_values(&self, x: &[f64], s: f64, l: &[f64], v: &mut [f64]) -> bool {
+        // lower triangle, row-major: (0,0) (1,0) (1,1) (2,0) (2,1) (2,2) (3,0) ...
+        v[0] = s * 2.0 * x[3] + l[1] * 2.0;
+        v[1] = s * x[3] + l[0] * x[2] * x[3];
+        v[2] = l[1] * 2.0;
+        v[3] = s * x[3] + l[0] * x[1] * x[3];
+        v[4] = l[0] * x[0] * x[3];
+        v[5] = l[1] * 2.0;
+        v[6] = s * (2.0 * x[0] + x[1] + x[2]) + l[0] * x[1] * x[2];
+        v[7] = s * x[0] + l[0] * x[0] * x[2];
+        v[8] = s * x[0] + l[0] * x[0] * x[1];
+        v[9] = l[1] * 2.0;
+        true
+    }
+}
+
+fn start() -> StartingPoint {
+    StartingPoint::primal(vec![1.0, 5.0, 5.0, 1.0])
+}
+
+fn assert_hs071_optimum(sol: &ipopt_ffi::Solution) {
+    assert_eq!(sol.status, Status::SolveSucceeded);
+    assert!(
+        (sol.objective - 17.014_017_3).abs() < 1e-6,
+        "f = {}",
+        sol.objective
+    );
+    let want = [1.0, 4.742_999_6, 3.821_149_9, 1.379_408_3];
+    for (a, b) in sol.x.iter().zip(want) {
+        assert!((a - b).abs() < 1e-5, "x = {:?}", sol.x);
+    }
+    // The product constraint is active and the sphere constraint holds.
+    assert!((sol.g[0] - 25.0).abs() < 1e-6 && (sol.g[1] - 40.0).abs() < 1e-6);
+    assert!(sol.iterations > 0);
+}
+
+#[test]
+fn hs071_reaches_known_optimum() {
+    let sol = Solver::new()
+        .num_option("tol", 1e-9)
+        .solve(&Hs071::default(), &start())
+        .unwrap();
+    assert_hs071_optimum(&sol);
+    assert!(sol.stop.is_none());
+    // KKT: the lower bound on x1 is active with a positive multiplier.
+    assert!(sol.multipliers.z_l[0] > 0.1);
+}
+
+#[test]
+fn warm_start_from_the_optimum_takes_fewer_iterations() {
+    let p = Hs071::default();
+    let cold = Solver::new().solve(&p, &start()).unwrap();
+    let warm_start = StartingPoint {
+        x: cold.x.clone(),
+        multipliers: Some(cold.multipliers.clone()),
+    };
+    let warm = Solver::new()
+        .num_option("mu_init", 1e-8)
+        .num_option("warm_start_bound_push", 1e-9)
+        .num_option("warm_start_mult_bound_push", 1e-9)
+        .solve(&p, &warm_start)
+        .unwrap();
+    assert_hs071_optimum(&warm);
+    assert!(
+        warm.iterations < cold.iterations,
+        "{} vs {}",
+        warm.iterations,
+        cold.iterations
+    );
+}
+
+/// Two constraints no point satisfies: x1 + x2 >= 3 and x1² + x2² <= 1
+/// (on the unit disc x1 + x2 is at most √2).
+struct Infeasible;
+
+impl Problem for Infeasible {
+    fn num_variables(&self) -> usize {
+        2
+    }
+    fn num_constraints(&self) -> usize {
+        2
+    }
+    fn variable_bounds(&self, lo: &mut [f64], hi: &mut [f64]) {
+        lo.fill(-1e20);
+        hi.fill(1e20);
+    }
+    fn constraint_bounds(&self, lo: &mut [f64], hi: &mut [f64]) {
+        lo.copy_from_slice(&[3.0, -1e20]);
+        hi.copy_from_slice(&[1e20, 1.0]);
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (0, 1), (1, 0), (1, 1)]
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn objective(&self, x: &[f64]) -> Option<f64> {
+        Some(x[0] * x[0] + x[1] * x[1])
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) -> bool {
+        g[0] = 2.0 * x[0];
+        g[1] = 2.0 * x[1];
+        true
+    }
+    fn constraints(&self, x: &[f64], g: &mut [f64]) -> bool {
+        g[0] = x[0] + x[1];
+        g[1] = x[0] * x[0] + x[1] * x[1];
+        true
+    }
+    fn jacobian_values(&self, x: &[f64], v: &mut [f64]) -> bool {
+        v.copy_from_slice(&[1.0, 1.0, 2.0 * x[0], 2.0 * x[1]]);
+        true
+    }
+    fn hessian_values(&self, _x: &[f64], s: f64, l: &[f64], v: &mut [f64]) -> bool {
+        v[0] = 2.0 * s + 2.0 * l[1];
+        v[1] = 2.0 * s + 2.0 * l[1];
+        true
+    }
+}
+
+#[test]
+fn infeasible_problem_is_reported_infeasible() {
+    let sol = Solver::new()
+        .solve(&Infeasible, &StartingPoint::primal(vec![0.5, 0.2]))
+        .unwrap();
+    assert_eq!(sol.status, Status::InfeasibleProblemDetected);
+    assert_eq!(sol.status.name(), "Infeasible_Problem_Detected");
+}
+
+#[test]
+fn panic_in_callback_fails_the_solve_with_its_message() {
+    let p = Hs071 {
+        panic_after: Some(3),
+        ..Default::default()
+    };
+    let sol = Solver::new().solve(&p, &start()).unwrap();
+    match &sol.stop {
+        Some(StopReason::Panic(msg)) => assert!(msg.contains("objective exploded"), "{msg}"),
+        other => panic!("expected a panic stop, got {other:?}"),
+    }
+    assert!(!sol.status.is_success());
+    // The process and the solver are fine afterwards.
+    assert_hs071_optimum(&Solver::new().solve(&Hs071::default(), &start()).unwrap());
+}
+
+#[test]
+fn iteration_callback_can_stop_the_solve() {
+    let mut seen = Vec::new();
+    let sol = Solver::new()
+        .on_iteration(|it| {
+            seen.push(it.iter);
+            it.iter < 2
+        })
+        .solve(&Hs071::default(), &start())
+        .unwrap();
+    assert_eq!(sol.status, Status::UserRequestedStop);
+    assert_eq!(sol.stop, Some(StopReason::Callback));
+    assert_eq!(sol.iterations, 2);
+    assert_eq!(seen, vec![0, 1, 2]);
+}
+
+#[test]
+fn deadline_and_cancel_stop_the_solve() {
+    let slow = Hs071 {
+        slow: Some(Duration::from_millis(20)),
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let sol = Solver::new()
+        .deadline(t0 + Duration::from_millis(50))
+        .solve(&slow, &start())
+        .unwrap();
+    assert_eq!(sol.status, Status::UserRequestedStop);
+    assert_eq!(sol.stop, Some(StopReason::Deadline));
+
+    let flag = Arc::new(AtomicBool::new(true));
+    let sol = Solver::new()
+        .cancel_flag(flag.clone())
+        .solve(&Hs071::default(), &start())
+        .unwrap();
+    assert_eq!(sol.stop, Some(StopReason::Cancelled));
+    assert_eq!(sol.iterations, 0);
+    flag.store(false, Ordering::Relaxed);
+    let sol = Solver::new()
+        .cancel_flag(flag)
+        .solve(&Hs071::default(), &start())
+        .unwrap();
+    assert_hs071_optimum(&sol);
+}
+
+#[test]
+fn bad_options_are_rejected_with_ipopts_message() {
+    match Solver::new()
+        .num_option("no_such_option", 1.0)
+        .solve(&Hs071::default(), &start())
+    {
+        Err(SolveError::InvalidOption { name, message, .. }) => {
+            assert_eq!(name, "no_such_option");
+            assert!(message.contains("no_such_option"), "{message}");
+        }
+        other => panic!("expected InvalidOption, got {other:?}"),
+    }
+    match Solver::new()
+        .str_option("mu_strategy", "psychic")
+        .solve(&Hs071::default(), &start())
+    {
+        Err(SolveError::InvalidOption { name, value, .. }) => {
+            assert_eq!((name.as_str(), value.as_str()), ("mu_strategy", "psychic"));
+        }
+        other => panic!("expected InvalidOption, got {other:?}"),
+    }
+    let short = StartingPoint::primal(vec![1.0; 3]);
+    assert!(matches!(
+        Solver::new().solve(&Hs071::default(), &short),
+        Err(SolveError::Dimension {
+            what: "x0",
+            expected: 4,
+            got: 3
+        })
+    ));
+}
+
+#[test]
+fn two_threads_solving_at_once_both_get_the_optimum() {
+    // Without the process-wide lock this crashes Ipopt 3.11 + MUMPS.
+    let handles: Vec<_> = (0..2)
+        .map(|_| {
+            std::thread::spawn(|| {
+                (0..5)
+                    .map(|_| {
+                        Solver::new()
+                            .solve(&Hs071::default(), &start())
+                            .map(|s| (s.status, s.objective, s.x))
+                    })
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect();
+    for h in handles {
+        for r in h.join().unwrap() {
+            let (status, f, x) = r.unwrap();
+            assert_eq!(status, Status::SolveSucceeded);
+            assert!((f - 17.014_017_3).abs() < 1e-6);
+            assert!((x[1] - 4.743).abs() < 1e-3);
+        }
+    }
+}
