@@ -1,0 +1,14 @@
+//! The tool-pivoting model of MODEL.md: scenarios, blocks, the transcription,
+//! and the two problems (PlanTrajectory, SolveMpcStep).
+pub mod blocks;
+pub mod geometry;
+pub mod mpc;
+pub mod plan;
+pub mod scenario;
+pub mod solve;
+pub mod trajectory;
+pub mod transcription;
+
+pub use scenario::{Scenario, ScenarioError};
+pub use solve::{ModelError, Outcome, Report, SolveOptions};
+pub use trajectory::Trajectory;

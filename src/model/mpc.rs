@@ -1,0 +1,150 @@
+//! SolveMpcStep and the reference cases M1 and M2 (MODEL.md).
+use super::blocks::{KnotCost, NZ};
+use super::scenario::Scenario;
+use super::solve::{run, ModelError, Report, SolveOptions};
+use super::trajectory::Trajectory;
+use super::transcription::{build, knot_guess, Ends, Layout};
+use ipopt_ffi::{Multipliers, StartingPoint};
+
+/// One MPC step's problem: from x̂ track θ̄_{O,k}, k = 1..=N.
+pub struct MpcStep<'a> {
+    pub scenario: &'a Scenario,
+    pub x_hat: [f64; 3],
+    /// θ̄_{O,1..=N} (length N).
+    pub reference: &'a [f64],
+    /// A previous solution shifted to this step (x, and multipliers if any);
+    /// its knot 0 is replaced by x̂ and its statics forces.
+    pub warm: Option<(Vec<f64>, Option<Multipliers>)>,
+}
+
+/// The MPC's costs: (θ_{O,k} - θ̄_{O,k})² on knots 1..=N, R on inputs 0..N-1.
+fn mpc_costs(sc: &Scenario, reference: &[f64]) -> Vec<KnotCost> {
+    let n = reference.len();
+    (0..=n)
+        .map(|k| KnotCost {
+            q: if k == 0 { [0.0; 3] } else { [1.0, 0.0, 0.0] },
+            target: [if k == 0 { 0.0 } else { reference[k - 1] }, 0.0, 0.0],
+            r: if k == n { [0.0; 2] } else { sc.r },
+        })
+        .collect()
+}
+
+/// The reference θ̄_{O,k} = plan θ_O at knot t + k, k = 1..=N, held at the
+/// plan's last value past its end.
+pub fn reference_from_plan(plan_theta_o: &[f64], t: usize, horizon: usize) -> Vec<f64> {
+    let last = plan_theta_o.len().saturating_sub(1);
+    (1..=horizon)
+        .map(|k| plan_theta_o[(t + k).min(last)])
+        .collect()
+}
+
+/// Solves one MPC step.
+pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
+    let sc = step.scenario;
+    let n = step.reference.len();
+    if n == 0 {
+        return Err(ModelError::Input(
+            "reference: must have at least one knot".into(),
+        ));
+    }
+    if let Some((i, v)) = step
+        .reference
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+    {
+        return Err(ModelError::Input(format!(
+            "reference[{i}] = {v}: must be finite"
+        )));
+    }
+    if let Some((i, v)) = step.x_hat.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(ModelError::Input(format!(
+            "x_hat[{i}] = {v}: must be finite"
+        )));
+    }
+    let layout = Layout::new(n);
+    let ends = Ends {
+        x0: step.x_hat,
+        theta_o_final: None,
+    };
+    let nlp = build(sc, layout, ends, &mpc_costs(sc, step.reference));
+    let (mut x, multipliers) = match &step.warm {
+        Some((x, m)) if x.len() == layout.num_variables() => (x.clone(), m.clone()),
+        Some((x, _)) => {
+            return Err(ModelError::Input(format!(
+                "warm start: {} values, expected {} for a horizon of {n}",
+                x.len(),
+                layout.num_variables()
+            )))
+        }
+        None => (
+            (0..=n).flat_map(|_| knot_guess(sc, step.x_hat)).collect(),
+            None,
+        ),
+    };
+    x[..NZ].copy_from_slice(&knot_guess(sc, step.x_hat));
+    let warm = multipliers.is_some();
+    run(&nlp, &StartingPoint { x, multipliers }, opts, warm)
+}
+
+/// M1 and M2 of MODEL.md on a solved plan.
+pub struct MpcCases {
+    pub m1: Report,
+    pub m2: Vec<Report>,
+}
+
+/// Runs M1 (the step at knot `t` with the tool slipped by `slip` radians)
+/// and then `steps` receding-horizon steps of M2 on a perfect plant.
+pub fn run_cases(
+    sc: &Scenario,
+    plan: &Trajectory,
+    plan_x: &[f64],
+    t: usize,
+    slip: f64,
+    steps: usize,
+    opts: &SolveOptions,
+) -> Result<MpcCases, ModelError> {
+    let n = sc.horizon;
+    if t > n {
+        return Err(ModelError::Input(format!(
+            "knot = {t}: must be within the plan (0..={n})"
+        )));
+    }
+    let layout = Layout::new(n);
+    let [o, tt, g] = plan.state(t);
+    let x_hat = [o, tt + slip, g];
+    let zero = Multipliers {
+        z_l: vec![0.0; plan_x.len()],
+        z_u: vec![0.0; plan_x.len()],
+        lambda: vec![0.0; layout.num_constraints()],
+    };
+    let (x1, _) = layout.shift(plan_x, &zero, t);
+    let reference = reference_from_plan(&plan.theta_o, t, n);
+    let m1 = solve_step(
+        &MpcStep {
+            scenario: sc,
+            x_hat,
+            reference: &reference,
+            warm: Some((x1, None)),
+        },
+        opts,
+    )?;
+    let mut m2: Vec<Report> = Vec::with_capacity(steps);
+    for j in 1..=steps {
+        let prev = m2.last().unwrap_or(&m1);
+        let x_hat = prev.trajectory.state(1);
+        let (x, mult) = layout.shift(&prev.x, &prev.multipliers, 1);
+        let reference = reference_from_plan(&plan.theta_o, t + j, n);
+        let r = solve_step(
+            &MpcStep {
+                scenario: sc,
+                x_hat,
+                reference: &reference,
+                warm: Some((x, Some(mult))),
+            },
+            opts,
+        )?;
+        m2.push(r);
+    }
+    Ok(MpcCases { m1, m2 })
+}

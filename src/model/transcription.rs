@@ -1,0 +1,189 @@
+//! Direct transcription: knots 0..=N of MODEL.md as one sparse NLP.
+//!
+//! Layout: knot k owns variables `NZ*k ..` (see [`super::blocks`]) and
+//! constraint rows `14k ..`; the rate limits of interval k follow all knots.
+use super::blocks::{KnotCost, KnotStatics, RateLimit, NZ, N_CONE, N_EQ};
+use super::geometry::{add, rot_c, sub};
+use super::scenario::Scenario;
+use crate::nlp::{Nlp, NlpBuilder};
+use ipopt_ffi::Multipliers;
+
+const ROWS_PER_KNOT: usize = N_EQ + N_CONE;
+
+/// Index arithmetic of the transcription with `knots = N + 1`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    pub knots: usize,
+}
+
+impl Layout {
+    pub fn new(horizon: usize) -> Self {
+        Self { knots: horizon + 1 }
+    }
+    pub fn horizon(&self) -> usize {
+        self.knots - 1
+    }
+    pub fn var(&self, k: usize, i: usize) -> usize {
+        NZ * k + i
+    }
+    pub fn num_variables(&self) -> usize {
+        NZ * self.knots
+    }
+    pub fn knot_row(&self, k: usize) -> usize {
+        ROWS_PER_KNOT * k
+    }
+    pub fn rate_row(&self, k: usize) -> usize {
+        ROWS_PER_KNOT * self.knots + 3 * k
+    }
+    pub fn num_constraints(&self) -> usize {
+        self.rate_row(self.horizon())
+    }
+
+    /// Moves a solution `by` knots earlier (the last knot repeated), for a
+    /// receding-horizon warm start: variables, bound multipliers and
+    /// constraint multipliers alike.
+    pub fn shift(&self, x: &[f64], mult: &Multipliers, by: usize) -> (Vec<f64>, Multipliers) {
+        let n = self.horizon();
+        let knots = |v: &[f64]| -> Vec<f64> {
+            (0..self.knots)
+                .flat_map(|k| {
+                    let src = (k + by).min(n);
+                    v[NZ * src..NZ * (src + 1)].iter().copied()
+                })
+                .collect()
+        };
+        let rows = ROWS_PER_KNOT;
+        let mut lambda: Vec<f64> = (0..self.knots)
+            .flat_map(|k| {
+                let src = (k + by).min(n);
+                mult.lambda[rows * src..rows * (src + 1)].iter().copied()
+            })
+            .collect();
+        lambda.extend((0..n).flat_map(|k| {
+            let src = self.rate_row((k + by).min(n - 1));
+            mult.lambda[src..src + 3].iter().copied()
+        }));
+        (
+            knots(x),
+            Multipliers {
+                z_l: knots(&mult.z_l),
+                z_u: knots(&mult.z_u),
+                lambda,
+            },
+        )
+    }
+}
+
+/// The forces (w_G, w_E, w_TO) that hold the bodies in equilibrium at the
+/// angles `x`: E3 and E6 are linear in w_TO (a 2x2 system), then E1,E2 give
+/// w_E and E4,E5 give w_G. `None` when the 2x2 system is singular.
+pub fn statics_forces(sc: &Scenario, x: [f64; 3]) -> Option<[[f64; 2]; 3]> {
+    let [th_o, th_t, th_g] = x;
+    let (m_o_g, m_t_g) = (sc.object.mass * sc.g, sc.tool.mass * sc.g);
+    // E3: (R(θ_O) r_B) × (R(θ_T) t) = (R(θ_O - θ_T) r_B) × t = m_O g (R(θ_O) r_O)_x
+    let a = rot_c(th_o - th_t, sc.r_b_o);
+    let b3 = m_o_g * rot_c(th_o, sc.r_o_o)[0];
+    // E6: -(r_B^T × t) = m_T g (R(θ_T) r_T)_x   (rotation leaves × unchanged)
+    let c = sc.tool.tip;
+    let b6 = m_t_g * rot_c(th_t, sc.tool.com)[0];
+    // Rows: a × t = a_x t_y - a_y t_x ;  -(c × t) = -c_x t_y + c_y t_x
+    let (m11, m12, m21, m22) = (-a[1], a[0], c[1], -c[0]);
+    let det = m11 * m22 - m12 * m21;
+    if det.abs() < 1e-12 {
+        return None;
+    }
+    let t = [(b3 * m22 - m12 * b6) / det, (m11 * b6 - m21 * b3) / det];
+    let f_to = rot_c(th_t, t);
+    let w_e = [-f_to[0], m_o_g - f_to[1]];
+    let w_g = rot_c(-th_g, [f_to[0], f_to[1] + m_t_g]);
+    Some([w_g, w_e, t])
+}
+
+/// A knot's full variable vector: angles and their statics forces (zero
+/// forces when the statics are singular).
+pub fn knot_guess(sc: &Scenario, x: [f64; 3]) -> [f64; NZ] {
+    let [w_g, w_e, w_to] = statics_forces(sc, x).unwrap_or([[0.0; 2]; 3]);
+    [
+        x[0], x[1], x[2], w_g[0], w_g[1], w_e[0], w_e[1], w_to[0], w_to[1],
+    ]
+}
+
+/// What is fixed at the ends of the horizon.
+#[derive(Debug, Clone, Copy)]
+pub struct Ends {
+    /// x_0 (x_s for a plan, x̂ for an MPC step).
+    pub x0: [f64; 3],
+    /// θ_{O,N}, when fixed (the plan's goal).
+    pub theta_o_final: Option<f64>,
+}
+
+/// Builds the NLP: statics and cones at every knot, rate limits between
+/// knots, `costs[k]` at knot k, bounds and the fixed ends.
+pub fn build(sc: &Scenario, layout: Layout, ends: Ends, costs: &[KnotCost]) -> Nlp {
+    let n = layout.horizon();
+    let mut lo = Vec::with_capacity(layout.num_variables());
+    let mut hi = Vec::with_capacity(layout.num_variables());
+    for k in 0..layout.knots {
+        for i in 0..3 {
+            let (l, h) = match (k, i, ends.theta_o_final) {
+                (0, _, _) => (ends.x0[i], ends.x0[i]),
+                (k, 0, Some(g)) if k == n => (g, g),
+                _ => (sc.bounds[i].lo, sc.bounds[i].hi),
+            };
+            lo.push(l);
+            hi.push(h);
+        }
+        lo.extend([-sc.f_max; 6]);
+        hi.extend([sc.f_max; 6]);
+    }
+    let mut b = NlpBuilder::new(lo, hi);
+    let statics = KnotStatics::new(sc);
+    let vars9 = |k: usize| std::array::from_fn::<usize, NZ, _>(|i| layout.var(k, i));
+    let mut g_lo = vec![0.0; N_EQ];
+    g_lo.extend([0.0; N_CONE]);
+    let mut g_hi = vec![0.0; N_EQ];
+    g_hi.extend([f64::INFINITY; N_CONE]);
+    b.constraints(
+        (0..layout.knots).map(|k| (statics.clone(), vars9(k))),
+        &g_lo,
+        &g_hi,
+    );
+    let rate_vars = |k: usize| {
+        std::array::from_fn::<usize, 6, _>(|i| {
+            if i < 3 {
+                layout.var(k, i)
+            } else {
+                layout.var(k + 1, i - 3)
+            }
+        })
+    };
+    let neg = sc.rate.map(|d| -d);
+    b.constraints((0..n).map(|k| (RateLimit, rate_vars(k))), &neg, &sc.rate);
+    b.cost(
+        costs
+            .iter()
+            .enumerate()
+            .map(|(k, c)| (*c, std::array::from_fn(|i| layout.var(k, i)))),
+    );
+    b.build()
+}
+
+/// Positions of the bodies at one knot (frame W).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    pub p_b: [f64; 2],
+    pub p_o: [f64; 2],
+    /// The grasp centre S: the gripper's commanded position.
+    pub p_s: [f64; 2],
+    pub p_t: [f64; 2],
+}
+
+/// MODEL.md kinematics for the angles `x`.
+pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Pose {
+    let p_a = sc.object.p_a;
+    let p_b = add(p_a, rot_c(x[0], sc.r_b_o));
+    let p_o = add(p_a, rot_c(x[0], sc.r_o_o));
+    let p_s = sub(p_b, rot_c(x[1], sc.tool.tip));
+    let p_t = add(p_s, rot_c(x[1], sc.tool.com));
+    Pose { p_b, p_o, p_s, p_t }
+}
