@@ -24,6 +24,8 @@ pub enum Command {
     Plan(plan::PlanArgs),
     /// Solve the MPC cases M1 (one step after a grasp slip) and M2 (receding horizon).
     MpcStep(mpc_step::MpcArgs),
+    /// List the embedded library of objects, tools and surfaces.
+    Library,
 }
 
 /// `--scenario FILE`, or the embedded R1 when absent.
@@ -32,14 +34,28 @@ pub struct ScenarioArg {
     /// Scenario file (TOML); default: the embedded reference scenario R1.
     #[arg(long, value_name = "FILE")]
     pub scenario: Option<PathBuf>,
+    /// Swap in a library object (see `tactool library`).
+    #[arg(long, value_name = "NAME")]
+    pub object: Option<String>,
+    /// Swap in a library tool.
+    #[arg(long, value_name = "NAME")]
+    pub tool: Option<String>,
+    /// Swap in a library surface (friction set).
+    #[arg(long, value_name = "NAME")]
+    pub surface: Option<String>,
 }
 
 impl ScenarioArg {
     pub fn load(&self) -> Result<Scenario, crate::model::ScenarioError> {
-        match &self.scenario {
-            Some(p) => Scenario::load(p),
-            None => Scenario::r1(),
-        }
+        let sc = match &self.scenario {
+            Some(p) => Scenario::load(p)?,
+            None => Scenario::r1()?,
+        };
+        sc.with_parts(
+            self.object.as_deref(),
+            self.tool.as_deref(),
+            self.surface.as_deref(),
+        )
     }
 }
 
@@ -48,5 +64,24 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         Command::Plan(a) => plan::run(&a),
         Command::MpcStep(a) => mpc_step::run(&a),
+        Command::Library => library(),
     }
+}
+
+fn library() -> anyhow::Result<i32> {
+    let lib = crate::model::scenario::Library::embedded()?;
+    for o in lib.objects.keys() {
+        println!("object  {o}");
+    }
+    for t in lib.tools.keys() {
+        println!("tool    {t}");
+    }
+    for (name, f) in &lib.surfaces {
+        println!(
+            "surface {name} (mu_a {}, mu_b {}, mu_c {})",
+            f.mu_a, f.mu_b, f.mu_c
+        );
+    }
+    println!("use: tactool plan --object NAME --tool NAME --surface NAME [--goal-deg 15]");
+    Ok(0)
 }

@@ -268,17 +268,14 @@ impl Scenario {
         weights: WeightsFile,
     ) -> Result<Self, ScenarioError> {
         validate_object(&object)?;
-        let a = object.polygon[object.pivot];
-        let b = object.polygon[object.contact];
-        let (phi_derived, rho_derived) = vertex_cone(&object.polygon, object.contact);
         let rad = f64::to_radians;
-        let sc = Scenario {
+        let mut sc = Scenario {
             name,
             g,
-            r_b_o: [b[0] - a[0], b[1] - a[1]],
-            r_o_o: [object.com[0] - a[0], object.com[1] - a[1]],
-            phi_v: object.phi_v_deg.map(rad).unwrap_or(phi_derived),
-            rho: object.rho.unwrap_or(rho_derived),
+            r_b_o: [0.0; 2],
+            r_o_o: [0.0; 2],
+            phi_v: 0.0,
+            rho: 1.0,
             object,
             tool,
             friction,
@@ -297,8 +294,48 @@ impl Scenario {
             q: weights.q,
             r: weights.r,
         };
+        sc.derive_object_frame();
         sc.validate()?;
         Ok(sc)
+    }
+
+    /// ^O r_B, ^O r_O and the vertex cone from the object's polygon.
+    fn derive_object_frame(&mut self) {
+        let o = &self.object;
+        let a = o.polygon[o.pivot];
+        let b = o.polygon[o.contact];
+        let (phi, rho) = vertex_cone(&o.polygon, o.contact);
+        self.r_b_o = [b[0] - a[0], b[1] - a[1]];
+        self.r_o_o = [o.com[0] - a[0], o.com[1] - a[1]];
+        self.phi_v = o.phi_v_deg.map(f64::to_radians).unwrap_or(phi);
+        self.rho = o.rho.unwrap_or(rho);
+    }
+
+    /// The same scenario with parts swapped for library entries, validated.
+    pub fn with_parts(
+        mut self,
+        object: Option<&str>,
+        tool: Option<&str>,
+        surface: Option<&str>,
+    ) -> Result<Self, ScenarioError> {
+        let lib = Library::embedded()?;
+        if let Some(o) = object {
+            self.object = resolve(Named::Name(o.to_owned()), "object", &lib.objects)?;
+            validate_object(&self.object)?;
+            self.derive_object_frame();
+        }
+        if let Some(t) = tool {
+            self.tool = resolve(Named::Name(t.to_owned()), "tool", &lib.tools)?;
+        }
+        if let Some(s) = surface {
+            self.friction = resolve(Named::Name(s.to_owned()), "surface", &lib.surfaces)?;
+        }
+        let parts: Vec<&str> = [object, tool, surface].into_iter().flatten().collect();
+        if !parts.is_empty() {
+            self.name = format!("{} [{}]", self.name, parts.join(", "));
+        }
+        self.validate()?;
+        Ok(self)
     }
 
     /// Checks every value; the error names the field and the value.
