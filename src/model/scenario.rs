@@ -15,9 +15,10 @@ pub const MAX_HORIZON: usize = 2000;
 
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("cannot read scenario {path}: {source}")]
+    #[error("cannot read scenario {path}")]
     Io {
         path: String,
+        #[source]
         source: std::io::Error,
     },
     #[error("scenario {origin}: {message}")]
@@ -86,11 +87,24 @@ pub struct Friction {
     pub mu_c: f64,
 }
 
-#[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+/// A library entry's name or an inline table.
+#[derive(Debug, Clone)]
 enum Named<T> {
     Name(String),
     Inline(T),
+}
+
+// Hand-written rather than `untagged`, so that an inline table's own error
+// ("missing field `mass`") reaches the user.
+impl<'de, T: serde::de::DeserializeOwned> Deserialize<'de> for Named<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        match toml::Value::deserialize(d)? {
+            toml::Value::String(s) => Ok(Named::Name(s)),
+            v => T::deserialize(v)
+                .map(Named::Inline)
+                .map_err(serde::de::Error::custom),
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]

@@ -1,0 +1,126 @@
+//! Bad input ends before any solve, with a message naming the field and value.
+use std::process::Command;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use tactool::model::Scenario;
+
+const R1: &str = include_str!("../scenarios/box_stick.toml");
+
+fn plan_with(toml: &str, extra: &[&str]) -> (i32, String, String) {
+    static COUNT: AtomicUsize = AtomicUsize::new(0);
+    let path = std::env::temp_dir().join(format!(
+        "tactool-validation-{}-{}.toml",
+        std::process::id(),
+        COUNT.fetch_add(1, Ordering::Relaxed)
+    ));
+    std::fs::write(&path, toml).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args(["plan", "--json", "--scenario"])
+        .arg(&path)
+        .args(extra)
+        .output()
+        .unwrap();
+    std::fs::remove_file(&path).ok();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn rejects(toml: &str, extra: &[&str], words: &[&str]) {
+    let (code, stdout, stderr) = plan_with(toml, extra);
+    assert_ne!(code, 0, "accepted: {stderr}");
+    assert!(stdout.is_empty(), "no solve, no JSON: {stdout}");
+    for w in words {
+        assert!(stderr.contains(w), "message {stderr:?} lacks {w:?}");
+    }
+}
+
+#[test]
+fn the_unchanged_file_is_accepted() {
+    assert!(Scenario::from_toml(R1, "test").is_ok());
+}
+
+#[test]
+fn missing_field_is_named() {
+    rejects(
+        &R1.replace("mass = 0.05\n", ""),
+        &[],
+        &["missing field", "mass"],
+    );
+}
+
+#[test]
+fn negative_mass_is_named() {
+    rejects(
+        &R1.replace("mass = 0.10", "mass = -0.10"),
+        &[],
+        &["object.mass", "-0.1"],
+    );
+    rejects(
+        &R1.replace("mass = 0.05", "mass = -1.0"),
+        &[],
+        &["tool.mass", "-1"],
+    );
+}
+
+#[test]
+fn non_positive_friction_is_named() {
+    rejects(
+        &R1.replace("mu_b = 0.5", "mu_b = 0.0"),
+        &[],
+        &["friction.mu_b", "= 0"],
+    );
+    rejects(
+        &R1.replace("mu_c = 0.8", "mu_c = -0.8"),
+        &[],
+        &["friction.mu_c", "-0.8"],
+    );
+}
+
+#[test]
+fn nan_is_named() {
+    rejects(
+        &R1.replace("mu_a = 0.6", "mu_a = nan"),
+        &[],
+        &["friction.mu_a", "NaN"],
+    );
+    rejects(
+        &R1.replace("com = [0.0, 0.08]", "com = [0.0, inf]"),
+        &[],
+        &["tool.com", "inf"],
+    );
+}
+
+#[test]
+fn goal_outside_bounds_is_named() {
+    rejects(R1, &["--goal-deg", "45"], &["goal", "45", "theta_o"]);
+    rejects(
+        &R1.replace("goal_deg = 20.0", "goal_deg = -5.0"),
+        &[],
+        &["task.goal_deg", "-5"],
+    );
+}
+
+#[test]
+fn horizon_limits_are_named() {
+    rejects(R1, &["--horizon", "0"], &["task.horizon", "= 0"]);
+    rejects(
+        R1,
+        &["--horizon", "5000"],
+        &["task.horizon", "5000", "2000"],
+    );
+}
+
+#[test]
+fn unknown_library_part_lists_the_known_ones() {
+    rejects(
+        &R1.replace(
+            "[tool]\ntip = [0.0, 0.18]\ncom = [0.0, 0.08]\nmass = 0.05\n",
+            "",
+        )
+        .replace("g = 9.81", "g = 9.81\ntool = \"wand\""),
+        &[],
+        &["wand", "stick"],
+    );
+}
