@@ -1,6 +1,6 @@
 //! Exact derivatives of every block and of the assembled NLP against finite
 //! differences, and Ipopt's own second-order derivative checker on R1.
-use ipopt_ffi::{OptionValue, Problem};
+use ipopt_ffi::Problem;
 use tactool::model::blocks::{KnotCost, KnotStatics, RateLimit, NZ};
 use tactool::model::plan::initial_guess;
 use tactool::model::transcription::{build, Ends, Layout};

@@ -1,10 +1,12 @@
 //! The `tactool` command line: argument parsing and one module per command.
+pub mod bench;
 pub mod json;
 pub mod mpc_step;
 pub mod plan;
 
-use crate::model::Scenario;
+use crate::model::{Scenario, SolveOptions};
 use clap::{Parser, Subcommand};
+use ipopt_ffi::OptionValue;
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
@@ -26,6 +28,8 @@ pub enum Command {
     MpcStep(mpc_step::MpcArgs),
     /// List the embedded library of objects, tools and surfaces.
     Library,
+    /// Time R1 and M2 solves (release builds): medians, iterations, callback share.
+    Bench(bench::BenchArgs),
 }
 
 /// `--scenario FILE`, or the embedded R1 when absent.
@@ -59,12 +63,50 @@ impl ScenarioArg {
     }
 }
 
+/// Solver settings shared by the solving commands.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SolverArgs {
+    /// Ipopt's print_level (0 silent .. 12); Ipopt's log goes to stdout.
+    #[arg(long, default_value_t = 0)]
+    pub print_level: i32,
+    /// A raw Ipopt option NAME=VALUE (repeatable); integers are passed as
+    /// Ipopt integers (write 0.0 for a Number option), other numbers as
+    /// numbers, the rest as strings.
+    #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = parse_ipopt_option)]
+    pub ipopt: Vec<(String, OptionValue)>,
+}
+
+impl SolverArgs {
+    pub fn options(&self) -> SolveOptions {
+        SolveOptions {
+            print_level: self.print_level,
+            extra: self.ipopt.clone(),
+            ..SolveOptions::default()
+        }
+    }
+}
+
+fn parse_ipopt_option(s: &str) -> Result<(String, OptionValue), String> {
+    let (k, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected NAME=VALUE"))?;
+    let value = if let Ok(i) = v.parse::<i32>() {
+        OptionValue::Int(i)
+    } else if let Ok(x) = v.parse::<f64>() {
+        OptionValue::Num(x)
+    } else {
+        OptionValue::Str(v.to_owned())
+    };
+    Ok((k.trim().to_owned(), value))
+}
+
 /// Runs the command; returns the process exit code.
 pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
         Command::Plan(a) => plan::run(&a),
         Command::MpcStep(a) => mpc_step::run(&a),
         Command::Library => library(),
+        Command::Bench(a) => bench::run(&a),
     }
 }
 

@@ -1,9 +1,9 @@
 //! `tactool mpc-step`: the MPC cases M1 and M2.
 use super::json::SolveJson;
-use super::ScenarioArg;
+use super::{ScenarioArg, SolverArgs};
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
-use crate::model::{Outcome, SolveOptions};
+use crate::model::Outcome;
 use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
@@ -22,6 +22,8 @@ pub struct MpcArgs {
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub solver: SolverArgs,
 }
 
 #[derive(Serialize)]
@@ -61,7 +63,7 @@ pub fn run(a: &MpcArgs) -> anyhow::Result<i32> {
     if !a.slip_deg.is_finite() {
         anyhow::bail!("--slip-deg = {}: must be a finite number", a.slip_deg);
     }
-    let opts = SolveOptions::default();
+    let opts = a.solver.options();
     let p = plan(&sc, &opts)?;
     if p.report.outcome != Outcome::Solved {
         eprintln!(

@@ -1,8 +1,8 @@
 //! `tactool plan`.
 use super::json::SolveJson;
-use super::ScenarioArg;
+use super::{ScenarioArg, SolverArgs};
 use crate::model::plan::plan;
-use crate::model::{Outcome, SolveOptions};
+use crate::model::Outcome;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -21,9 +21,8 @@ pub struct PlanArgs {
     /// Write the trajectory (CSV) and plots (PNG, SVG) into DIR.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Ipopt's print_level (0 silent .. 12); the log goes to stdout.
-    #[arg(long, default_value_t = 0)]
-    pub print_level: i32,
+    #[command(flatten)]
+    pub solver: SolverArgs,
 }
 
 pub fn run(a: &PlanArgs) -> anyhow::Result<i32> {
@@ -34,10 +33,7 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<i32> {
     if let Some(g) = a.goal_deg {
         sc = sc.with_goal_deg(g)?;
     }
-    let opts = SolveOptions {
-        print_level: a.print_level,
-        ..SolveOptions::default()
-    };
+    let opts = a.solver.options();
     let p = plan(&sc, &opts)?;
     let r = &p.report;
     if a.json {

@@ -115,9 +115,9 @@ impl Block<5> for KnotCost {
     }
     fn eval<D: Scalar>(&self, z: &[D; 5], out: &mut [D]) {
         let mut c = z[3] * z[3] * self.r[0] + z[4] * z[4] * self.r[1];
-        for i in 0..3 {
-            let e = z[i] - self.target[i];
-            c += e * e * self.q[i];
+        for ((&x, t), q) in z.iter().zip(self.target).zip(self.q) {
+            let e = x - t;
+            c += e * e * q;
         }
         out[0] = c;
     }

@@ -400,11 +400,10 @@ impl Scenario {
                 &format!("must be in 1..={MAX_HORIZON}"),
             ));
         }
-        let names = ["theta_o", "theta_t", "theta_g"];
-        for i in 0..3 {
+        for (i, name) in ["theta_o", "theta_t", "theta_g"].iter().enumerate() {
             positive(&format!("task.rate_deg[{i}]"), self.rate[i])?;
             let r = self.bounds[i];
-            let field = format!("bounds.{}_deg", names[i]);
+            let field = format!("bounds.{name}_deg");
             finite(&field, r.lo)?;
             finite(&field, r.hi)?;
             if r.lo >= r.hi {
