@@ -6,3 +6,4 @@ pub mod cli;
 pub mod model;
 pub mod nlp;
 pub mod report;
+pub mod service;

@@ -3,6 +3,7 @@ pub mod bench;
 pub mod json;
 pub mod mpc_step;
 pub mod plan;
+pub mod serve;
 
 use crate::model::{Scenario, SolveOptions};
 use clap::{Parser, Subcommand};
@@ -30,6 +31,11 @@ pub enum Command {
     Library,
     /// Time R1 and M2 solves (release builds): medians, iterations, callback share.
     Bench(bench::BenchArgs),
+    /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
+    Serve(serve::ServeArgs),
+    /// A solver process of `serve` (started by the server, not by hand).
+    #[command(hide = true)]
+    Worker(serve::WorkerArgs),
 }
 
 /// `--scenario FILE`, or the embedded R1 when absent.
@@ -107,6 +113,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::MpcStep(a) => mpc_step::run(&a),
         Command::Library => library(),
         Command::Bench(a) => bench::run(&a),
+        Command::Serve(a) => serve::run(&a),
+        Command::Worker(a) => serve::worker(&a),
     }
 }
 

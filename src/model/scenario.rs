@@ -1,6 +1,8 @@
 //! Scenario files (TOML): the parameters of MODEL.md, validated before any solve.
 //!
-//! Angles are given in degrees in files (`*_deg`) and held in radians here.
+//! Angles are given in degrees in files (`*_deg`) and held in radians here;
+//! validation errors name the field without the unit suffix (`task.goal`,
+//! as in the gRPC API) and give angles in both units.
 //! `object`, `tool` and `friction` may be inline tables or the name of an
 //! entry of the embedded library (`scenarios/library.toml`).
 use serde::Deserialize;
@@ -35,6 +37,15 @@ pub enum ScenarioError {
         name: String,
         known: String,
     },
+}
+
+/// An angle as "0.349066 rad (20°)": files use degrees, the API radians.
+fn angle(v: f64) -> String {
+    let trim = |x: f64, d: i32| {
+        let p = 10f64.powi(d);
+        (x * p).round() / p
+    };
+    format!("{} rad ({}°)", trim(v, 6), trim(v.to_degrees(), 4))
 }
 
 fn invalid(field: &str, value: impl std::fmt::Display, reason: &str) -> ScenarioError {
@@ -314,7 +325,7 @@ impl Scenario {
     }
 
     /// ^O r_B, ^O r_O and the vertex cone from the object's polygon.
-    fn derive_object_frame(&mut self) {
+    pub fn derive_object_frame(&mut self) {
         let o = &self.object;
         let a = o.polygon[o.pivot];
         let b = o.polygon[o.contact];
@@ -390,7 +401,7 @@ impl Scenario {
         positive("friction.mu_a", self.friction.mu_a)?;
         positive("friction.mu_b", self.friction.mu_b)?;
         positive("friction.mu_c", self.friction.mu_c)?;
-        finite("object.phi_v_deg", self.phi_v)?;
+        finite("object.phi_v", self.phi_v)?;
         positive("object.rho", self.rho)?;
         positive("task.dt", self.dt)?;
         if self.horizon == 0 || self.horizon > MAX_HORIZON {
@@ -401,50 +412,46 @@ impl Scenario {
             ));
         }
         for (i, name) in ["theta_o", "theta_t", "theta_g"].iter().enumerate() {
-            positive(&format!("task.rate_deg[{i}]"), self.rate[i])?;
+            positive(&format!("task.rate.{name}"), self.rate[i])?;
             let r = self.bounds[i];
-            let field = format!("bounds.{name}_deg");
+            let field = format!("bounds.{name}");
             finite(&field, r.lo)?;
             finite(&field, r.hi)?;
             if r.lo >= r.hi {
                 return Err(invalid(
                     &field,
-                    format!("[{}, {}]", r.lo.to_degrees(), r.hi.to_degrees()),
+                    format!("[{}, {}]", angle(r.lo), angle(r.hi)),
                     "lower bound must be below upper",
                 ));
             }
             let s = self.start[i];
-            finite(&format!("task.start_deg[{i}]"), s)?;
+            finite(&format!("task.start.{name}"), s)?;
             if s < r.lo || s > r.hi {
                 return Err(invalid(
-                    &format!("task.start_deg[{i}]"),
-                    s.to_degrees(),
-                    &format!("outside {field}"),
+                    &format!("task.start.{name}"),
+                    angle(s),
+                    &format!("outside {field} [{}, {}]", angle(r.lo), angle(r.hi)),
                 ));
             }
             let q = self.q[i];
-            finite(&format!("weights.q[{i}]"), q)?;
+            finite(&format!("weights.q.{name}"), q)?;
             if q < 0.0 {
-                return Err(invalid(&format!("weights.q[{i}]"), q, "must be >= 0"));
+                return Err(invalid(&format!("weights.q.{name}"), q, "must be >= 0"));
             }
         }
-        for (i, &r) in self.r.iter().enumerate() {
-            finite(&format!("weights.r[{i}]"), r)?;
+        for (name, &r) in ["x", "y"].iter().zip(&self.r) {
+            finite(&format!("weights.r.{name}"), r)?;
             if r < 0.0 {
-                return Err(invalid(&format!("weights.r[{i}]"), r, "must be >= 0"));
+                return Err(invalid(&format!("weights.r.{name}"), r, "must be >= 0"));
             }
         }
-        finite("task.goal_deg", self.goal)?;
+        finite("task.goal", self.goal)?;
         let b = self.bounds[0];
         if self.goal < b.lo || self.goal > b.hi {
             return Err(invalid(
-                "task.goal_deg",
-                self.goal.to_degrees(),
-                &format!(
-                    "outside bounds.theta_o_deg [{}, {}]",
-                    b.lo.to_degrees(),
-                    b.hi.to_degrees()
-                ),
+                "task.goal",
+                angle(self.goal),
+                &format!("outside bounds.theta_o [{}, {}]", angle(b.lo), angle(b.hi)),
             ));
         }
         positive("bounds.f_max", self.f_max)?;
@@ -459,17 +466,20 @@ impl Scenario {
     }
 
     /// The same scenario with another goal θ_{O,g} (degrees), validated.
-    pub fn with_goal_deg(mut self, goal_deg: f64) -> Result<Self, ScenarioError> {
-        self.goal = goal_deg.to_radians();
-        if !goal_deg.is_finite() {
-            return Err(invalid("goal", goal_deg, "must be a finite number"));
-        }
+    pub fn with_goal_deg(self, goal_deg: f64) -> Result<Self, ScenarioError> {
+        self.with_goal(goal_deg.to_radians())
+    }
+
+    /// The same scenario with another goal θ_{O,g} (radians), validated.
+    pub fn with_goal(mut self, goal: f64) -> Result<Self, ScenarioError> {
+        self.goal = goal;
         self.validate()?;
         Ok(self)
     }
 }
 
-fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
+/// Checks an object on its own (before its frame is derived from it).
+pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
     let n = o.polygon.len();
     if n < 3 {
         return Err(invalid(

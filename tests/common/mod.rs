@@ -1,6 +1,8 @@
 //! An independent check of MODEL.md, written from the text in world
 //! coordinates (points p_A, p_B, p_O, p_S, p_T), not from the solver's blocks.
 #![allow(dead_code, clippy::needless_range_loop)]
+pub mod server;
+
 use tactool::model::{Scenario, Trajectory};
 
 fn r(a: f64, v: [f64; 2]) -> [f64; 2] {

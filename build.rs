@@ -1,0 +1,18 @@
+//! Generates the gRPC code (tonic + prost) and the descriptor set served by
+//! reflection from `proto/`.
+use std::path::PathBuf;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let out = PathBuf::from(std::env::var("OUT_DIR")?);
+    let protos = [
+        "proto/tactool/v1/planner.proto",
+        "proto/tactool/worker/v1/worker.proto",
+    ];
+    for p in protos {
+        println!("cargo:rerun-if-changed={p}");
+    }
+    tonic_prost_build::configure()
+        .file_descriptor_set_path(out.join("tactool_descriptor.bin"))
+        .compile_protos(&protos, &["proto"])?;
+    Ok(())
+}

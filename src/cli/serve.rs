@@ -1,0 +1,73 @@
+//! `tactool serve` and its hidden `tactool worker`.
+use crate::service::{serve, worker, PoolConfig, ServeConfig};
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Debug, clap::Args)]
+pub struct ServeArgs {
+    /// Address to serve gRPC on (port 0: any free port, printed on stdout).
+    #[arg(long, default_value = "127.0.0.1:50051")]
+    pub listen: SocketAddr,
+    /// Worker processes (default: the number of cores).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Requests that may wait for a worker; more get RESOURCE_EXHAUSTED.
+    #[arg(long, default_value_t = 16)]
+    pub queue: usize,
+    /// Longest a solve may run, in milliseconds.
+    #[arg(long, default_value_t = 30_000)]
+    pub max_solve_ms: u64,
+    /// Serve Prometheus metrics on this address (http://ADDR/metrics).
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<SocketAddr>,
+    /// At shutdown, wait at most this long (s) for running solves.
+    #[arg(long, default_value_t = 30)]
+    pub grace_secs: u64,
+    /// Largest request accepted, in bytes.
+    #[arg(long, default_value_t = 8 << 20)]
+    pub max_message_bytes: usize,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct WorkerArgs {
+    #[arg(long)]
+    pub socket: PathBuf,
+    #[arg(long)]
+    pub id: u32,
+}
+
+pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .init();
+    let workers = a
+        .workers
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()));
+    let cfg = ServeConfig {
+        listen: a.listen,
+        metrics: a.metrics,
+        pool: PoolConfig {
+            workers,
+            queue: a.queue,
+            max_solve: Duration::from_millis(a.max_solve_ms),
+        },
+        grace: Duration::from_secs(a.grace_secs),
+        max_message: a.max_message_bytes,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    rt.block_on(serve(cfg))?;
+    Ok(0)
+}
+
+pub fn worker(a: &WorkerArgs) -> anyhow::Result<i32> {
+    worker::run(&a.socket, a.id)?;
+    Ok(0)
+}

@@ -1,0 +1,442 @@
+//! Between the wire (tactool.v1) and the model: requests are checked here,
+//! every error names the request field, and solves are answered here. The
+//! worker processes call [`plan`] and [`mpc`]; the server calls the same
+//! checks before it queues a request.
+use super::pb;
+use crate::model::blocks::NZ;
+use crate::model::mpc::{reference_from_plan, solve_step, MpcStep};
+use crate::model::plan;
+use crate::model::scenario::{Friction, ObjectSpec, Range, ToolSpec, MAX_HORIZON};
+use crate::model::solve::{ModelError, Outcome, Report, SolveOptions};
+use crate::model::transcription::{kinematics, Layout};
+use crate::model::Scenario;
+use ipopt_ffi::{Multipliers, StopReason};
+use tonic::{Code, Status};
+
+/// Largest polygon accepted (vertices).
+pub const MAX_POLYGON: usize = 64;
+
+fn bad(field: &str, what: impl std::fmt::Display) -> Status {
+    Status::invalid_argument(format!("{field}: {what}"))
+}
+
+fn need<'a, T>(v: &'a Option<T>, field: &str) -> Result<&'a T, Status> {
+    v.as_ref().ok_or_else(|| bad(field, "missing"))
+}
+
+fn vec2(v: &Option<pb::Vec2>, field: &str) -> Result<[f64; 2], Status> {
+    let v = need(v, field)?;
+    Ok([v.x, v.y])
+}
+
+fn state(v: &Option<pb::State>, field: &str) -> Result<[f64; 3], Status> {
+    let v = need(v, field)?;
+    Ok([v.theta_o, v.theta_t, v.theta_g])
+}
+
+fn range(v: &Option<pb::Range>, field: &str) -> Result<Range, Status> {
+    let v = need(v, field)?;
+    Ok(Range { lo: v.lo, hi: v.hi })
+}
+
+/// The scenario a request names, with its overrides, validated.
+pub fn scenario(r: &Option<pb::ScenarioRef>) -> Result<Scenario, Status> {
+    let r = need(r, "scenario")?;
+    let invalid = |e: crate::model::ScenarioError| match e {
+        crate::model::ScenarioError::Invalid {
+            field,
+            value,
+            reason,
+        } => bad(&format!("scenario.{field}"), format!("{value}: {reason}")),
+        other => Status::invalid_argument(format!("scenario: {other}")),
+    };
+    let mut sc = match &r.source {
+        Some(pb::scenario_ref::Source::Name(n)) => match n.as_str() {
+            "box_stick" | "box-stick" | "r1" | "R1" => Scenario::r1().map_err(invalid)?,
+            other => {
+                return Err(bad(
+                    "scenario.name",
+                    format!("{other:?} is not shipped (known: box_stick)"),
+                ))
+            }
+        },
+        Some(pb::scenario_ref::Source::Spec(s)) => spec(s)?,
+        None => return Err(bad("scenario.source", "give a name or a spec")),
+    };
+    let part = |s: &str| (!s.is_empty()).then_some(s.to_owned());
+    sc = sc
+        .with_parts(
+            part(&r.object).as_deref(),
+            part(&r.tool).as_deref(),
+            part(&r.surface).as_deref(),
+        )
+        .map_err(invalid)?;
+    if let Some(h) = r.horizon {
+        if h == 0 || h as usize > MAX_HORIZON {
+            return Err(bad(
+                "scenario.horizon",
+                format!("{h}: must be in 1..={MAX_HORIZON}"),
+            ));
+        }
+        sc = sc.with_horizon(h as usize).map_err(invalid)?;
+    }
+    if let Some(g) = r.goal {
+        sc = sc.with_goal(g).map_err(invalid)?;
+    }
+    Ok(sc)
+}
+
+fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
+    let o = need(&s.object, "scenario.spec.object")?;
+    if o.polygon.len() > MAX_POLYGON {
+        return Err(bad(
+            "scenario.spec.object.polygon",
+            format!("{} vertices: at most {MAX_POLYGON}", o.polygon.len()),
+        ));
+    }
+    let object = ObjectSpec {
+        polygon: o.polygon.iter().map(|v| [v.x, v.y]).collect(),
+        pivot: o.pivot as usize,
+        contact: o.contact as usize,
+        com: vec2(&o.com, "scenario.spec.object.com")?,
+        mass: o.mass,
+        p_a: o.p_a.as_ref().map_or([0.0; 2], |v| [v.x, v.y]),
+        phi_v_deg: o.phi_v.map(f64::to_degrees),
+        rho: o.rho,
+    };
+    let t = need(&s.tool, "scenario.spec.tool")?;
+    let tool = ToolSpec {
+        tip: vec2(&t.tip, "scenario.spec.tool.tip")?,
+        com: vec2(&t.com, "scenario.spec.tool.com")?,
+        mass: t.mass,
+    };
+    let f = need(&s.friction, "scenario.spec.friction")?;
+    let task = need(&s.task, "scenario.spec.task")?;
+    let b = need(&s.bounds, "scenario.spec.bounds")?;
+    let w = need(&s.weights, "scenario.spec.weights")?;
+    let mut sc = Scenario {
+        name: if s.name.is_empty() {
+            "request".into()
+        } else {
+            s.name.clone()
+        },
+        g: if s.g == 0.0 { 9.81 } else { s.g },
+        object,
+        tool,
+        friction: Friction {
+            mu_a: f.mu_a,
+            mu_b: f.mu_b,
+            mu_c: f.mu_c,
+        },
+        r_b_o: [0.0; 2],
+        r_o_o: [0.0; 2],
+        phi_v: 0.0,
+        rho: 1.0,
+        start: state(&task.start, "scenario.spec.task.start")?,
+        goal: task.goal,
+        horizon: task.horizon as usize,
+        rate: state(&task.rate, "scenario.spec.task.rate")?,
+        dt: if task.dt == 0.0 { 0.1 } else { task.dt },
+        bounds: [
+            range(&b.theta_o, "scenario.spec.bounds.theta_o")?,
+            range(&b.theta_t, "scenario.spec.bounds.theta_t")?,
+            range(&b.theta_g, "scenario.spec.bounds.theta_g")?,
+        ],
+        f_max: b.f_max,
+        q: state(&w.q, "scenario.spec.weights.q")?,
+        r: vec2(&w.r, "scenario.spec.weights.r")?,
+    };
+    let prefixed = |e: crate::model::ScenarioError| match e {
+        crate::model::ScenarioError::Invalid {
+            field,
+            value,
+            reason,
+        } => bad(
+            &format!("scenario.spec.{field}"),
+            format!("{value}: {reason}"),
+        ),
+        other => Status::invalid_argument(format!("scenario.spec: {other}")),
+    };
+    crate::model::scenario::validate_object(&sc.object).map_err(prefixed)?;
+    sc.derive_object_frame();
+    sc.validate().map_err(prefixed)?;
+    Ok(sc)
+}
+
+/// Ipopt settings a request may set.
+pub fn solver_options(s: &Option<pb::SolverOptions>) -> Result<SolveOptions, Status> {
+    let mut o = SolveOptions::default();
+    if let Some(s) = s {
+        if let Some(t) = s.tol {
+            if !(t.is_finite() && t > 0.0 && t < 1.0) {
+                return Err(bad("solver.tol", format!("{t}: must be in (0, 1)")));
+            }
+            o.tol = t;
+        }
+        if let Some(m) = s.max_iter {
+            if !(1..=10_000).contains(&m) {
+                return Err(bad("solver.max_iter", format!("{m}: must be in 1..=10000")));
+            }
+            o.max_iter = Some(m as i32);
+        }
+    }
+    Ok(o)
+}
+
+fn finite_all(v: &[f64], field: &str) -> Result<(), Status> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(bad(
+            &format!("{field}[{i}]"),
+            format!("{}: must be finite", v[i]),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A checked MPC request: everything [`solve_step`] needs.
+pub struct MpcInput {
+    pub scenario: Scenario,
+    pub x_hat: [f64; 3],
+    pub reference: Vec<f64>,
+    pub warm: Option<(Vec<f64>, Option<Multipliers>)>,
+    pub options: SolveOptions,
+}
+
+/// Checks an MPC request; the error names the field.
+pub fn mpc_input(r: &pb::MpcRequest) -> Result<MpcInput, Status> {
+    let scenario = scenario(&r.scenario)?;
+    let x_hat = state(&r.x_hat, "x_hat")?;
+    finite_all(&x_hat, "x_hat")?;
+    let reference = match &r.reference_source {
+        Some(pb::mpc_request::ReferenceSource::Reference(re)) => {
+            let (n, horizon) = (re.theta_o.len(), scenario.horizon);
+            if n == 0 || n > horizon {
+                return Err(bad(
+                    "reference.theta_o",
+                    format!("{n} values: must be 1..={horizon} (the horizon)"),
+                ));
+            }
+            finite_all(&re.theta_o, "reference.theta_o")?;
+            // Held at its last value up to the horizon.
+            (0..horizon).map(|k| re.theta_o[k.min(n - 1)]).collect()
+        }
+        Some(pb::mpc_request::ReferenceSource::Plan(p)) => {
+            let n = p.plan_theta_o.len();
+            if n == 0 || n > MAX_HORIZON + 1 {
+                return Err(bad(
+                    "plan.plan_theta_o",
+                    format!("{n} values: must be 1..={}", MAX_HORIZON + 1),
+                ));
+            }
+            finite_all(&p.plan_theta_o, "plan.plan_theta_o")?;
+            if p.knot as usize >= n {
+                return Err(bad(
+                    "plan.knot",
+                    format!("{}: the plan has {n} knots", p.knot),
+                ));
+            }
+            reference_from_plan(&p.plan_theta_o, p.knot as usize, scenario.horizon)
+        }
+        None => return Err(bad("reference_source", "give reference or plan")),
+    };
+    let layout = Layout::new(reference.len());
+    let warm = match &r.warm_start {
+        None => None,
+        Some(w) => {
+            let prev = Layout::new(w.horizon as usize);
+            if w.horizon as usize != layout.horizon() {
+                return Err(bad(
+                    "warm_start.horizon",
+                    format!("{}: this step's horizon is {}", w.horizon, layout.horizon()),
+                ));
+            }
+            if w.x.len() != prev.num_variables() {
+                return Err(bad(
+                    "warm_start.x",
+                    format!("{} values, expected {}", w.x.len(), prev.num_variables()),
+                ));
+            }
+            finite_all(&w.x, "warm_start.x")?;
+            let shift = r.warm_start_shift.unwrap_or(1) as usize;
+            if shift > layout.horizon() {
+                return Err(bad(
+                    "warm_start_shift",
+                    format!("{shift}: at most the horizon {}", layout.horizon()),
+                ));
+            }
+            let has_duals = !(w.z_l.is_empty() && w.z_u.is_empty() && w.lambda.is_empty());
+            let mult = if has_duals {
+                for (v, n, f) in [
+                    (&w.z_l, prev.num_variables(), "warm_start.z_l"),
+                    (&w.z_u, prev.num_variables(), "warm_start.z_u"),
+                    (&w.lambda, prev.num_constraints(), "warm_start.lambda"),
+                ] {
+                    if v.len() != n {
+                        return Err(bad(f, format!("{} values, expected {n}", v.len())));
+                    }
+                    finite_all(v, f)?;
+                }
+                Multipliers {
+                    z_l: w.z_l.clone(),
+                    z_u: w.z_u.clone(),
+                    lambda: w.lambda.clone(),
+                }
+            } else {
+                Multipliers {
+                    z_l: vec![0.0; prev.num_variables()],
+                    z_u: vec![0.0; prev.num_variables()],
+                    lambda: vec![0.0; prev.num_constraints()],
+                }
+            };
+            let (x, m) = layout.shift(&w.x, &mult, shift);
+            Some((x, has_duals.then_some(m)))
+        }
+    };
+    Ok(MpcInput {
+        scenario,
+        x_hat,
+        reference,
+        warm,
+        options: solver_options(&r.solver)?,
+    })
+}
+
+/// Checks a plan request.
+pub fn plan_input(r: &pb::PlanRequest) -> Result<(Scenario, SolveOptions), Status> {
+    Ok((scenario(&r.scenario)?, solver_options(&r.solver)?))
+}
+
+fn knots(sc: &Scenario, rep: &Report) -> Vec<pb::Knot> {
+    let t = &rep.trajectory;
+    let v = |a: [f64; 2]| Some(pb::Vec2 { x: a[0], y: a[1] });
+    (0..t.knots())
+        .map(|k| pb::Knot {
+            theta_o: t.theta_o[k],
+            theta_t: t.theta_t[k],
+            theta_g: t.theta_g[k],
+            w_g: v(t.w_g[k]),
+            w_e: v(t.w_e[k]),
+            w_to: v(t.w_to[k]),
+            p_s: v(kinematics(sc, t.state(k)).p_s),
+        })
+        .collect()
+}
+
+fn summary(rep: &Report, reason: Option<String>) -> pb::SolveSummary {
+    let status = match (rep.outcome, &rep.stop) {
+        (Outcome::Solved, _) => pb::SolveStatus::Solved,
+        (Outcome::Infeasible, _) => pb::SolveStatus::Infeasible,
+        (Outcome::Stopped, Some(StopReason::Deadline)) => pb::SolveStatus::DeadlineExceeded,
+        (Outcome::Stopped, _) => pb::SolveStatus::Stopped,
+        (Outcome::Failed, _) => pb::SolveStatus::Failed,
+    };
+    // Why the wrapper stopped it says more than the model's reason.
+    let reason = match &rep.stop {
+        Some(StopReason::Deadline) => Some(format!(
+            "stopped at the deadline after {:.0} ms",
+            rep.solve_ms
+        )),
+        Some(StopReason::Cancelled) => Some("cancelled by the client".into()),
+        Some(StopReason::Panic(m)) => Some(format!("solver callback panicked: {m}")),
+        Some(StopReason::Callback) => Some("stopped".into()),
+        None => reason,
+    };
+    pb::SolveSummary {
+        status: status as i32,
+        ipopt_status: rep.ipopt_status.name().into(),
+        iterations: rep.iterations,
+        objective: rep.objective,
+        solve_ms: rep.solve_ms,
+        reason: reason.unwrap_or_default(),
+    }
+}
+
+fn solution(rep: &Report) -> pb::Solution {
+    pb::Solution {
+        horizon: (rep.x.len() / NZ).saturating_sub(1) as u32,
+        x: rep.x.clone(),
+        z_l: rep.multipliers.z_l.clone(),
+        z_u: rep.multipliers.z_u.clone(),
+        lambda: rep.multipliers.lambda.clone(),
+    }
+}
+
+fn model_error(e: ModelError) -> Status {
+    match e {
+        ModelError::Scenario(e) => Status::invalid_argument(e.to_string()),
+        ModelError::Input(m) => Status::invalid_argument(m),
+        ModelError::Solver(e) => Status::internal(format!("solver setup: {e}")),
+    }
+}
+
+/// Solves a plan request (in a worker).
+pub fn plan(r: &pb::PlanRequest, opts: SolveOptions) -> Result<pb::PlanResponse, Status> {
+    let (sc, o) = plan_input(r)?;
+    let opts = SolveOptions {
+        tol: o.tol,
+        max_iter: o.max_iter,
+        ..opts
+    };
+    let p = plan::plan(&sc, &opts).map_err(model_error)?;
+    Ok(pb::PlanResponse {
+        summary: Some(summary(&p.report, p.reason.clone())),
+        knots: knots(&sc, &p.report),
+        solution: Some(solution(&p.report)),
+    })
+}
+
+/// Solves an MPC request (in a worker).
+pub fn mpc(r: &pb::MpcRequest, opts: SolveOptions) -> Result<pb::MpcResponse, Status> {
+    let input = mpc_input(r)?;
+    let opts = SolveOptions {
+        tol: input.options.tol,
+        max_iter: input.options.max_iter,
+        ..opts
+    };
+    let step = MpcStep {
+        scenario: &input.scenario,
+        x_hat: input.x_hat,
+        reference: &input.reference,
+        warm: input.warm,
+    };
+    let rep = solve_step(&step, &opts).map_err(model_error)?;
+    let t = &rep.trajectory;
+    let x1 = t.state(1.min(t.knots() - 1));
+    let command = pb::Command {
+        p_s: Some({
+            let p = kinematics(&input.scenario, x1).p_s;
+            pb::Vec2 { x: p[0], y: p[1] }
+        }),
+        theta_g: x1[2],
+        w_g: Some(pb::Vec2 {
+            x: t.w_g[0][0],
+            y: t.w_g[0][1],
+        }),
+        x_1: Some(pb::State {
+            theta_o: x1[0],
+            theta_t: x1[1],
+            theta_g: x1[2],
+        }),
+    };
+    Ok(pb::MpcResponse {
+        summary: Some(summary(&rep, None)),
+        command: Some(command),
+        knots: knots(&input.scenario, &rep),
+        solution: Some(solution(&rep)),
+    })
+}
+
+/// The gRPC status for a finished solve: OK only when solved.
+pub fn status_of(s: &pb::SolveSummary) -> Result<(), Status> {
+    let msg = format!(
+        "{} [Ipopt: {}, {} iterations]",
+        s.reason, s.ipopt_status, s.iterations
+    );
+    match pb::SolveStatus::try_from(s.status) {
+        Ok(pb::SolveStatus::Solved) => Ok(()),
+        Ok(pb::SolveStatus::Infeasible) => Err(Status::failed_precondition(msg)),
+        Ok(pb::SolveStatus::DeadlineExceeded) => Err(Status::deadline_exceeded(msg)),
+        Ok(pb::SolveStatus::Stopped) => Err(Status::cancelled(msg)),
+        _ => Err(Status::new(Code::Aborted, format!("solver failed: {msg}"))),
+    }
+}

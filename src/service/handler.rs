@@ -1,0 +1,176 @@
+//! The Planner handler: check the request, queue it, map the answer to a
+//! gRPC status, log one line, count it.
+use super::pb::{self, planner_server};
+use super::{convert, wpb, Pool};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tonic::{Request, Response, Status};
+
+pub struct Planner {
+    pool: Arc<Pool>,
+}
+
+impl Planner {
+    pub fn new(pool: Arc<Pool>) -> Self {
+        Self { pool }
+    }
+}
+
+/// The client's deadline from the `grpc-timeout` header ("<n><unit>").
+fn grpc_timeout<T>(req: &Request<T>) -> Option<Duration> {
+    let v = req.metadata().get("grpc-timeout")?.to_str().ok()?;
+    let (num, unit) = v.split_at(v.len().checked_sub(1)?);
+    let n: u64 = num.parse().ok()?;
+    Some(match unit {
+        "H" => Duration::from_secs(n * 3600),
+        "M" => Duration::from_secs(n * 60),
+        "S" => Duration::from_secs(n),
+        "m" => Duration::from_millis(n),
+        "u" => Duration::from_micros(n),
+        "n" => Duration::from_nanos(n),
+        _ => return None,
+    })
+}
+
+/// When to answer a request with deadline `d`: before the client's own timer
+/// (tonic's says CANCELLED), so that it sees our DEADLINE_EXCEEDED. The solve
+/// is told to stop earlier still (0.8 d), at its next Ipopt iteration.
+fn answer_by(d: Duration) -> Duration {
+    d.saturating_sub((d / 10).max(Duration::from_millis(5)))
+}
+
+struct Outcome {
+    code: tonic::Code,
+    iterations: u32,
+    solve_ms: f64,
+}
+
+fn record(method: &'static str, started: Instant, o: &Outcome, message: &str) {
+    let code = format!("{:?}", o.code);
+    metrics::counter!("tactool_requests_total", "method" => method, "code" => code.clone())
+        .increment(1);
+    if o.solve_ms > 0.0 {
+        metrics::histogram!("tactool_solve_seconds", "method" => method).record(o.solve_ms / 1e3);
+        metrics::histogram!("tactool_iterations", "method" => method)
+            .record(f64::from(o.iterations));
+    }
+    tracing::info!(
+        method,
+        code,
+        iterations = o.iterations,
+        solve_ms = format_args!("{:.1}", o.solve_ms),
+        total_ms = format_args!("{:.1}", started.elapsed().as_secs_f64() * 1e3),
+        "{message}"
+    );
+}
+
+impl Planner {
+    /// Queues `job` with a budget from the client's deadline and the server
+    /// maximum; returns the worker's answer.
+    async fn run(
+        &self,
+        job: wpb::job::Request,
+        deadline: Option<Duration>,
+    ) -> Result<wpb::reply::Result, Status> {
+        let budget = deadline.map_or(Duration::MAX, |d| {
+            d.mul_f64(0.8).saturating_sub(Duration::from_millis(5))
+        });
+        let work = self.pool.submit(job, budget);
+        let reply = match deadline {
+            Some(d) => match tokio::time::timeout(answer_by(d), work).await {
+                Ok(r) => r?,
+                Err(_) => {
+                    return Err(Status::deadline_exceeded(format!(
+                        "no answer within the deadline of {d:?}"
+                    )))
+                }
+            },
+            None => work.await?,
+        };
+        match reply.result {
+            Some(wpb::reply::Result::Error(e)) => {
+                Err(Status::new(tonic::Code::from_i32(e.code), e.message))
+            }
+            Some(r) => Ok(r),
+            None => Err(Status::internal("the worker sent an empty reply")),
+        }
+    }
+}
+
+#[tonic::async_trait]
+impl planner_server::Planner for Planner {
+    async fn plan_trajectory(
+        &self,
+        req: Request<pb::PlanRequest>,
+    ) -> Result<Response<pb::PlanResponse>, Status> {
+        let started = Instant::now();
+        let deadline = grpc_timeout(&req);
+        let msg = req.into_inner();
+        let result = async {
+            convert::plan_input(&msg)?;
+            match self.run(wpb::job::Request::Plan(msg), deadline).await? {
+                wpb::reply::Result::Plan(p) => Ok(p),
+                _ => Err(Status::internal("the worker answered another method")),
+            }
+        }
+        .await;
+        finish("PlanTrajectory", started, result, |p| p.summary.as_ref())
+    }
+
+    async fn solve_mpc_step(
+        &self,
+        req: Request<pb::MpcRequest>,
+    ) -> Result<Response<pb::MpcResponse>, Status> {
+        let started = Instant::now();
+        let deadline = grpc_timeout(&req);
+        let msg = req.into_inner();
+        let result = async {
+            convert::mpc_input(&msg)?;
+            match self.run(wpb::job::Request::Mpc(msg), deadline).await? {
+                wpb::reply::Result::Mpc(m) => Ok(m),
+                _ => Err(Status::internal("the worker answered another method")),
+            }
+        }
+        .await;
+        finish("SolveMpcStep", started, result, |m| m.summary.as_ref())
+    }
+}
+
+/// Maps a finished solve to OK or the status its summary calls for, logs
+/// and counts it.
+fn finish<T>(
+    method: &'static str,
+    started: Instant,
+    result: Result<T, Status>,
+    summary: impl Fn(&T) -> Option<&pb::SolveSummary>,
+) -> Result<Response<T>, Status> {
+    let (result, iterations, solve_ms) = match result {
+        Ok(v) => {
+            let (it, ms, st) = match summary(&v) {
+                Some(s) => (s.iterations, s.solve_ms, convert::status_of(s)),
+                None => (0, 0.0, Err(Status::internal("the worker sent no summary"))),
+            };
+            (st.map(|()| v), it, ms)
+        }
+        Err(e) => (Err(e), 0, 0.0),
+    };
+    let code = result
+        .as_ref()
+        .map_or_else(|e| e.code(), |_| tonic::Code::Ok);
+    let message = result
+        .as_ref()
+        .err()
+        .map(|e| e.message().to_owned())
+        .unwrap_or_default();
+    record(
+        method,
+        started,
+        &Outcome {
+            code,
+            iterations,
+            solve_ms,
+        },
+        &message,
+    );
+    result.map(Response::new)
+}

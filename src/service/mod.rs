@@ -1,0 +1,129 @@
+//! The gRPC service `tactool.v1.Planner` (tonic): a thin handler over the
+//! model, solves in worker processes, reflection and health, Prometheus
+//! metrics, graceful shutdown.
+pub mod client;
+pub mod convert;
+mod frame;
+mod handler;
+mod pool;
+pub mod worker;
+
+pub use pool::{Pool, PoolConfig};
+
+/// Code generated from `proto/` (modules mirror the proto packages).
+pub mod proto {
+    pub mod tactool {
+        /// `proto/tactool/v1/planner.proto`: the public API.
+        pub mod v1 {
+            tonic::include_proto!("tactool.v1");
+        }
+        /// `proto/tactool/worker/v1/worker.proto`: server ↔ worker (internal).
+        pub mod worker {
+            pub mod v1 {
+                tonic::include_proto!("tactool.worker.v1");
+            }
+        }
+    }
+}
+
+pub use proto::tactool::v1 as pb;
+use proto::tactool::worker::v1 as wpb;
+
+/// The descriptor set served by reflection.
+pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("tactool_descriptor");
+
+use std::net::SocketAddr;
+use std::time::Duration;
+
+/// How `tactool serve` runs.
+#[derive(Debug, Clone)]
+pub struct ServeConfig {
+    pub listen: SocketAddr,
+    pub metrics: Option<SocketAddr>,
+    pub pool: PoolConfig,
+    /// Longest wait for running solves at shutdown.
+    pub grace: Duration,
+    /// Largest request accepted (bytes).
+    pub max_message: usize,
+}
+
+/// Serves until SIGTERM or SIGINT, then drains (bounded by `grace`).
+pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
+    if let Some(addr) = cfg.metrics {
+        metrics_exporter_prometheus::PrometheusBuilder::new()
+            .with_http_listener(addr)
+            .set_buckets_for_metric(
+                metrics_exporter_prometheus::Matcher::Full("tactool_solve_seconds".into()),
+                &[
+                    0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
+                ],
+            )?
+            .install()?;
+        tracing::info!(%addr, "metrics on http://{addr}/metrics");
+    }
+    let pool = Pool::start(cfg.pool.clone()).await?;
+    let (health_reporter, health) = tonic_health::server::health_reporter();
+    health_reporter
+        .set_serving::<pb::planner_server::PlannerServer<handler::Planner>>()
+        .await;
+    let reflection = || {
+        tonic_reflection::server::Builder::configure()
+            .register_encoded_file_descriptor_set(FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(tonic_reflection::pb::v1::FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(
+                tonic_reflection::pb::v1alpha::FILE_DESCRIPTOR_SET,
+            )
+    };
+    let reflection_v1 = reflection().build_v1()?;
+    let reflection_v1alpha = reflection().build_v1alpha()?;
+    let planner = pb::planner_server::PlannerServer::new(handler::Planner::new(pool.clone()))
+        .max_decoding_message_size(cfg.max_message);
+
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let listener = tokio::net::TcpListener::bind(cfg.listen).await?;
+    let local = listener.local_addr()?;
+    tracing::info!(%local, workers = cfg.pool.workers, queue = cfg.pool.queue, "serving tactool.v1.Planner");
+    // Machine-readable for scripts and tests that ask for port 0.
+    println!("listening on {local}");
+    let server = tonic::transport::Server::builder()
+        .add_service(health)
+        .add_service(reflection_v1)
+        .add_service(reflection_v1alpha)
+        .add_service(planner)
+        .serve_with_incoming_shutdown(
+            tokio_stream::wrappers::TcpListenerStream::new(listener),
+            async {
+                let _ = stop_rx.await;
+            },
+        );
+    let mut server = tokio::spawn(server);
+    let signal = shutdown_signal();
+    tokio::select! {
+        r = &mut server => { r??; return Ok(()); }
+        s = signal => { tracing::info!("{}: draining", s?); }
+    }
+    health_reporter
+        .set_not_serving::<pb::planner_server::PlannerServer<handler::Planner>>()
+        .await;
+    let _ = stop_tx.send(());
+    match tokio::time::timeout(cfg.grace, server).await {
+        Ok(r) => r??,
+        Err(_) => tracing::warn!(
+            "shutdown grace of {:?} over; exiting with solves running",
+            cfg.grace
+        ),
+    }
+    tracing::info!("stopped");
+    Ok(())
+}
+
+async fn shutdown_signal() -> anyhow::Result<&'static str> {
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut term = signal(SignalKind::terminate())?;
+    let mut int = signal(SignalKind::interrupt())?;
+    Ok(tokio::select! {
+        _ = term.recv() => "SIGTERM",
+        _ = int.recv() => "SIGINT",
+    })
+}

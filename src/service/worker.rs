@@ -1,0 +1,89 @@
+//! A worker process: one solve at a time (Ipopt 3.11 + MUMPS is not
+//! thread-safe), so that a crash in native code costs one request and not
+//! the server. It connects to the server's Unix socket, says hello, then
+//! answers jobs; a reader thread turns Cancel frames into the solver's stop
+//! flag. When the server goes away (EOF) the worker exits.
+use super::frame::{read_sync, write_sync};
+use super::{convert, wpb};
+use crate::model::SolveOptions;
+use std::os::unix::net::UnixStream;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+
+/// Runs the worker loop until the server closes the socket.
+pub fn run(socket: &Path, id: u32) -> anyhow::Result<()> {
+    let stream = UnixStream::connect(socket)?;
+    let mut writer = stream.try_clone()?;
+    let mut reader = stream;
+    write_sync(
+        &mut writer,
+        &wpb::Hello {
+            worker: id,
+            pid: std::process::id(),
+        },
+    )?;
+    let cancel = Arc::new(AtomicBool::new(false));
+    let current = Arc::new(AtomicU64::new(u64::MAX));
+    let (tx, rx) = mpsc::channel::<wpb::Job>();
+    {
+        let (cancel, current) = (cancel.clone(), current.clone());
+        std::thread::spawn(move || {
+            while let Ok(msg) = read_sync::<wpb::ToWorker>(&mut reader) {
+                match msg.msg {
+                    Some(wpb::to_worker::Msg::Job(job)) => {
+                        current.store(job.id, Ordering::SeqCst);
+                        cancel.store(false, Ordering::SeqCst);
+                        if tx.send(job).is_err() {
+                            break;
+                        }
+                    }
+                    Some(wpb::to_worker::Msg::Cancel(c))
+                        if current.load(Ordering::SeqCst) == c.id =>
+                    {
+                        cancel.store(true, Ordering::SeqCst);
+                    }
+                    Some(wpb::to_worker::Msg::Cancel(_)) | None => {}
+                }
+            }
+            // The server is gone: nothing is left to answer.
+            std::process::exit(0);
+        });
+    }
+    for job in rx {
+        let reply = execute(job, cancel.clone());
+        write_sync(&mut writer, &reply)?;
+    }
+    Ok(())
+}
+
+fn execute(job: wpb::Job, cancel: Arc<AtomicBool>) -> wpb::Reply {
+    let opts = SolveOptions {
+        deadline: Some(Instant::now() + Duration::from_millis(job.budget_ms)),
+        cancel: Some(cancel),
+        ..SolveOptions::default()
+    };
+    let id = job.id;
+    let result = catch_unwind(AssertUnwindSafe(|| match job.request {
+        Some(wpb::job::Request::Plan(r)) => convert::plan(&r, opts).map(wpb::reply::Result::Plan),
+        Some(wpb::job::Request::Mpc(r)) => convert::mpc(&r, opts).map(wpb::reply::Result::Mpc),
+        None => Err(tonic::Status::internal("empty job")),
+    }));
+    let result = match result {
+        Ok(Ok(r)) => r,
+        Ok(Err(status)) => wpb::reply::Result::Error(wpb::Error {
+            code: status.code() as i32,
+            message: status.message().to_owned(),
+        }),
+        Err(_) => wpb::reply::Result::Error(wpb::Error {
+            code: tonic::Code::Internal as i32,
+            message: "the worker panicked while solving".into(),
+        }),
+    };
+    wpb::Reply {
+        id,
+        result: Some(result),
+    }
+}
