@@ -2,6 +2,7 @@
 # Installs everything tactool needs on a fresh Debian 12 (or 13) machine.
 # Idempotent; run as root or with sudo available.
 set -euo pipefail
+cd "$(dirname "$0")/.."
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -34,6 +35,9 @@ if command -v go >/dev/null 2>&1; then
 else
   echo "setup: go not found; grpcurl tests will be skipped with a message" >&2
 fi
+
+# The Python example client (examples/python) and its test.
+python3 -m pip install -q --root-user-action=ignore -r examples/python/requirements.txt
 
 pkg-config --modversion ipopt >/dev/null
 echo "setup: ok (Ipopt $(pkg-config --modversion ipopt), $(cargo --version))"

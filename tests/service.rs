@@ -517,9 +517,38 @@ fn bad_input_is_invalid_argument_naming_the_field() {
                 e.message()
             );
         }
-        // The good request, warm-started from the plan, is M1.
-        let r = c.solve_mpc_step(good).await.unwrap().into_inner();
-        assert_eq!(r.summary.unwrap().status, pb::SolveStatus::Solved as i32);
+        // M1 over gRPC (x̂ slipped by 10°, warm start from the plan's primal)
+        // gives the in-process M1.
+        let k = &plan.knots[20];
+        let x_hat = [k.theta_o, k.theta_t + 10f64.to_radians(), k.theta_g];
+        let primal = plan.solution.clone().map(|s| pb::Solution {
+            z_l: vec![],
+            z_u: vec![],
+            lambda: vec![],
+            ..s
+        });
+        let m1 = client::mpc_request(client::r1(), x_hat, theta.clone(), 20, primal, 20);
+        let r = c.solve_mpc_step(m1).await.unwrap().into_inner();
+        let sc = Scenario::r1().unwrap();
+        let p = tactool::model::plan::plan(&sc, &SolveOptions::default())
+            .unwrap()
+            .report;
+        let local = tactool::model::mpc::run_cases(
+            &sc,
+            &p.trajectory,
+            &p.x,
+            20,
+            10f64.to_radians(),
+            0,
+            &SolveOptions::default(),
+        )
+        .unwrap()
+        .m1;
+        let sum = r.summary.unwrap();
+        assert_eq!(sum.status, pb::SolveStatus::Solved as i32);
+        assert_eq!(sum.iterations, local.iterations);
+        assert!((sum.objective - local.objective).abs() <= 1e-12 * local.objective);
+        drop(good);
 
         // Infeasible: FAILED_PRECONDITION with Ipopt's status.
         let e = c
@@ -552,4 +581,61 @@ fn sigterm_finishes_running_solves_then_exits_zero() {
     let r = runtime.block_on(call).unwrap();
     assert!(r.is_ok(), "the running solve is finished: {r:?}");
     assert_eq!(s.wait(Duration::from_secs(20)), Some(0));
+}
+
+#[test]
+fn python_example_client_runs_against_the_server() {
+    let s = Server::start(&["--workers", "1"]);
+    let out = Command::new("python3")
+        .args([
+            "examples/python/client.py",
+            "--server",
+            &s.addr,
+            "--steps",
+            "3",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["plan"]["status"], "SOLVE_STATUS_SOLVED");
+    assert!((v["plan"]["objective"].as_f64().unwrap() - 3.4562).abs() < 5e-5);
+    let steps = v["mpc"].as_array().unwrap();
+    assert_eq!(steps.len(), 4);
+    // Its first step is M1: the same answer as in process.
+    let sc = Scenario::r1().unwrap();
+    let p = plan(&sc, &SolveOptions::default()).unwrap().report;
+    let cases = tactool::model::mpc::run_cases(
+        &sc,
+        &p.trajectory,
+        &p.x,
+        20,
+        10f64.to_radians(),
+        3,
+        &SolveOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        (steps[0]["objective"].as_f64().unwrap() - cases.m1.objective).abs()
+            <= 1e-12 * cases.m1.objective
+    );
+    // The later steps carry the duals: they are M2's steps.
+    for (j, m2) in cases.m2.iter().enumerate() {
+        let obj = steps[j + 1]["objective"].as_f64().unwrap();
+        assert!(
+            (obj - m2.objective).abs() <= 1e-9 * m2.objective,
+            "step {}: {obj} vs {}",
+            j + 1,
+            m2.objective
+        );
+        assert_eq!(
+            steps[j + 1]["iterations"].as_u64().unwrap(),
+            u64::from(m2.iterations)
+        );
+    }
 }

@@ -1,5 +1,6 @@
 //! The `tactool` command line: argument parsing and one module per command.
 pub mod bench;
+pub mod bench_grpc;
 pub mod json;
 pub mod mpc_step;
 pub mod plan;
@@ -31,6 +32,8 @@ pub enum Command {
     Library,
     /// Time R1 and M2 solves (release builds): medians, iterations, callback share.
     Bench(bench::BenchArgs),
+    /// Time SolveMpcStep over gRPC against the in-process solve, and ghz throughput.
+    BenchGrpc(bench_grpc::BenchGrpcArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),
     /// A solver process of `serve` (started by the server, not by hand).
@@ -114,6 +117,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Library => library(),
         Command::Bench(a) => bench::run(&a),
         Command::Serve(a) => serve::run(&a),
+        Command::BenchGrpc(a) => bench_grpc::run(&a),
         Command::Worker(a) => serve::worker(&a),
     }
 }

@@ -18,7 +18,7 @@ pub const N_EQ: usize = 6;
 pub const N_CONE: usize = 8;
 
 /// E1-E6 and the four cones at one knot.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct KnotStatics {
     m_o_g: f64,
     m_t_g: f64,
@@ -81,11 +81,15 @@ impl Block<NZ> for KnotStatics {
         out[12] = v[1] * self.rho - v[0];
         out[13] = v[1] * self.rho + v[0];
     }
+
+    fn same_structure(&self, other: &Self) -> bool {
+        self == other // the same parameters at every knot of a problem
+    }
 }
 
 /// Rate limit between consecutive knots: x_{k+1} - x_k (bounded by ±Δ).
 /// Variables: (x_k, x_{k+1}).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RateLimit;
 
 impl Block<6> for RateLimit {
@@ -97,12 +101,16 @@ impl Block<6> for RateLimit {
             out[i] = z[3 + i] - z[i];
         }
     }
+
+    fn same_structure(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 /// One knot's cost: Σ_i q_i (x_i - x̄_i)² + u_kᵀ R u_k with R = diag(r).
 /// Variables: (θ_O, θ_T, θ_G, g_x, g_y). PlanTrajectory uses Q and x_g;
 /// SolveMpcStep uses q = (1, 0, 0) and x̄ = (θ̄_O, ·, ·).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KnotCost {
     pub q: [f64; 3],
     pub target: [f64; 3],
@@ -120,5 +128,11 @@ impl Block<5> for KnotCost {
             c += e * e * q;
         }
         out[0] = c;
+    }
+
+    /// The targets do not change the structure; zero weights do.
+    fn same_structure(&self, o: &Self) -> bool {
+        self.q.map(|q| q == 0.0) == o.q.map(|q| q == 0.0)
+            && self.r.map(|r| r == 0.0) == o.r.map(|r| r == 0.0)
     }
 }

@@ -48,10 +48,32 @@ fn probe_point<const NV: usize>(seed: &mut u64) -> [f64; NV] {
     })
 }
 
+/// Places blocks, probing a block's structure only when it differs from the
+/// one before (a knot's statics have one structure at every knot).
+fn place<B: Block<NV>, const NV: usize>(
+    blocks: impl IntoIterator<Item = (B, [usize; NV])>,
+) -> Vec<Item<B, NV>> {
+    let mut items: Vec<Item<B, NV>> = Vec::new();
+    for (block, vars) in blocks {
+        let item = match items.last() {
+            Some(prev) if prev.block.same_structure(&block) => Item {
+                block,
+                vars,
+                jac_nz: prev.jac_nz.clone(),
+                hess_nz: prev.hess_nz.clone(),
+                hess_cols: prev.hess_cols,
+            },
+            _ => Item::probe(block, vars),
+        };
+        items.push(item);
+    }
+    items
+}
+
 impl<B: Block<NV>, const NV: usize> Item<B, NV> {
     /// Finds the structure by evaluating exact derivatives at random points:
     /// a structural non-zero that vanishes at all of them has probability 0.
-    fn new(block: B, vars: [usize; NV]) -> Self {
+    fn probe(block: B, vars: [usize; NV]) -> Self {
         let nc = block.outputs();
         let (mut jac, mut hess) = (vec![0.0; nc * NV], vec![0.0; NV * NV]);
         let (mut jmask, mut hmask) = (vec![false; nc * NV], vec![false; NV * NV]);
@@ -189,7 +211,7 @@ impl NlpBuilder {
         hi: &[f64],
     ) -> usize {
         let row0 = self.g_lo.len();
-        let items: Vec<_> = blocks.into_iter().map(|(b, v)| Item::new(b, v)).collect();
+        let items = place(blocks);
         let nc = lo.len();
         debug_assert!(items.iter().all(|it| it.block.outputs() == nc) && hi.len() == nc);
         for _ in &items {
@@ -210,7 +232,7 @@ impl NlpBuilder {
         &mut self,
         blocks: impl IntoIterator<Item = (B, [usize; NV])>,
     ) {
-        let items: Vec<_> = blocks.into_iter().map(|(b, v)| Item::new(b, v)).collect();
+        let items = place(blocks);
         self.costs.push(Box::new(Group {
             items,
             nc: 1,

@@ -23,4 +23,12 @@ pub trait Block<const NV: usize> {
     fn outputs(&self) -> usize;
     /// Writes the block's values at `z` into `out` (length `outputs()`).
     fn eval<D: Scalar>(&self, z: &[D; NV], out: &mut [D]);
+    /// Whether `other` has this block's sparsity, so that its structure need
+    /// not be probed again (no by default).
+    fn same_structure(&self, _other: &Self) -> bool
+    where
+        Self: Sized,
+    {
+        false
+    }
 }

@@ -82,7 +82,9 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
 
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let listener = tokio::net::TcpListener::bind(cfg.listen).await?;
-    let local = listener.local_addr()?;
+    // Without TCP_NODELAY a reply waits for the peer's delayed ACK (~40 ms).
+    let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
+    let local = incoming.local_addr()?;
     tracing::info!(%local, workers = cfg.pool.workers, queue = cfg.pool.queue, "serving tactool.v1.Planner");
     // Machine-readable for scripts and tests that ask for port 0.
     println!("listening on {local}");
@@ -91,12 +93,9 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
         .add_service(planner)
-        .serve_with_incoming_shutdown(
-            tokio_stream::wrappers::TcpListenerStream::new(listener),
-            async {
-                let _ = stop_rx.await;
-            },
-        );
+        .serve_with_incoming_shutdown(incoming, async {
+            let _ = stop_rx.await;
+        });
     let mut server = tokio::spawn(server);
     let signal = shutdown_signal();
     tokio::select! {
