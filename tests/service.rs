@@ -639,3 +639,82 @@ fn python_example_client_runs_against_the_server() {
         );
     }
 }
+
+#[test]
+fn cancelled_call_stops_its_solve() {
+    let s = Server::start(&["--workers", "1"]);
+    let url = s.url();
+    rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        // Start a long solve and abandon it (the future is dropped: the
+        // client sends RST_STREAM, the server cancels the solve).
+        let abandoned =
+            tokio::time::timeout(Duration::from_millis(300), c.plan_trajectory(slow_plan())).await;
+        assert!(abandoned.is_err(), "the slow plan must still be running");
+        // The single worker is free long before the abandoned solve would end.
+        let mut req = tonic::Request::new(client::plan_request(pb::ScenarioRef {
+            horizon: Some(100),
+            goal: Some(0.2),
+            ..client::r1()
+        }));
+        req.set_timeout(Duration::from_millis(1000));
+        let r = c.plan_trajectory(req).await;
+        assert!(r.is_ok(), "{r:?}");
+    });
+}
+
+#[test]
+fn metrics_count_requests_and_worker_restarts() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let metrics = format!("127.0.0.1:{port}");
+    let s = Server::start(&["--workers", "1", "--metrics", &metrics]);
+    let url = s.url();
+    rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        c.plan_trajectory(client::plan_request(client::r1()))
+            .await
+            .unwrap();
+        let e = c
+            .plan_trajectory(client::plan_request(pb::ScenarioRef {
+                horizon: Some(0),
+                ..client::r1()
+            }))
+            .await;
+        assert_eq!(e.unwrap_err().code(), Code::InvalidArgument);
+        let call = tokio::spawn(async move { c.plan_trajectory(slow_plan()).await });
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        for w in s.workers() {
+            Command::new("kill")
+                .args(["-KILL", &w.to_string()])
+                .status()
+                .unwrap();
+        }
+        assert_eq!(call.await.unwrap().unwrap_err().code(), Code::Unavailable);
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let body = http_get(&metrics, "/metrics");
+    for line in [
+        r#"tactool_requests_total{method="PlanTrajectory",code="Ok"} 1"#,
+        r#"tactool_requests_total{method="PlanTrajectory",code="InvalidArgument"} 1"#,
+        r#"tactool_requests_total{method="PlanTrajectory",code="Unavailable"} 1"#,
+        "tactool_worker_restarts_total 1",
+        "tactool_queue_depth 0",
+    ] {
+        assert!(body.lines().any(|l| l == line), "{line} not in\n{body}");
+    }
+    assert!(body.contains("tactool_solve_seconds_bucket"));
+}
+
+/// A minimal HTTP/1.0 GET (the metrics endpoint), to avoid a client crate.
+fn http_get(addr: &str, path: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    write!(s, "GET {path} HTTP/1.0\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).unwrap();
+    out
+}

@@ -94,7 +94,11 @@ fn nan_is_named() {
 
 #[test]
 fn goal_outside_bounds_is_named() {
-    rejects(R1, &["--goal-deg", "45"], &["task.goal", "(45°)", "bounds.theta_o"]);
+    rejects(
+        R1,
+        &["--goal-deg", "45"],
+        &["task.goal", "(45°)", "bounds.theta_o"],
+    );
     rejects(
         &R1.replace("goal_deg = 20.0", "goal_deg = -5.0"),
         &[],
