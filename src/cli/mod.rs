@@ -1,6 +1,7 @@
 //! The `tactool` command line: argument parsing and one module per command.
 pub mod bench;
 pub mod bench_grpc;
+pub mod calibrate;
 pub mod json;
 pub mod mpc_step;
 pub mod plan;
@@ -34,6 +35,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Time SolveMpcStep over gRPC against the in-process solve, and ghz throughput.
     BenchGrpc(bench_grpc::BenchGrpcArgs),
+    /// Record tactile calibration data, fit the θ_S regression, save it.
+    Calibrate(calibrate::CalibrateArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),
     /// A solver process of `serve` (started by the server, not by hand).
@@ -118,6 +121,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Bench(a) => bench::run(&a),
         Command::Serve(a) => serve::run(&a),
         Command::BenchGrpc(a) => bench_grpc::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
         Command::Worker(a) => serve::worker(&a),
     }
 }

@@ -1,0 +1,67 @@
+//! `tactool calibrate`: record calibration data from the simulated pads,
+//! fit the stiffness regression, save it, print the fit quality.
+use crate::tactile::{calibration_run, GelModel, SlipRegression};
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct CalibrateArgs {
+    /// Where to save the fitted model (JSON).
+    #[arg(long, default_value = "tactile-model.json")]
+    pub out: PathBuf,
+    /// Calibration frames.
+    #[arg(long, default_value_t = 300)]
+    pub samples: usize,
+    /// Range of the tool rotation θ_S swept, ± degrees.
+    #[arg(long, default_value_t = 15.0)]
+    pub range_deg: f64,
+    /// Highest polynomial degree tried (cross-validation picks).
+    #[arg(long, default_value_t = 5)]
+    pub max_degree: usize,
+    /// Seed of the pads' noise (a second seed checks the fit).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: &CalibrateArgs) -> anyhow::Result<i32> {
+    anyhow::ensure!(
+        a.range_deg.is_finite() && a.range_deg > 0.0,
+        "--range-deg = {}: must be > 0",
+        a.range_deg
+    );
+    anyhow::ensure!(
+        (1..=8).contains(&a.max_degree),
+        "--max-degree = {}: must be 1..=8",
+        a.max_degree
+    );
+    let gel = GelModel::default();
+    let range = a.range_deg.to_radians();
+    let data = calibration_run(&gel, a.seed, a.samples, range);
+    let (model, fit) = SlipRegression::fit(&data, a.max_degree, 5)?;
+    let check = model.evaluate(&calibration_run(
+        &gel,
+        a.seed.wrapping_add(1000),
+        a.samples,
+        range,
+    ));
+    model.save(&a.out)?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::json!({ "fit": fit, "check": check, "model": a.out })
+        );
+    } else {
+        println!(
+            "fit: degree {} (5-fold CV), R² {:.5}, rms {:.3}°, max {:.3}°, CV rms {:.3}°",
+            fit.degree, fit.r2, fit.rms_deg, fit.max_deg, fit.cv_rms_deg
+        );
+        println!(
+            "check on another run: R² {:.5}, rms {:.3}°, max {:.3}°",
+            check.r2, check.rms_deg, check.max_deg
+        );
+        println!("saved {}", a.out.display());
+    }
+    Ok(0)
+}

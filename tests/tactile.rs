@@ -1,0 +1,88 @@
+//! Tactile frames and the stiffness regression from marker flow to θ_S.
+use tactool::tactile::{calibration_run, GelModel, Noise, SlipRegression};
+
+#[test]
+fn frames_follow_the_grasp_rotation() {
+    // Without noise a marker at r moves by (R(a) - I) r with a = θ_0 tanh(θ/θ_0):
+    // for a marker 3 pitches right of the centre and θ = 0.1 rad, |u| = 2 sin(a/2) |r|.
+    let gel = GelModel {
+        noise: 0.0,
+        ..GelModel::default()
+    };
+    let f = gel.frame(0.1, &mut Noise::new(1));
+    let (nx, ny) = gel.grid;
+    assert_eq!(f.displacement.len(), 2 * nx * ny);
+    let i = (ny / 2) * nx + nx - 1; // middle row, last column: r = (3 pitch, 0)
+    let r = 3.0 * gel.pitch;
+    let a = gel.theta_0 * (0.1 / gel.theta_0).tanh();
+    let u = f.displacement[i];
+    assert!((u[0].hypot(u[1]) - 2.0 * (a / 2.0).sin() * r).abs() < 1e-15);
+    // The gel stiffens: twice the rotation shears less than twice as much.
+    let f2 = gel.frame(0.2, &mut Noise::new(1));
+    let rest = gel.frame(0.0, &mut Noise::new(1));
+    assert!(f2.flow_norm(&rest) < 2.0 * f.flow_norm(&rest));
+    // The sense of rotation is read from the flow.
+    assert_eq!(f.flow_rotation(&rest), 1.0);
+    assert_eq!(
+        gel.frame(-0.1, &mut Noise::new(1)).flow_rotation(&rest),
+        -1.0
+    );
+}
+
+#[test]
+fn regression_fitted_on_one_run_predicts_another() {
+    let gel = GelModel::default();
+    let range = 15f64.to_radians();
+    let train = calibration_run(&gel, 1, 300, range);
+    let (model, fit) = SlipRegression::fit(&train, 5, 5).unwrap();
+    // The gel is non-linear: cross-validation must prefer a curve, and a
+    // straight line must explain the data worse.
+    assert!(fit.degree >= 2, "degree {}", fit.degree);
+    let (_, line) = SlipRegression::fit(&train, 1, 5).unwrap();
+    assert!(
+        fit.cv_rms_deg < 0.5 * line.cv_rms_deg,
+        "{} vs {}",
+        fit.cv_rms_deg,
+        line.cv_rms_deg
+    );
+
+    // The bound: each marker coordinate has σ = 20 µm of noise; the flow norm
+    // is a mean over 126 markers of a difference of two frames, so its noise
+    // is about σ √2 / √126 = 2.5 µm. A marker sits 4.6 mm from its pad's
+    // centre on average, so n changes by about 4.6 mm per radian of shear:
+    // 2.5 µm / 4.6 mm = 5.5e-4 rad = 0.03°. Near θ_S = 0 the norm of noisy
+    // flows is biased (a Rayleigh mean of ~35 µm, 0.45°), which a polynomial
+    // without constant cannot follow exactly. Hence rms < 0.25° over the run
+    // and no error above 1°.
+    let test = calibration_run(&gel, 2, 300, range);
+    let check = model.evaluate(&test);
+    assert!(check.rms_deg < 0.25, "rms {}°", check.rms_deg);
+    assert!(check.max_deg < 1.0, "max {}°", check.max_deg);
+    assert!(check.r2 > 0.999);
+
+    // Signed predictions from frames.
+    let mut noise = Noise::new(9);
+    let reference = gel.frame(0.0, &mut noise);
+    for deg in [-12.0f64, -5.0, 3.0, 10.0] {
+        let th = deg.to_radians();
+        let p = model.predict(&gel.frame(th, &mut noise), &reference);
+        assert!(
+            (p - th).abs().to_degrees() < 0.5,
+            "{deg}°: predicted {}°",
+            p.to_degrees()
+        );
+    }
+
+    // Saved and loaded, it predicts the same.
+    let path = std::env::temp_dir().join(format!("tactool-regression-{}.json", std::process::id()));
+    model.save(&path).unwrap();
+    assert_eq!(SlipRegression::load(&path).unwrap(), model);
+    std::fs::remove_file(&path).ok();
+}
+
+#[test]
+fn too_little_calibration_data_is_an_error() {
+    let gel = GelModel::default();
+    let few = calibration_run(&gel, 1, 10, 0.2);
+    assert!(SlipRegression::fit(&few, 5, 5).is_err());
+}
