@@ -8,4 +8,5 @@ pub mod model;
 pub mod nlp;
 pub mod report;
 pub mod service;
+pub mod sim;
 pub mod tactile;

@@ -6,6 +6,7 @@ pub mod json;
 pub mod mpc_step;
 pub mod plan;
 pub mod serve;
+pub mod sim;
 
 use crate::model::{Scenario, SolveOptions};
 use clap::{Parser, Subcommand};
@@ -37,6 +38,8 @@ pub enum Command {
     BenchGrpc(bench_grpc::BenchGrpcArgs),
     /// Record tactile calibration data, fit the θ_S regression, save it.
     Calibrate(calibrate::CalibrateArgs),
+    /// One episode on the simulated robot (open or closed loop), in one process.
+    Sim(sim::SimArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),
     /// A solver process of `serve` (started by the server, not by hand).
@@ -122,6 +125,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::Serve(a) => serve::run(&a),
         Command::BenchGrpc(a) => bench_grpc::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
+        Command::Sim(a) => sim::run_cli(&a),
         Command::Worker(a) => serve::worker(&a),
     }
 }

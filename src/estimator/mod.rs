@@ -40,8 +40,9 @@ pub struct EstimatorConfig {
     pub theta_o0: f64,
     /// Weight of the priors relative to the data (per m² or rad²).
     pub prior_weight: f64,
-    /// Largest RMS residual (m) of a valid estimate.
-    pub max_rms: f64,
+    /// Largest residual of any sample (m) of a valid estimate: a slip shows
+    /// first in the newest samples, which an RMS over the history dilutes.
+    pub max_residual: f64,
     /// Largest distance (m) of the estimated pivot from the model's.
     pub max_pivot_shift: f64,
 }
@@ -56,8 +57,8 @@ impl EstimatorConfig {
             p_a: sc.object.p_a,
             r_o: sc.r_b_o[0].hypot(sc.r_b_o[1]),
             theta_o0: sc.start[0],
-            prior_weight: 1e-2,
-            max_rms: 1.5e-3,
+            prior_weight: 1.0,
+            max_residual: 1.5e-3,
             max_pivot_shift: 5e-3,
         }
     }
@@ -215,7 +216,7 @@ pub fn estimate(
     }
     let x = sol.x;
     let (r_o, p_a) = (x[ir], [x[ia], x[ia + 1]]);
-    let sq: f64 = tips
+    let residuals: Vec<f64> = tips
         .iter()
         .zip(&x[..m])
         .map(|(t, &th)| {
@@ -223,16 +224,17 @@ pub fn estimate(
                 p_a,
                 [r_o * (th + cfg.beta).cos(), r_o * (th + cfg.beta).sin()],
             );
-            (p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2)
+            (p[0] - t[0]).hypot(p[1] - t[1])
         })
-        .sum();
-    let rms = (sq / m as f64).sqrt();
+        .collect();
+    let rms = (residuals.iter().map(|r| r * r).sum::<f64>() / m as f64).sqrt();
+    let worst = residuals.iter().copied().fold(0.0, f64::max);
     let shift = (p_a[0] - cfg.p_a[0]).hypot(p_a[1] - cfg.p_a[1]);
-    let reason = if rms > cfg.max_rms {
+    let reason = if worst > cfg.max_residual {
         Some(format!(
             "residual {:.2} mm > {:.2} mm: a contact slipped",
-            rms * 1e3,
-            cfg.max_rms * 1e3
+            worst * 1e3,
+            cfg.max_residual * 1e3
         ))
     } else if shift > cfg.max_pivot_shift {
         Some(format!("pivot moved {:.1} mm: contact A slid", shift * 1e3))

@@ -25,7 +25,7 @@ impl Default for GelModel {
         Self {
             grid: (7, 9),
             pitch: 1.5e-3,
-            theta_0: 0.3,
+            theta_0: 1.0,
             noise: 2e-5,
         }
     }

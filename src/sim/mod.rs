@@ -1,0 +1,360 @@
+//! The simulated robot: table, object and tool as rigid bodies in rapier2d
+//! (never the planner's equations: a plant that shares the model proves
+//! nothing), a gripper driven like the paper's stiffness controller, and a
+//! compliant grasp that lets the tool turn (θ_S) and slips past a torque.
+//!
+//! - Table: a fixed box, top at y = p_A,y, friction μ_A (contact A).
+//! - Object: a dynamic convex polygon, body origin at the pivot vertex A,
+//!   so the body's angle is θ_O and its origin's drift is A's slide.
+//! - Tool: a dynamic bar, body origin at the grasp centre S, angle θ_T; its
+//!   end face holds the contact point ^T r_B; friction μ_B (contact B).
+//! - Gripper: a commanded pose (p_G, θ_G). The grasp is a spring-damper
+//!   from the gripper to S (stiffness K: commanding p_S + F_G/K makes the
+//!   gripper push with F_G, the paper's stiffness control) and a weak
+//!   rotational spring (the pads) whose rest angle slips when its torque
+//!   exceeds a limit.
+pub mod episode;
+
+use crate::model::geometry::{add, rot_c, sub};
+use crate::model::Scenario;
+use rapier2d_f64::prelude::*;
+
+/// Simulator settings (SI units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimConfig {
+    /// Physics step (s).
+    pub step: f64,
+    /// Grasp translational stiffness K (N/m) and damping (N s/m).
+    pub grasp_stiffness: f64,
+    pub grasp_damping: f64,
+    /// Pads' rotational stiffness (N m/rad), damping (N m s/rad) and the
+    /// torque beyond which the tool slips in the grasp (N m).
+    pub pad_stiffness: f64,
+    pub pad_damping: f64,
+    pub pad_torque_limit: f64,
+    /// The object's mass in the plant (the planner may believe another).
+    pub object_mass: Option<f64>,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            step: 1e-3,
+            grasp_stiffness: 2000.0,
+            grasp_damping: 14.0,
+            pad_stiffness: 0.05,
+            pad_damping: 0.002,
+            pad_torque_limit: 0.02,
+            object_mass: None,
+        }
+    }
+}
+
+/// Ground truth at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Truth {
+    pub t: f64,
+    pub theta_o: f64,
+    pub theta_t: f64,
+    pub theta_g: f64,
+    /// The tool's rotation in the grasp relative to the start, θ_S.
+    pub theta_s: f64,
+    /// The commanded gripper position, and where the stiffness-controlled
+    /// gripper is: the grasp centre S (what the encoders read).
+    pub p_g: [f64; 2],
+    pub p_s: [f64; 2],
+    /// Contact B (tool-object) touching.
+    pub contact_b: bool,
+    /// How far vertex A has slid from its start (m).
+    pub slide_a: f64,
+    /// Distance of the object's vertex B from the tool's contact point ^T r_B
+    /// (m): grows when B slides along the tool face.
+    pub slide_b: f64,
+}
+
+/// An external push on the object.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Push {
+    pub at: f64,
+    pub duration: f64,
+    /// Force (N) in W, applied at the object's centre of mass.
+    pub force: [f64; 2],
+}
+
+pub struct Sim {
+    cfg: SimConfig,
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad: BroadPhaseBvh,
+    narrow: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft: SoftBodySet,
+    ccd: CCDSolver,
+    object: RigidBodyHandle,
+    tool: RigidBodyHandle,
+    object_collider: ColliderHandle,
+    tool_collider: ColliderHandle,
+    p_a0: [f64; 2],
+    /// Commanded gripper pose.
+    p_g: [f64; 2],
+    theta_g: f64,
+    /// The pads' rest angle θ_T - θ_G (changes when the tool slips).
+    grasp_rest: f64,
+    /// θ_T - θ_G at the start (δ of MODEL.md, without slip).
+    delta0: f64,
+    pushes: Vec<Push>,
+    r_b_o: [f64; 2],
+    tool_tip: [f64; 2],
+    t: f64,
+    last_theta_t: f64,
+}
+
+fn v(a: [f64; 2]) -> Vector {
+    Vector::new(a[0], a[1])
+}
+
+fn unwrap_near(angle: f64, near: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    angle + tau * ((near - angle) / tau).round()
+}
+
+impl Sim {
+    /// A scene at the scenario's start with the tool turned by `slip` in
+    /// the grasp (the gripper at the plan's start pose; with a slip the
+    /// tool's tip is off B).
+    pub fn new(sc: &Scenario, cfg: SimConfig, slip: f64) -> Self {
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mu = sc.friction;
+        let p_a = sc.object.p_a;
+        // Table.
+        let table = bodies
+            .insert(RigidBodyBuilder::fixed().translation(Vector::new(p_a[0], p_a[1] - 0.05)));
+        colliders.insert_with_parent(
+            ColliderBuilder::cuboid(2.0, 0.05)
+                .friction(mu.mu_a)
+                .friction_combine_rule(CoefficientCombineRule::Min),
+            table,
+            &mut bodies,
+        );
+        // Object, origin at A.
+        let a = sc.object.polygon[sc.object.pivot];
+        let pts: Vec<Vector> = sc.object.polygon.iter().map(|p| v(sub(*p, a))).collect();
+        let mass = cfg.object_mass.unwrap_or(sc.object.mass);
+        let (w, h) = extent(&pts);
+        let object = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(v(p_a))
+                .additional_mass_properties(MassProperties::new(
+                    v(sc.r_o_o),
+                    mass,
+                    mass * (w * w + h * h) / 12.0,
+                ))
+                .can_sleep(false),
+        );
+        let hull = ColliderBuilder::convex_hull(&pts)
+            .unwrap_or_else(|| ColliderBuilder::cuboid(w / 2.0, h / 2.0))
+            .density(0.0)
+            .friction(10.0)
+            .friction_combine_rule(CoefficientCombineRule::Min);
+        let object_collider = colliders.insert_with_parent(hull, object, &mut bodies);
+        // Tool, origin at S: the gripper is where the plan starts (its tip
+        // face 0.2 mm into B, so that the contact exists from the start);
+        // a slip turns the tool about S, moving its tip off B.
+        let theta_t = sc.start[1] + slip;
+        let p_b = add(p_a, sc.r_b_o);
+        let planned = sc.start[1];
+        let p_s = sub(
+            sub(p_b, rot_c(planned, sc.tool.tip)),
+            rot_c(planned, [0.0, -2e-4]),
+        );
+        let tip = sc.tool.tip;
+        let len = tip[1].abs().max(1e-3);
+        let m_t = sc.tool.mass;
+        let tool = bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(v(p_s))
+                .rotation(theta_t)
+                .additional_mass_properties(MassProperties::new(
+                    v(sc.tool.com),
+                    m_t,
+                    m_t * len * len / 12.0,
+                ))
+                .can_sleep(false),
+        );
+        let bar = ColliderBuilder::cuboid(0.012, len / 2.0)
+            .translation(Vector::new(tip[0], tip[1] - len / 2.0))
+            .density(0.0)
+            .friction(mu.mu_b)
+            .friction_combine_rule(CoefficientCombineRule::Min);
+        let tool_collider = colliders.insert_with_parent(bar, tool, &mut bodies);
+        // More solver iterations and no contact recycling: the defaults let B
+        // creep millimetres along the tool face. Decimetre-sized bodies:
+        // scale the tolerances.
+        let params = IntegrationParameters {
+            dt: cfg.step,
+            num_solver_iterations: 12,
+            contact_recycling: false,
+            length_unit: 0.1,
+            ..IntegrationParameters::default()
+        };
+        Self {
+            cfg,
+            gravity: Vector::new(0.0, -sc.g),
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad: BroadPhaseBvh::new(),
+            narrow: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            object,
+            tool,
+            object_collider,
+            tool_collider,
+            p_a0: p_a,
+            p_g: p_s,
+            theta_g: sc.start[2],
+            grasp_rest: theta_t - sc.start[2],
+            delta0: sc.start[1] - sc.start[2],
+            pushes: Vec::new(),
+            r_b_o: sc.r_b_o,
+            tool_tip: sc.tool.tip,
+            t: 0.0,
+            last_theta_t: theta_t,
+        }
+    }
+
+    pub fn add_push(&mut self, p: Push) {
+        self.pushes.push(p);
+    }
+
+    /// Commands the gripper pose (position of its centre, angle).
+    pub fn command(&mut self, p_g: [f64; 2], theta_g: f64) {
+        if p_g.iter().all(|x| x.is_finite()) && theta_g.is_finite() {
+            self.p_g = p_g;
+            self.theta_g = theta_g;
+        }
+    }
+
+    pub fn commanded(&self) -> ([f64; 2], f64) {
+        (self.p_g, self.theta_g)
+    }
+
+    pub fn grasp_stiffness(&self) -> f64 {
+        self.cfg.grasp_stiffness
+    }
+
+    /// Advances by `duration` seconds.
+    pub fn advance(&mut self, duration: f64) {
+        let steps = (duration / self.cfg.step).round().max(1.0) as usize;
+        for _ in 0..steps {
+            self.substep();
+        }
+    }
+
+    fn substep(&mut self) {
+        let (p_s, theta_t, v_s, w_t) = {
+            let b = &self.bodies[self.tool];
+            let p = b.translation();
+            let theta_t = unwrap_near(b.rotation().angle(), self.last_theta_t);
+            // Velocity of the point S (the body origin).
+            let com = b.center_of_mass();
+            let (vl, w) = (b.linvel(), b.angvel());
+            let r = [p.x - com.x, p.y - com.y];
+            ([p.x, p.y], theta_t, [vl.x - w * r[1], vl.y + w * r[0]], w)
+        };
+        self.last_theta_t = theta_t;
+        let k = self.cfg.grasp_stiffness;
+        let c = self.cfg.grasp_damping;
+        let f = [
+            k * (self.p_g[0] - p_s[0]) - c * v_s[0],
+            k * (self.p_g[1] - p_s[1]) - c * v_s[1],
+        ];
+        // The pads: a weak rotational spring that slips past its limit.
+        let twist = self.theta_g + self.grasp_rest - theta_t;
+        let limit = self.cfg.pad_torque_limit / self.cfg.pad_stiffness;
+        if twist.abs() > limit {
+            self.grasp_rest -= twist - limit * twist.signum();
+        }
+        let torque = self.cfg.pad_stiffness * (self.theta_g + self.grasp_rest - theta_t)
+            - self.cfg.pad_damping * w_t;
+        {
+            let b = &mut self.bodies[self.tool];
+            b.reset_forces(true);
+            b.reset_torques(true);
+            b.add_force_at_point(v(f), v(p_s), true);
+            b.add_torque(torque, true);
+        }
+        let push: [f64; 2] = self
+            .pushes
+            .iter()
+            .filter(|p| self.t >= p.at && self.t < p.at + p.duration)
+            .fold([0.0; 2], |acc, p| add(acc, p.force));
+        {
+            let b = &mut self.bodies[self.object];
+            b.reset_forces(true);
+            b.add_force(v(push), true);
+        }
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        self.t += self.cfg.step;
+    }
+
+    /// The ground truth now.
+    pub fn truth(&self) -> Truth {
+        let o = &self.bodies[self.object];
+        let tb = &self.bodies[self.tool];
+        let a = o.translation();
+        let p = tb.translation();
+        let theta_t = unwrap_near(tb.rotation().angle(), self.last_theta_t);
+        let contact_b = self
+            .narrow
+            .contact_pair(self.object_collider, self.tool_collider)
+            .is_some_and(|c| c.has_any_active_contact());
+        let vb = add([a.x, a.y], rot_c(o.rotation().angle(), self.r_b_o));
+        let tip = add([p.x, p.y], rot_c(theta_t, self.tool_tip));
+        Truth {
+            slide_b: (vb[0] - tip[0]).hypot(vb[1] - tip[1]),
+            t: self.t,
+            theta_o: o.rotation().angle(),
+            theta_t,
+            theta_g: self.theta_g,
+            theta_s: theta_t - self.theta_g - self.delta0,
+            p_g: self.p_g,
+            p_s: [p.x, p.y],
+            contact_b,
+            slide_a: (a.x - self.p_a0[0]).hypot(a.y - self.p_a0[1]),
+        }
+    }
+}
+
+fn extent(pts: &[Vector]) -> (f64, f64) {
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for p in pts {
+        (x0, x1, y0, y1) = (x0.min(p.x), x1.max(p.x), y0.min(p.y), y1.max(p.y));
+    }
+    ((x1 - x0).max(1e-3), (y1 - y0).max(1e-3))
+}

@@ -1,0 +1,78 @@
+//! Episodes on the simulated robot (rapier2d), judged by its ground truth.
+use tactool::model::Scenario;
+use tactool::sim::episode::{run, Controller, EpisodeConfig, InProcess};
+
+fn episode(
+    controller: Controller,
+    slip_deg: f64,
+    seed: u64,
+) -> tactool::sim::episode::EpisodeResult {
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig {
+        controller,
+        slip: slip_deg.to_radians(),
+        seed,
+        ..EpisodeConfig::default()
+    };
+    run(&sc, &cfg, &mut InProcess).unwrap()
+}
+
+#[test]
+fn open_loop_without_disturbance_succeeds_and_the_estimator_follows() {
+    let r = episode(Controller::Open, 0.0, 1);
+    assert!(r.success, "{:?}", r.failure);
+    assert!((r.final_theta_o - 20f64.to_radians()).abs() < 2f64.to_radians());
+    // The estimator, from encoders and tactile θ_S only, within 1° of the
+    // simulator's ground truth over the whole run.
+    assert!(
+        r.max_estimator_error_deg < 1.0,
+        "{}°",
+        r.max_estimator_error_deg
+    );
+    assert!(r.log.iter().all(|l| l.estimator_valid));
+}
+
+#[test]
+fn the_same_seed_gives_the_same_episode() {
+    let (a, b) = (
+        episode(Controller::Open, 0.0, 7),
+        episode(Controller::Open, 0.0, 7),
+    );
+    assert_eq!(a.final_theta_o, b.final_theta_o);
+    assert_eq!(a.log.len(), b.log.len());
+    for (x, y) in a.log.iter().zip(&b.log) {
+        assert_eq!(
+            (x.theta_o_true, x.theta_o_est, x.theta_s_est),
+            (y.theta_o_true, y.theta_o_est, y.theta_s_est)
+        );
+    }
+    // Another seed changes the tactile noise, so the estimates differ.
+    let c = episode(Controller::Open, 0.0, 8);
+    assert!(a
+        .log
+        .iter()
+        .zip(&c.log)
+        .any(|(x, y)| x.theta_s_est != y.theta_s_est));
+}
+
+#[test]
+fn closed_loop_without_disturbance_succeeds() {
+    let r = episode(Controller::Closed, 0.0, 1);
+    assert!(r.success, "{:?}", r.failure);
+    assert!(r.mpc_median_ms > 0.0);
+    assert!(
+        r.max_estimator_error_deg < 1.5,
+        "{}°",
+        r.max_estimator_error_deg
+    );
+}
+
+#[test]
+fn open_loop_fails_after_a_grasp_slip() {
+    // The tool turned 10° in the grasp: its tip is off B when the plan's
+    // gripper path starts, and the judge says which contact failed.
+    let r = episode(Controller::Open, 10.0, 1);
+    assert!(!r.success);
+    let f = r.failure.unwrap_or_default();
+    assert!(f.contains("contact B lost"), "{f}");
+}
