@@ -36,6 +36,22 @@ impl Trajectory {
         self.theta_o.len()
     }
 
+    /// Knot k's variables z = (θ_O, θ_T, θ_G, w_G, w_E, w_TO) (blocks' order).
+    pub fn knot(&self, k: usize) -> [f64; NZ] {
+        let (g, e, t) = (self.w_g[k], self.w_e[k], self.w_to[k]);
+        [
+            self.theta_o[k],
+            self.theta_t[k],
+            self.theta_g[k],
+            g[0],
+            g[1],
+            e[0],
+            e[1],
+            t[0],
+            t[1],
+        ]
+    }
+
     /// x_k = (θ_O, θ_T, θ_G).
     pub fn state(&self, k: usize) -> [f64; 3] {
         [self.theta_o[k], self.theta_t[k], self.theta_g[k]]

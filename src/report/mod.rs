@@ -2,7 +2,7 @@
 mod chart;
 mod scene;
 
-use crate::model::blocks::{KnotStatics, NZ, N_EQ};
+use crate::model::blocks::{KnotStatics, N_EQ};
 use crate::model::transcription::kinematics;
 use crate::model::{Scenario, Trajectory};
 use crate::nlp::Block;
@@ -14,17 +14,7 @@ pub use chart::{line_chart, Series};
 /// The eight cone margins (A±, B±, C±, V±) at knot k, from the model's own
 /// block: what the plan keeps >= 0.
 pub fn cone_margins(sc: &Scenario, t: &Trajectory, k: usize) -> [f64; 8] {
-    let z: [f64; NZ] = [
-        t.theta_o[k],
-        t.theta_t[k],
-        t.theta_g[k],
-        t.w_g[k][0],
-        t.w_g[k][1],
-        t.w_e[k][0],
-        t.w_e[k][1],
-        t.w_to[k][0],
-        t.w_to[k][1],
-    ];
+    let z = t.knot(k);
     let mut out = [0.0; 14];
     KnotStatics::new(sc).eval(&z, &mut out);
     std::array::from_fn(|i| out[N_EQ + i])
@@ -92,22 +82,8 @@ fn write_csv(path: &Path, sc: &Scenario, t: &Trajectory) -> anyhow::Result<()> {
     )?;
     for k in 0..t.knots() {
         let p = kinematics(sc, t.state(k));
-        writeln!(
-            f,
-            "{k},{},{},{},{},{},{},{},{},{},{},{},{}",
-            k as f64 * sc.dt,
-            t.theta_o[k],
-            t.theta_t[k],
-            t.theta_g[k],
-            t.w_g[k][0],
-            t.w_g[k][1],
-            t.w_e[k][0],
-            t.w_e[k][1],
-            t.w_to[k][0],
-            t.w_to[k][1],
-            p.p_s[0],
-            p.p_s[1]
-        )?;
+        let z = t.knot(k).map(|v| v.to_string()).join(",");
+        writeln!(f, "{k},{},{z},{},{}", k as f64 * sc.dt, p.p_s[0], p.p_s[1])?;
     }
     f.flush()?;
     Ok(())
