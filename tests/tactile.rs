@@ -32,7 +32,8 @@ fn frames_follow_the_grasp_rotation() {
 #[test]
 fn regression_fitted_on_one_run_predicts_another() {
     let gel = GelModel::default();
-    let range = 15f64.to_radians();
+    // ±40°: where the gel (θ_0 = 1 rad) is clearly non-linear, tanh(0.7) = 0.60.
+    let range = 40f64.to_radians();
     let train = calibration_run(&gel, 1, 300, range);
     let (model, fit) = SlipRegression::fit(&train, 5, 5).unwrap();
     // The gel is non-linear: cross-validation must prefer a curve, and a
