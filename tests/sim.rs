@@ -1,6 +1,8 @@
 //! Episodes on the simulated robot (rapier2d), judged by its ground truth.
+mod common;
+use common::server::Server;
 use tactool::model::Scenario;
-use tactool::sim::episode::{run, Controller, EpisodeConfig, InProcess};
+use tactool::sim::episode::{run, Controller, EpisodeConfig, Grpc, InProcess};
 
 fn episode(
     controller: Controller,
@@ -75,4 +77,21 @@ fn open_loop_fails_after_a_grasp_slip() {
     assert!(!r.success);
     let f = r.failure.unwrap_or_default();
     assert!(f.contains("contact B lost"), "{f}");
+}
+
+#[test]
+fn closed_loop_over_grpc_is_the_in_process_episode() {
+    // Two processes: the Planner service, and this controller asking it for
+    // every plan and MPC step (each step's warm start travels both ways).
+    let server = Server::start(&["--workers", "1"]);
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig::default();
+    let remote = run(&sc, &cfg, &mut Grpc::connect(&server.url()).unwrap()).unwrap();
+    let local = episode(Controller::Closed, 0.0, cfg.seed);
+    assert!(remote.success, "{:?}", remote.failure);
+    assert_eq!(remote.steps, local.steps);
+    assert!((remote.final_theta_o - local.final_theta_o).abs() < 1e-9);
+    for (a, b) in remote.log.iter().zip(&local.log) {
+        assert_eq!(a.iterations, b.iterations, "step {}", a.knot);
+    }
 }

@@ -1,7 +1,7 @@
 //! `tactool sim`: one episode on the simulated robot, in one process.
 use super::ScenarioArg;
 use crate::report::{line_chart, Series};
-use crate::sim::episode::{run, Controller, EpisodeConfig, EpisodeResult, InProcess};
+use crate::sim::episode::{run, Controller, EpisodeConfig, EpisodeResult, Grpc, InProcess};
 use crate::sim::Push;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -36,6 +36,10 @@ pub struct SimArgs {
     /// Write the step log (CSV, JSON) and plots into DIR.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Ask this Planner service (e.g. http://127.0.0.1:50051) instead of
+    /// solving in this process.
+    #[arg(long, value_name = "URL")]
+    pub server: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -84,7 +88,10 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
         seed: a.seed,
         ..EpisodeConfig::default()
     };
-    let r = run(&planner_sc, &cfg, &mut InProcess)?;
+    let r = match &a.server {
+        Some(url) => run(&planner_sc, &cfg, &mut Grpc::connect(url)?)?,
+        None => run(&planner_sc, &cfg, &mut InProcess)?,
+    };
     let s = Summary {
         controller: r.controller,
         success: r.success,

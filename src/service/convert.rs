@@ -163,6 +163,66 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
     Ok(sc)
 }
 
+/// A scenario as the wire's full specification (for a client that holds
+/// its own scenario).
+pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
+    let v = |a: [f64; 2]| Some(pb::Vec2 { x: a[0], y: a[1] });
+    let st = |a: [f64; 3]| {
+        Some(pb::State {
+            theta_o: a[0],
+            theta_t: a[1],
+            theta_g: a[2],
+        })
+    };
+    let rg = |r: Range| Some(pb::Range { lo: r.lo, hi: r.hi });
+    let o = &sc.object;
+    pb::ScenarioSpec {
+        name: sc.name.clone(),
+        g: sc.g,
+        object: Some(pb::Object {
+            polygon: o
+                .polygon
+                .iter()
+                .map(|p| pb::Vec2 { x: p[0], y: p[1] })
+                .collect(),
+            pivot: o.pivot as u32,
+            contact: o.contact as u32,
+            com: v(o.com),
+            mass: o.mass,
+            p_a: v(o.p_a),
+            phi_v: Some(sc.phi_v),
+            rho: Some(sc.rho),
+        }),
+        tool: Some(pb::Tool {
+            tip: v(sc.tool.tip),
+            com: v(sc.tool.com),
+            mass: sc.tool.mass,
+        }),
+        friction: Some(pb::Friction {
+            mu_a: sc.friction.mu_a,
+            mu_b: sc.friction.mu_b,
+            mu_c: sc.friction.mu_c,
+        }),
+        task: Some(pb::Task {
+            start: st(sc.start),
+            goal: sc.goal,
+            horizon: sc.horizon as u32,
+            rate: st(sc.rate),
+            dt: sc.dt,
+        }),
+        bounds: Some(pb::Bounds {
+            theta_o: rg(sc.bounds[0]),
+            theta_t: rg(sc.bounds[1]),
+            theta_g: rg(sc.bounds[2]),
+            f_max: sc.f_max,
+        }),
+        weights: Some(pb::Weights {
+            q: st(sc.q),
+            r: v(sc.r),
+        }),
+    }
+}
+
 /// Ipopt settings a request may set.
 pub fn solver_options(s: &Option<pb::SolverOptions>) -> Result<SolveOptions, Status> {
     let mut o = SolveOptions::default();

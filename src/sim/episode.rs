@@ -1,14 +1,14 @@
 //! One episode on the simulated robot: plan, then replay the plan (open
 //! loop) or run the tactile closed loop (pads → θ_S → estimator → MPC →
 //! command), and judge it against the ground truth.
+pub use super::planner::{Grpc, InProcess, Planner, Step, Warm};
 use super::{Push, Sim, SimConfig, Truth};
 use crate::estimator::{estimate, EstimatorConfig, Observation};
 use crate::model::geometry::{add, rot_c};
 use crate::model::mpc::reference_from_plan;
 use crate::model::transcription::{kinematics, Layout};
-use crate::model::{Outcome, Scenario, Trajectory};
+use crate::model::Scenario;
 use crate::tactile::{calibration_run, GelModel, Noise, SlipRegression};
-use ipopt_ffi::Multipliers;
 use serde::Serialize;
 
 /// Open loop replays the plan; closed loop runs the tactile MPC.
@@ -17,73 +17,6 @@ use serde::Serialize;
 pub enum Controller {
     Open,
     Closed,
-}
-
-/// What the planner is asked: the plan, and MPC steps.
-pub trait Planner {
-    /// PlanTrajectory: the trajectory and its primal solution.
-    fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)>;
-    /// SolveMpcStep from x̂ with θ̄_O,1..=N and a warm start (already shifted).
-    fn step(
-        &mut self,
-        sc: &Scenario,
-        x_hat: [f64; 3],
-        reference: &[f64],
-        warm: Warm,
-    ) -> anyhow::Result<Step>;
-}
-
-/// A warm start: primal values and, after the first step, the duals.
-pub type Warm = Option<(Vec<f64>, Option<Multipliers>)>;
-
-/// One MPC answer.
-pub struct Step {
-    pub trajectory: Trajectory,
-    pub x: Vec<f64>,
-    pub multipliers: Multipliers,
-    pub solve_ms: f64,
-    pub iterations: u32,
-    pub solved: bool,
-}
-
-/// Solves in this process (the model directly).
-pub struct InProcess;
-
-impl Planner for InProcess {
-    fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
-        let p = crate::model::plan::plan(sc, &Default::default())?;
-        anyhow::ensure!(
-            p.report.outcome == Outcome::Solved,
-            "plan: {}",
-            p.reason.unwrap_or_default()
-        );
-        Ok((p.report.trajectory, p.report.x))
-    }
-    fn step(
-        &mut self,
-        sc: &Scenario,
-        x_hat: [f64; 3],
-        reference: &[f64],
-        warm: Warm,
-    ) -> anyhow::Result<Step> {
-        let r = crate::model::mpc::solve_step(
-            &crate::model::mpc::MpcStep {
-                scenario: sc,
-                x_hat,
-                reference,
-                warm,
-            },
-            &Default::default(),
-        )?;
-        Ok(Step {
-            solved: r.outcome == Outcome::Solved,
-            trajectory: r.trajectory,
-            x: r.x,
-            multipliers: r.multipliers,
-            solve_ms: r.solve_ms,
-            iterations: r.iterations,
-        })
-    }
 }
 
 /// How an episode runs.

@@ -14,6 +14,7 @@
 //!   rotational spring (the pads) whose rest angle slips when its torque
 //!   exceeds a limit.
 pub mod episode;
+pub mod planner;
 
 use crate::model::geometry::{add, rot_c, sub};
 use crate::model::Scenario;
