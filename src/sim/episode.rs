@@ -128,6 +128,8 @@ pub fn run(
     let mut truth = Vec::new();
     let mut warm: Warm = Some((plan_x.clone(), None));
     let mut cmd = sim.commanded();
+    // The last MPC command (target state and force), held when a step fails.
+    let mut held = (plan.state(0), plan.w_g[0]);
     let mut max_err: f64 = 0.0;
     let mut solve_ms = Vec::new();
     let mut wall = std::time::Duration::ZERO;
@@ -173,21 +175,26 @@ pub fn run(
                 ];
                 let reference = reference_from_plan(&plan.theta_o, knot, n);
                 let t0 = std::time::Instant::now();
-                let step = planner.step(sc, x_hat, &reference, warm.take())?;
+                let answer = planner.step(sc, x_hat, &reference, warm.clone());
                 wall += t0.elapsed();
-                solve_ms.push(step.solve_ms);
-                let (x, m) = layout.shift(&step.x, &step.multipliers, 1);
-                warm = Some((x, Some(m)));
-                let x1 = step
-                    .trajectory
-                    .state(cfg.lead_knots.clamp(1, step.trajectory.knots() - 1));
-                (
-                    x1,
-                    x1[2],
-                    step.trajectory.w_g[0],
-                    step.solve_ms,
-                    step.iterations,
-                )
+                match answer {
+                    Ok(step) if step.solved => {
+                        solve_ms.push(step.solve_ms);
+                        let (x, m) = layout.shift(&step.x, &step.multipliers, 1);
+                        warm = Some((x, Some(m)));
+                        let x1 = step
+                            .trajectory
+                            .state(cfg.lead_knots.clamp(1, step.trajectory.knots() - 1));
+                        held = (x1, step.trajectory.w_g[0]);
+                        (x1, x1[2], held.1, step.solve_ms, step.iterations)
+                    }
+                    // No answer within the step's budget: hold the last
+                    // command; the next step starts from the same warm start.
+                    other => {
+                        let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
+                        (held.0, held.0[2], held.1, ms, its)
+                    }
+                }
             }
         };
         log.push(StepLog {

@@ -31,6 +31,10 @@ pub struct Step {
     pub solved: bool,
 }
 
+/// The longest an MPC step may take before the controller goes on with the
+/// previous prediction (the loop runs at a knot every 0.1 s).
+pub const STEP_BUDGET: std::time::Duration = std::time::Duration::from_millis(500);
+
 /// Solves in this process (the model directly).
 pub struct InProcess;
 
@@ -58,7 +62,10 @@ impl Planner for InProcess {
                 reference,
                 warm,
             },
-            &Default::default(),
+            &crate::model::SolveOptions {
+                deadline: Some(std::time::Instant::now() + STEP_BUDGET),
+                ..Default::default()
+            },
         )?;
         Ok(Step {
             solved: r.outcome == Outcome::Solved,
@@ -155,6 +162,8 @@ impl Planner for Grpc {
             warm_start_shift: Some(0),
             solver: None,
         };
+        let mut req = tonic::Request::new(req);
+        req.set_timeout(STEP_BUDGET);
         let r = self
             .rt
             .block_on(self.client.solve_mpc_step(req))?
