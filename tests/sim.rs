@@ -14,6 +14,7 @@ fn episode(
         controller,
         slip: slip_deg.to_radians(),
         seed,
+        step_budget: None,
         ..EpisodeConfig::default()
     };
     run(&sc, &cfg, &mut InProcess).unwrap()
@@ -85,7 +86,10 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     // every plan and MPC step (each step's warm start travels both ways).
     let server = Server::start(&["--workers", "1"]);
     let sc = Scenario::r1().unwrap();
-    let cfg = EpisodeConfig::default();
+    let cfg = EpisodeConfig {
+        step_budget: None,
+        ..EpisodeConfig::default()
+    };
     let remote = run(&sc, &cfg, &mut Grpc::connect(&server.url()).unwrap()).unwrap();
     let local = episode(Controller::Closed, 0.0, cfg.seed);
     assert!(remote.success, "{:?}", remote.failure);

@@ -38,6 +38,10 @@ pub struct EpisodeConfig {
     /// x_1 alone (a quarter degree ahead) it never pushes the object over
     /// (measured: θ_O stayed at 0.1° with x_1, reached the goal with x_4).
     pub lead_knots: usize,
+    /// The longest an MPC step may take before the loop holds its last
+    /// command (a knot lasts 0.1 s on R1). `None`: no limit, so that runs are
+    /// the same whatever the machine's load (tests).
+    pub step_budget: Option<std::time::Duration>,
 }
 
 impl Default for EpisodeConfig {
@@ -51,6 +55,7 @@ impl Default for EpisodeConfig {
             hold: 1.0,
             max_b_loss: 0.3,
             lead_knots: 4,
+            step_budget: Some(std::time::Duration::from_millis(500)),
         }
     }
 }
@@ -175,7 +180,7 @@ pub fn run(
                 ];
                 let reference = reference_from_plan(&plan.theta_o, knot, n);
                 let t0 = std::time::Instant::now();
-                let answer = planner.step(sc, x_hat, &reference, warm.clone());
+                let answer = planner.step(sc, x_hat, &reference, warm.clone(), cfg.step_budget);
                 wall += t0.elapsed();
                 match answer {
                     Ok(step) if step.solved => {

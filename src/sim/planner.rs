@@ -3,18 +3,21 @@
 use crate::model::{Outcome, Scenario, Trajectory};
 use crate::service::{client, pb};
 use ipopt_ffi::Multipliers;
+use std::time::Duration;
 
 /// What the planner is asked: the plan, and MPC steps.
 pub trait Planner {
     /// PlanTrajectory: the trajectory and its primal solution.
     fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)>;
-    /// SolveMpcStep from x̂ with θ̄_O,1..=N and a warm start (already shifted).
+    /// SolveMpcStep from x̂ with θ̄_O,1..=N and a warm start (already
+    /// shifted), stopped after `budget` if given.
     fn step(
         &mut self,
         sc: &Scenario,
         x_hat: [f64; 3],
         reference: &[f64],
         warm: Warm,
+        budget: Option<Duration>,
     ) -> anyhow::Result<Step>;
 }
 
@@ -30,10 +33,6 @@ pub struct Step {
     pub iterations: u32,
     pub solved: bool,
 }
-
-/// The longest an MPC step may take before the controller goes on with the
-/// previous prediction (the loop runs at a knot every 0.1 s).
-pub const STEP_BUDGET: std::time::Duration = std::time::Duration::from_millis(500);
 
 /// Solves in this process (the model directly).
 pub struct InProcess;
@@ -54,6 +53,7 @@ impl Planner for InProcess {
         x_hat: [f64; 3],
         reference: &[f64],
         warm: Warm,
+        budget: Option<Duration>,
     ) -> anyhow::Result<Step> {
         let r = crate::model::mpc::solve_step(
             &crate::model::mpc::MpcStep {
@@ -63,7 +63,7 @@ impl Planner for InProcess {
                 warm,
             },
             &crate::model::SolveOptions {
-                deadline: Some(std::time::Instant::now() + STEP_BUDGET),
+                deadline: budget.map(|b| std::time::Instant::now() + b),
                 ..Default::default()
             },
         )?;
@@ -136,6 +136,7 @@ impl Planner for Grpc {
         x_hat: [f64; 3],
         reference: &[f64],
         warm: Warm,
+        budget: Option<Duration>,
     ) -> anyhow::Result<Step> {
         let warm_start = warm.map(|(x, m)| {
             let m = m.unwrap_or_default();
@@ -163,7 +164,9 @@ impl Planner for Grpc {
             solver: None,
         };
         let mut req = tonic::Request::new(req);
-        req.set_timeout(STEP_BUDGET);
+        if let Some(b) = budget {
+            req.set_timeout(b);
+        }
         let r = self
             .rt
             .block_on(self.client.solve_mpc_step(req))?
