@@ -38,7 +38,7 @@ pub enum Command {
     BenchGrpc(bench_grpc::BenchGrpcArgs),
     /// Record tactile calibration data, fit the θ_S regression, save it.
     Calibrate(calibrate::CalibrateArgs),
-    /// One episode on the simulated robot (open or closed loop), in one process.
+    /// One episode on the simulated robot (open or closed loop; planning in process or via --server).
     Sim(sim::SimArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),

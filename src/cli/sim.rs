@@ -19,6 +19,7 @@ pub struct SimArgs {
     /// Push the object at these times (s), for --push-duration with --push-force.
     #[arg(long = "push-at", value_name = "SECONDS")]
     pub push_at: Vec<f64>,
+    /// How long each push lasts (s).
     #[arg(long, default_value_t = 0.2)]
     pub push_duration: f64,
     /// Push force (N, world x) at the object's centre of mass.
@@ -72,6 +73,16 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
     for &t in &a.push_at {
         anyhow::ensure!(t.is_finite() && t >= 0.0, "--push-at = {t}: must be >= 0");
     }
+    anyhow::ensure!(
+        a.push_duration.is_finite() && a.push_duration > 0.0,
+        "--push-duration = {}: must be > 0",
+        a.push_duration
+    );
+    anyhow::ensure!(
+        a.push_force.is_finite(),
+        "--push-force = {}: must be finite",
+        a.push_force
+    );
     let cfg = EpisodeConfig {
         controller: a.controller,
         slip: a.slip_deg.to_radians(),
