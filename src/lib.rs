@@ -9,4 +9,5 @@ pub mod nlp;
 pub mod report;
 pub mod service;
 pub mod sim;
+pub mod stats;
 pub mod tactile;

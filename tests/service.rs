@@ -249,15 +249,21 @@ fn short_deadline_is_deadline_exceeded_and_frees_the_worker() {
         assert!(t0.elapsed() < Duration::from_millis(1000));
         // The one worker is free again: a request with a deadline shorter
         // than the rest of the abandoned solve succeeds.
-        let mut req = tonic::Request::new(client::plan_request(pb::ScenarioRef {
-            horizon: Some(100),
-            goal: Some(0.2),
-            ..client::r1()
-        }));
-        req.set_timeout(Duration::from_millis(1000));
-        let r = c.plan_trajectory(req).await;
-        assert!(r.is_ok(), "{r:?}");
+        assert_worker_free(&mut c).await;
     });
+}
+
+/// A short plan with a 1 s deadline succeeds: shorter than the rest of an
+/// abandoned slow plan, so it proves that the single worker is free.
+async fn assert_worker_free(c: &mut PlannerClient<tonic::transport::Channel>) {
+    let mut req = tonic::Request::new(client::plan_request(pb::ScenarioRef {
+        horizon: Some(100),
+        goal: Some(0.2),
+        ..client::r1()
+    }));
+    req.set_timeout(Duration::from_millis(1000));
+    let r = c.plan_trajectory(req).await;
+    assert!(r.is_ok(), "{r:?}");
 }
 
 #[test]
@@ -652,14 +658,7 @@ fn cancelled_call_stops_its_solve() {
             tokio::time::timeout(Duration::from_millis(300), c.plan_trajectory(slow_plan())).await;
         assert!(abandoned.is_err(), "the slow plan must still be running");
         // The single worker is free long before the abandoned solve would end.
-        let mut req = tonic::Request::new(client::plan_request(pb::ScenarioRef {
-            horizon: Some(100),
-            goal: Some(0.2),
-            ..client::r1()
-        }));
-        req.set_timeout(Duration::from_millis(1000));
-        let r = c.plan_trajectory(req).await;
-        assert!(r.is_ok(), "{r:?}");
+        assert_worker_free(&mut c).await;
     });
 }
 

@@ -1,10 +1,10 @@
 //! `tactool bench`: solve times of R1 (PlanTrajectory) and M2 (SolveMpcStep).
 //! Build with `--release`; timings belong here, not in tests.
-use super::mpc_step::median;
 use super::{ScenarioArg, SolverArgs};
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
 use crate::model::{Outcome, Report};
+use crate::stats::{median, percentile};
 use ipopt_ffi::OptionValue;
 use serde::Serialize;
 
@@ -41,11 +41,7 @@ struct Case {
 
 fn case(name: &'static str, reports: &[&Report]) -> Case {
     let ms: Vec<f64> = reports.iter().map(|r| r.solve_ms).collect();
-    let mut sorted = ms.clone();
-    sorted.sort_by(f64::total_cmp);
-    let p90 = sorted[((sorted.len() as f64 * 0.9).ceil() as usize)
-        .saturating_sub(1)
-        .min(sorted.len() - 1)];
+    let p90 = percentile(&ms, 0.9);
     let total: f64 = ms.iter().sum();
     let cb: f64 = reports.iter().map(|r| r.callback_ms).sum();
     Case {

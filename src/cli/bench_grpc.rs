@@ -1,10 +1,10 @@
 //! `tactool bench-grpc`: SolveMpcStep over gRPC against the in-process
 //! solve (M2), and throughput with ghz at 1, 2 and 4 concurrent clients.
-use super::mpc_step::median;
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
 use crate::model::{Scenario, SolveOptions};
 use crate::service::{client, pb};
+use crate::stats::{median, percentile as pct};
 use prost::Message;
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
@@ -24,12 +24,6 @@ pub struct BenchGrpcArgs {
     /// Requests per ghz concurrency level (per client).
     #[arg(long, default_value_t = 20)]
     pub ghz_requests: usize,
-}
-
-fn pct(v: &[f64], p: f64) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[(((s.len() as f64) * p).ceil() as usize).clamp(1, s.len()) - 1]
 }
 
 pub fn run(a: &BenchGrpcArgs) -> anyhow::Result<i32> {

@@ -4,6 +4,7 @@ use super::{ScenarioArg, SolverArgs};
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
 use crate::model::Outcome;
+use crate::stats::median;
 use serde::Serialize;
 
 #[derive(Debug, clap::Args)]
@@ -41,21 +42,6 @@ struct M2Json {
 struct MpcJson<'a> {
     m1: SolveJson<'a>,
     m2: M2Json,
-}
-
-/// The median of `v` (the mean of the middle two for an even length).
-pub fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let m = s.len() / 2;
-    if s.len() % 2 == 1 {
-        s[m]
-    } else {
-        0.5 * (s[m - 1] + s[m])
-    }
 }
 
 pub fn run(a: &MpcArgs) -> anyhow::Result<i32> {

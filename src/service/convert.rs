@@ -39,17 +39,23 @@ fn range(v: &Option<pb::Range>, field: &str) -> Result<Range, Status> {
     Ok(Range { lo: v.lo, hi: v.hi })
 }
 
-/// The scenario a request names, with its overrides, validated.
-pub fn scenario(r: &Option<pb::ScenarioRef>) -> Result<Scenario, Status> {
-    let r = need(r, "scenario")?;
-    let invalid = |e: crate::model::ScenarioError| match e {
+/// A scenario error as INVALID_ARGUMENT naming the request field under
+/// `prefix` (`scenario` or `scenario.spec`).
+fn scenario_error(prefix: &str, e: crate::model::ScenarioError) -> Status {
+    match e {
         crate::model::ScenarioError::Invalid {
             field,
             value,
             reason,
-        } => bad(&format!("scenario.{field}"), format!("{value}: {reason}")),
-        other => Status::invalid_argument(format!("scenario: {other}")),
-    };
+        } => bad(&format!("{prefix}.{field}"), format!("{value}: {reason}")),
+        other => Status::invalid_argument(format!("{prefix}: {other}")),
+    }
+}
+
+/// The scenario a request names, with its overrides, validated.
+pub fn scenario(r: &Option<pb::ScenarioRef>) -> Result<Scenario, Status> {
+    let r = need(r, "scenario")?;
+    let invalid = |e| scenario_error("scenario", e);
     let mut sc = match &r.source {
         Some(pb::scenario_ref::Source::Name(n)) => match n.as_str() {
             "box_stick" | "box-stick" | "r1" | "R1" => Scenario::r1().map_err(invalid)?,
@@ -146,17 +152,7 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
         q: state(&w.q, "scenario.spec.weights.q")?,
         r: vec2(&w.r, "scenario.spec.weights.r")?,
     };
-    let prefixed = |e: crate::model::ScenarioError| match e {
-        crate::model::ScenarioError::Invalid {
-            field,
-            value,
-            reason,
-        } => bad(
-            &format!("scenario.spec.{field}"),
-            format!("{value}: {reason}"),
-        ),
-        other => Status::invalid_argument(format!("scenario.spec: {other}")),
-    };
+    let prefixed = |e| scenario_error("scenario.spec", e);
     crate::model::scenario::validate_object(&sc.object).map_err(prefixed)?;
     sc.derive_object_frame();
     sc.validate().map_err(prefixed)?;

@@ -42,7 +42,6 @@ pub struct Pool {
     exe: PathBuf,
     next_job: AtomicU64,
     waiting: AtomicUsize,
-    restarts: AtomicU64,
 }
 
 /// A private directory for the socket, removed on drop.
@@ -75,7 +74,6 @@ impl Pool {
             exe: std::env::current_exe()?,
             next_job: AtomicU64::new(1),
             waiting: AtomicUsize::new(0),
-            restarts: AtomicU64::new(0),
         });
         for id in 0..pool.config.workers as u32 {
             let w = pool.spawn(id).await?;
@@ -123,11 +121,6 @@ impl Pool {
     /// Requests waiting for a worker.
     pub fn queue_depth(&self) -> usize {
         self.waiting.load(Ordering::Relaxed)
-    }
-
-    /// Workers replaced after dying.
-    pub fn restarts(&self) -> u64 {
-        self.restarts.load(Ordering::Relaxed)
     }
 
     /// Runs one request on a worker. `budget` bounds the solve; dropping the
@@ -233,7 +226,6 @@ impl Pool {
                     "the solver process (worker {}, pid {}) died during this request ({status}); retry",
                     w.id, w.pid
                 ))));
-                self.restarts.fetch_add(1, Ordering::Relaxed);
                 metrics::counter!("tactool_worker_restarts_total").increment(1);
                 let replacement = self.spawn(w.id).await?;
                 self.release(replacement);

@@ -233,7 +233,7 @@ pub fn run(
     }
     let (success, failure, final_theta_o) = judge(sc, &truth, cfg.max_b_loss);
     let steps = log.len();
-    let median = crate::cli::mpc_step::median(&solve_ms);
+    let median = crate::stats::median(&solve_ms);
     Ok(EpisodeResult {
         controller: cfg.controller,
         success,
