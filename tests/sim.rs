@@ -71,13 +71,21 @@ fn closed_loop_without_disturbance_succeeds() {
 }
 
 #[test]
-fn open_loop_fails_after_a_grasp_slip() {
-    // The tool turned 10° in the grasp: its tip is off B when the plan's
-    // gripper path starts, and the judge says which contact failed.
-    let r = episode(Controller::Open, 10.0, 1);
-    assert!(!r.success);
-    let f = r.failure.unwrap_or_default();
-    assert!(f.contains("contact B lost"), "{f}");
+fn after_a_grasp_slip_closed_loop_succeeds_where_open_loop_fails() {
+    // The tool turned 10° in the grasp: its tip is 3 cm off B. Replaying the
+    // plan never brings the tool's face onto B; the closed loop sees θ_S on
+    // the pads, re-approaches B along the tool's axis and re-plans from the
+    // slipped tool angle (MODEL.md's M1 situation, at knot 0).
+    let open = episode(Controller::Open, 10.0, 1);
+    assert!(!open.success);
+    let f = open.failure.clone().unwrap_or_default();
+    assert!(f.contains("contact B"), "{f}");
+    assert!((open.final_theta_o - 20f64.to_radians()).abs() > 2f64.to_radians());
+    let closed = episode(Controller::Closed, 10.0, 1);
+    assert!(closed.success, "{:?}", closed.failure);
+    // The approach took some knots before the MPC started.
+    let first = closed.log.iter().position(|l| l.contact).unwrap_or(0);
+    assert!(first > 0 && !closed.log[0].estimator_valid);
 }
 
 #[test]
@@ -95,7 +103,12 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     assert!(remote.success, "{:?}", remote.failure);
     assert_eq!(remote.steps, local.steps);
     assert!((remote.final_theta_o - local.final_theta_o).abs() < 1e-9);
+    // A step the solver could not finish reports no iterations over gRPC
+    // (the status is an error); compare the answered ones.
     for (a, b) in remote.log.iter().zip(&local.log) {
-        assert_eq!(a.iterations, b.iterations, "step {}", a.knot);
+        assert_eq!(a.theta_o_est, b.theta_o_est, "step {}", a.knot);
+        if a.iterations > 0 {
+            assert_eq!(a.iterations, b.iterations, "step {}", a.knot);
+        }
     }
 }

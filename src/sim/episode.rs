@@ -1,8 +1,9 @@
 //! One episode on the simulated robot: plan, then replay the plan (open
 //! loop) or run the tactile closed loop (pads → θ_S → estimator → MPC →
 //! command), and judge it against the ground truth.
+use super::approach::Approach;
 pub use super::planner::{Grpc, InProcess, Planner, Step, Warm};
-use super::{Push, Sim, SimConfig, Truth};
+use super::{Grip, Push, Sim, SimConfig, Truth};
 use crate::estimator::{estimate, EstimatorConfig, Observation};
 use crate::model::geometry::{add, rot_c};
 use crate::model::mpc::reference_from_plan;
@@ -36,7 +37,8 @@ pub struct EpisodeConfig {
     /// The closed loop commands the MPC's predicted state this many knots
     /// ahead: the stiffness-controlled gripper lags its command, and with
     /// x_1 alone (a quarter degree ahead) it never pushes the object over
-    /// (measured: θ_O stayed at 0.1° with x_1, reached the goal with x_4).
+    /// (measured with K = 2000 N/m: θ_O stayed at 0.1° with x_1, reached the
+    /// goal with x_4).
     pub lead_knots: usize,
     /// The longest an MPC step may take before the loop holds its last
     /// command (a knot lasts 0.1 s on R1). `None`: no limit, so that runs are
@@ -73,6 +75,9 @@ pub struct StepLog {
     pub theta_g_cmd: f64,
     pub w_g: [f64; 2],
     pub estimator_valid: bool,
+    /// The controller believes B is touched (closed loop: it approaches
+    /// until then, with a firm grip).
+    pub contact: bool,
     pub solve_ms: f64,
     pub iterations: u32,
 }
@@ -138,6 +143,9 @@ pub fn run(
     let mut max_err: f64 = 0.0;
     let mut solve_ms = Vec::new();
     let mut wall = std::time::Duration::ZERO;
+    // Closed loop: the knot at which B was (re)touched, the MPC's time zero.
+    let mut touched_at: Option<usize> = None;
+    let mut approach = Approach::default();
     for j in 0..=n + hold_knots {
         let now = sim.truth();
         let frame = gel.frame(now.theta_s, &mut noise);
@@ -166,13 +174,30 @@ pub fn run(
             }
         };
         max_err = max_err.max((theta_o_est - now.theta_o).abs());
+        let valid = est.as_ref().is_some_and(|e| e.valid);
+        if cfg.controller == Controller::Closed && touched_at.is_none() && valid {
+            touched_at = Some(j);
+        }
         let knot = j.min(n);
-        let (target, theta_g, w_g, ms, its) = match cfg.controller {
-            Controller::Open => {
+        // Open loop: the plan assumes a pivoting grasp from the start.
+        sim.set_grip(match (cfg.controller, touched_at) {
+            (Controller::Closed, None) => Grip::Firm,
+            _ => Grip::Pivot,
+        });
+        let (goal_cmd, theta_g, w_g, ms, its) = match (cfg.controller, touched_at) {
+            (Controller::Open, _) => {
                 let next = (j + 1).min(n);
-                (plan.state(next), plan.theta_g[next], plan.w_g[knot], 0.0, 0)
+                let x = plan.state(next);
+                let cmd = gripper_command(sc, x, plan.w_g[knot], k_grasp);
+                (cmd, plan.theta_g[next], plan.w_g[knot], 0.0, 0)
             }
-            Controller::Closed => {
+            (Controller::Closed, None) => {
+                let newest = history[history.len() - 1];
+                let s = approach.next(&est_cfg, theta_o_est, cmd.0, &newest);
+                (s, cmd.1, [0.0; 2], 0.0, 0)
+            }
+            (Controller::Closed, Some(j0)) => {
+                let knot = (j - j0).min(n);
                 let x_hat = [
                     theta_o_est,
                     now.theta_g + theta_s_est + est_cfg.delta,
@@ -191,13 +216,15 @@ pub fn run(
                             .trajectory
                             .state(cfg.lead_knots.clamp(1, step.trajectory.knots() - 1));
                         held = (x1, step.trajectory.w_g[0]);
-                        (x1, x1[2], held.1, step.solve_ms, step.iterations)
+                        let cmd = gripper_command(sc, x1, held.1, k_grasp);
+                        (cmd, x1[2], held.1, step.solve_ms, step.iterations)
                     }
                     // No answer within the step's budget: hold the last
                     // command; the next step starts from the same warm start.
                     other => {
                         let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
-                        (held.0, held.0[2], held.1, ms, its)
+                        let cmd = gripper_command(sc, held.0, held.1, k_grasp);
+                        (cmd, held.0[2], held.1, ms, its)
                     }
                 }
             }
@@ -212,12 +239,13 @@ pub fn run(
             theta_s_est,
             theta_g_cmd: theta_g,
             w_g,
-            estimator_valid: est.as_ref().is_some_and(|e| e.valid),
+            estimator_valid: valid,
+            contact: cfg.controller == Controller::Open || touched_at.is_some(),
             solve_ms: ms,
             iterations: its,
         });
         // Move the command toward the next knot's over the knot's time.
-        let goal_cmd = (gripper_command(sc, target, w_g, k_grasp), theta_g);
+        let goal_cmd = (goal_cmd, theta_g);
         let chunks = 10;
         for c in 1..=chunks {
             let s = c as f64 / chunks as f64;
@@ -257,8 +285,27 @@ pub fn run(
 /// longer than `max_b_loss`, A never sliding more than 5 mm.
 fn judge(sc: &Scenario, truth: &[Truth], max_b_loss: f64) -> (bool, Option<String>, f64) {
     let final_theta_o = truth.last().map_or(f64::NAN, |t| t.theta_o);
+    // B is touched when the tool touches the object within 5 mm of the
+    // vertex (nominal runs stay within 2 mm); the tool's face elsewhere on
+    // the object is no contact B. Before B is first touched the tool is
+    // approaching (after a slip in the grasp it starts off B): no loss.
+    let at_b = |t: &Truth| t.contact_b && t.slide_b < 5e-3;
+    let Some(first) = truth.iter().position(at_b) else {
+        let closest = truth
+            .iter()
+            .map(|t| t.slide_b)
+            .fold(f64::INFINITY, f64::min);
+        return (
+            false,
+            Some(format!(
+                "contact B never made (the tool's face came within {:.1} mm of B)",
+                closest * 1e3
+            )),
+            final_theta_o,
+        );
+    };
     let mut lost_since: Option<f64> = None;
-    for t in truth {
+    for (i, t) in truth.iter().enumerate() {
         if t.slide_a > 5e-3 {
             return (
                 false,
@@ -270,7 +317,7 @@ fn judge(sc: &Scenario, truth: &[Truth], max_b_loss: f64) -> (bool, Option<Strin
                 final_theta_o,
             );
         }
-        match (t.contact_b, lost_since) {
+        match (at_b(t) || i < first, lost_since) {
             (false, None) => lost_since = Some(t.t),
             (false, Some(s)) if t.t - s > max_b_loss => {
                 return (

@@ -10,9 +10,12 @@
 //!   end face holds the contact point ^T r_B; friction μ_B (contact B).
 //! - Gripper: a commanded pose (p_G, θ_G). The grasp is a spring-damper
 //!   from the gripper to S (stiffness K: commanding p_S + F_G/K makes the
-//!   gripper push with F_G, the paper's stiffness control) and a weak
-//!   rotational spring (the pads) whose rest angle slips when its torque
-//!   exceeds a limit.
+//!   gripper push with F_G, the paper's stiffness control) and a rotational
+//!   spring (the pads) whose rest angle slips when its torque exceeds a
+//!   limit set by the grip ([`Grip`]): a firm grip holds the tool against
+//!   its weight, a pivot grip lets it turn in the grasp as MODEL.md assumes
+//!   (no moment at S).
+pub mod approach;
 pub mod episode;
 pub mod planner;
 
@@ -25,14 +28,22 @@ use rapier2d_f64::prelude::*;
 pub struct SimConfig {
     /// Physics step (s).
     pub step: f64,
-    /// Grasp translational stiffness K (N/m) and damping (N s/m).
+    /// Grasp translational stiffness K (N/m) and damping (N s/m). The
+    /// gripper's force is K times a position offset, so K sets how finely
+    /// force is commanded: R1 pushes with about 0.2 N, 0.4 mm at 500 N/m
+    /// (at 2000 N/m, 0.1 mm, below the pads' twist at the tip, and the
+    /// object fell back after a slip: measured).
     pub grasp_stiffness: f64,
     pub grasp_damping: f64,
-    /// Pads' rotational stiffness (N m/rad), damping (N m s/rad) and the
-    /// torque beyond which the tool slips in the grasp (N m).
+    /// Pads' rotational stiffness (N m/rad) and damping (N m s/rad).
     pub pad_stiffness: f64,
     pub pad_damping: f64,
-    pub pad_torque_limit: f64,
+    /// The torque beyond which the tool turns in the grasp (N m), with a
+    /// firm grip and with a pivot grip. The tool's weight pulls with up to
+    /// m_T g |^T r_T| (0.039 N m on R1): the firm grip holds it, the pivot
+    /// grip does not, so the tool only pivots when B supports it.
+    pub hold_torque_limit: f64,
+    pub pivot_torque_limit: f64,
     /// The object's mass in the plant (the planner may believe another).
     pub object_mass: Option<f64>,
 }
@@ -41,11 +52,12 @@ impl Default for SimConfig {
     fn default() -> Self {
         Self {
             step: 1e-3,
-            grasp_stiffness: 2000.0,
-            grasp_damping: 14.0,
-            pad_stiffness: 0.05,
-            pad_damping: 0.002,
-            pad_torque_limit: 0.02,
+            grasp_stiffness: 500.0,
+            grasp_damping: 7.0,
+            pad_stiffness: 1.0,
+            pad_damping: 0.01,
+            hold_torque_limit: 0.08,
+            pivot_torque_limit: 0.02,
             object_mass: None,
         }
     }
@@ -71,6 +83,16 @@ pub struct Truth {
     /// Distance of the object's vertex B from the tool's contact point ^T r_B
     /// (m): grows when B slides along the tool face.
     pub slide_b: f64,
+}
+
+/// How hard the gripper squeezes the tool (what a force-controlled parallel
+/// gripper sets): firmly while the tool is in the air, lightly while it
+/// pushes, so that it pivots in the grasp.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Grip {
+    Firm,
+    Pivot,
 }
 
 /// An external push on the object.
@@ -104,6 +126,7 @@ pub struct Sim {
     /// Commanded gripper pose.
     p_g: [f64; 2],
     theta_g: f64,
+    grip: Grip,
     /// The pads' rest angle θ_T - θ_G (changes when the tool slips).
     grasp_rest: f64,
     /// θ_T - θ_G at the start (δ of MODEL.md, without slip).
@@ -225,6 +248,7 @@ impl Sim {
             p_a0: p_a,
             p_g: p_s,
             theta_g: sc.start[2],
+            grip: Grip::Firm,
             grasp_rest: theta_t - sc.start[2],
             delta0: sc.start[1] - sc.start[2],
             pushes: Vec::new(),
@@ -245,6 +269,10 @@ impl Sim {
             self.p_g = p_g;
             self.theta_g = theta_g;
         }
+    }
+
+    pub fn set_grip(&mut self, grip: Grip) {
+        self.grip = grip;
     }
 
     pub fn commanded(&self) -> ([f64; 2], f64) {
@@ -283,7 +311,10 @@ impl Sim {
         ];
         // The pads: a weak rotational spring that slips past its limit.
         let twist = self.theta_g + self.grasp_rest - theta_t;
-        let limit = self.cfg.pad_torque_limit / self.cfg.pad_stiffness;
+        let limit = match self.grip {
+            Grip::Firm => self.cfg.hold_torque_limit,
+            Grip::Pivot => self.cfg.pivot_torque_limit,
+        } / self.cfg.pad_stiffness;
         if twist.abs() > limit {
             self.grasp_rest -= twist - limit * twist.signum();
         }
