@@ -7,6 +7,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let protos = [
         "proto/tactool/v1/planner.proto",
         "proto/tactool/worker/v1/worker.proto",
+        "proto/tactool/robot/v1/robot.proto",
     ];
     for p in protos {
         println!("cargo:rerun-if-changed={p}");

@@ -1,23 +1,28 @@
 //! Episodes on the simulated robot (rapier2d), judged by its ground truth.
 mod common;
 use common::server::Server;
+use tactool::daemon::{run, Controller, EpisodeConfig, EpisodeResult, Grpc, InProcess};
 use tactool::model::Scenario;
-use tactool::sim::episode::{run, Controller, EpisodeConfig, Grpc, InProcess};
+use tactool::robot::{Disturbances, SimRobot};
+use tactool::sim::Push;
 
-fn episode(
-    controller: Controller,
-    slip_deg: f64,
-    seed: u64,
-) -> tactool::sim::episode::EpisodeResult {
+fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
     let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
         controller,
-        slip: slip_deg.to_radians(),
         seed,
         step_budget: None,
         ..EpisodeConfig::default()
     };
-    run(&sc, &cfg, &mut InProcess).unwrap()
+    run(&sc, &cfg, &mut InProcess, &mut robot(&sc, slip_deg, seed)).unwrap()
+}
+
+fn robot(sc: &Scenario, slip_deg: f64, seed: u64) -> SimRobot {
+    let d = Disturbances {
+        slip: slip_deg.to_radians(),
+        ..Disturbances::default()
+    };
+    SimRobot::new(sc, &d, seed, 30.0)
 }
 
 #[test]
@@ -33,6 +38,42 @@ fn open_loop_without_disturbance_succeeds_and_the_estimator_follows() {
         r.max_estimator_error_deg
     );
     assert!(r.log.iter().all(|l| l.estimator_valid));
+}
+
+#[test]
+fn after_a_forced_contact_loss_the_estimator_flags_itself_invalid() {
+    // A 1 N push to the left at 3 s drags A across the table (μ_A = 0.6
+    // holds only about 0.6 N of friction at that load).
+    let sc = Scenario::r1().unwrap();
+    let d = Disturbances {
+        pushes: vec![Push {
+            at: 3.0,
+            duration: 0.2,
+            force: [-1.0, 0.0],
+        }],
+        ..Disturbances::default()
+    };
+    let cfg = EpisodeConfig {
+        controller: Controller::Open,
+        step_budget: None,
+        ..EpisodeConfig::default()
+    };
+    let mut robot = SimRobot::new(&sc, &d, 1, 30.0);
+    let r = run(&sc, &cfg, &mut InProcess, &mut robot).unwrap();
+    assert!(!r.success);
+    assert!(r
+        .failure
+        .as_deref()
+        .unwrap_or_default()
+        .contains("contact A slid"));
+    // Valid while the contacts stick; invalid within 0.3 s of the push.
+    assert!(r
+        .log
+        .iter()
+        .filter(|l| l.t < 3.0)
+        .all(|l| l.estimator_valid));
+    let after: Vec<_> = r.log.iter().filter(|l| l.t >= 3.0 && l.t <= 3.3).collect();
+    assert!(after.iter().any(|l| !l.estimator_valid));
 }
 
 #[test]
@@ -98,7 +139,8 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
         step_budget: None,
         ..EpisodeConfig::default()
     };
-    let remote = run(&sc, &cfg, &mut Grpc::connect(&server.url()).unwrap()).unwrap();
+    let mut planner = Grpc::connect(&server.url()).unwrap();
+    let remote = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, cfg.seed)).unwrap();
     let local = episode(Controller::Closed, 0.0, cfg.seed);
     assert!(remote.success, "{:?}", remote.failure);
     assert_eq!(remote.steps, local.steps);

@@ -2,7 +2,10 @@
 pub mod bench;
 pub mod bench_grpc;
 pub mod calibrate;
+pub mod daemon;
+pub mod episode;
 pub mod json;
+pub mod mock_robot;
 pub mod mpc_step;
 pub mod plan;
 pub mod serve;
@@ -40,6 +43,10 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// One episode on the simulated robot (open or closed loop; planning in process or via --server).
     Sim(sim::SimArgs),
+    /// The robot-side control loop: plan via the server, then open or closed loop on a robot.
+    Daemon(daemon::DaemonArgs),
+    /// Serve the simulated robot over gRPC (tactool.robot.v1), as a hardware driver would.
+    MockRobot(mock_robot::MockRobotArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),
     /// A solver process of `serve` (started by the server, not by hand).
@@ -126,6 +133,8 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         Command::BenchGrpc(a) => bench_grpc::run(&a),
         Command::Calibrate(a) => calibrate::run(&a),
         Command::Sim(a) => sim::run_cli(&a),
+        Command::Daemon(a) => daemon::run(&a),
+        Command::MockRobot(a) => mock_robot::run(&a),
         Command::Worker(a) => serve::worker(&a),
     }
 }

@@ -1,6 +1,6 @@
 //! Files written for people: the trajectory as CSV, and plots (PNG and SVG).
 mod chart;
-mod scene;
+pub mod scene;
 
 use crate::model::blocks::{KnotStatics, N_EQ};
 use crate::model::transcription::kinematics;
@@ -70,7 +70,7 @@ pub fn write_plan(dir: &Path, sc: &Scenario, t: &Trajectory) -> anyhow::Result<(
         "newtons",
         &cone_series,
     )?;
-    scene::write(dir, sc, t)?;
+    scene::write(dir, sc, &scene::plan_poses(sc, t))?;
     Ok(())
 }
 

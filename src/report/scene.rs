@@ -1,23 +1,74 @@
-//! A picture of object, tool and gripper at a few knots.
+//! A picture of object, tool and gripper at a few instants (of a plan, or
+//! of a simulated episode).
 use super::chart::{draw_err, register_font};
 use crate::model::geometry::{add, rot_c, sub};
 use crate::model::transcription::kinematics;
 use crate::model::{Scenario, Trajectory};
+use crate::sim::Truth;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// One picture's bodies: the object's angle, the tool from S to its tip,
+/// and the gripper's angle.
+pub struct Pose {
+    pub label: String,
+    pub theta_o: f64,
+    pub p_s: [f64; 2],
+    pub tip: [f64; 2],
+    pub theta_g: f64,
+}
+
+/// Five knots of a trajectory, from the kinematics.
+pub fn plan_poses(sc: &Scenario, t: &Trajectory) -> Vec<Pose> {
+    let n = t.knots();
+    (0..5)
+        .map(|i| i * (n - 1) / 4)
+        .map(|k| {
+            let p = kinematics(sc, t.state(k));
+            Pose {
+                label: format!("knot {k}: θ_O {:.1}°", t.theta_o[k].to_degrees()),
+                theta_o: t.theta_o[k],
+                p_s: p.p_s,
+                tip: p.p_b,
+                theta_g: t.theta_g[k],
+            }
+        })
+        .collect()
+}
+
+/// Five instants of a simulated episode, from its ground truth.
+pub fn truth_poses(sc: &Scenario, truth: &[Truth]) -> Vec<Pose> {
+    if truth.is_empty() {
+        return Vec::new();
+    }
+    (0..5)
+        .map(|i| &truth[i * (truth.len() - 1) / 4])
+        .map(|s| Pose {
+            label: format!("t = {:.1} s: θ_O {:.1}°", s.t, s.theta_o.to_degrees()),
+            theta_o: s.theta_o,
+            p_s: s.p_s,
+            tip: add(s.p_s, rot_c(s.theta_t, sc.tool.tip)),
+            theta_g: s.theta_g,
+        })
+        .collect()
+}
+
 /// Writes `scene.png` and `scene.svg`.
-pub fn write(dir: &Path, sc: &Scenario, t: &Trajectory) -> anyhow::Result<()> {
+pub fn write(dir: &Path, sc: &Scenario, poses: &[Pose]) -> anyhow::Result<()> {
     register_font()?;
     let png = dir.join("scene.png");
     let svg = dir.join("scene.svg");
     draw(
         BitMapBackend::new(&png, (800, 640)).into_drawing_area(),
         sc,
-        t,
+        poses,
     )?;
-    draw(SVGBackend::new(&svg, (800, 640)).into_drawing_area(), sc, t)?;
+    draw(
+        SVGBackend::new(&svg, (800, 640)).into_drawing_area(),
+        sc,
+        poses,
+    )?;
     Ok(())
 }
 
@@ -40,20 +91,17 @@ fn object_outline(sc: &Scenario, th_o: f64) -> Vec<(f64, f64)> {
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     sc: &Scenario,
-    t: &Trajectory,
+    poses: &[Pose],
 ) -> anyhow::Result<()> {
     root.fill(&WHITE).map_err(draw_err)?;
-    let n = t.knots();
-    let picks: Vec<usize> = (0..5).map(|i| i * (n - 1) / 4).collect();
-    // Frame every body at every picked knot.
+    // Frame every body of every pose.
     let mut xs = vec![sc.object.p_a[0]];
     let mut ys = vec![sc.object.p_a[1]];
-    for &k in &picks {
-        for (x, y) in object_outline(sc, t.theta_o[k]) {
+    for p in poses {
+        for (x, y) in object_outline(sc, p.theta_o) {
             xs.push(x);
             ys.push(y);
         }
-        let p = kinematics(sc, t.state(k));
         xs.push(p.p_s[0]);
         ys.push(p.p_s[1]);
     }
@@ -67,7 +115,7 @@ fn draw<DB: DrawingBackend>(
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("{}: object, tool and gripper at 5 knots", sc.name),
+            format!("{}: object, tool and gripper", sc.name),
             ("sans-serif", 20),
         )
         .margin(12)
@@ -91,22 +139,21 @@ fn draw<DB: DrawingBackend>(
             BLACK.stroke_width(2),
         ))
         .map_err(draw_err)?;
-    for (i, &k) in picks.iter().enumerate() {
+    for (i, p) in poses.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
-        let p = kinematics(sc, t.state(k));
         chart
             .draw_series(LineSeries::new(
-                object_outline(sc, t.theta_o[k]),
+                object_outline(sc, p.theta_o),
                 color.stroke_width(2),
             ))
             .map_err(draw_err)?
-            .label(format!("knot {k}: θ_O {:.1}°", t.theta_o[k].to_degrees()))
+            .label(p.label.clone())
             .legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
             });
         chart
             .draw_series(LineSeries::new(
-                vec![(p.p_s[0], p.p_s[1]), (p.p_b[0], p.p_b[1])],
+                vec![(p.p_s[0], p.p_s[1]), (p.tip[0], p.tip[1])],
                 color.stroke_width(4),
             ))
             .map_err(draw_err)?;
@@ -121,7 +168,7 @@ fn draw<DB: DrawingBackend>(
         ]
         .iter()
         .map(|&c| {
-            let q = add(p.p_s, rot_c(t.theta_g[k], c));
+            let q = add(p.p_s, rot_c(p.theta_g, c));
             (q[0], q[1])
         })
         .collect();

@@ -17,6 +17,12 @@ pub mod proto {
         pub mod v1 {
             tonic::include_proto!("tactool.v1");
         }
+        /// `proto/tactool/robot/v1/robot.proto`: the robot interface.
+        pub mod robot {
+            pub mod v1 {
+                tonic::include_proto!("tactool.robot.v1");
+            }
+        }
         /// `proto/tactool/worker/v1/worker.proto`: server ↔ worker (internal).
         pub mod worker {
             pub mod v1 {
@@ -117,7 +123,7 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     Ok(())
 }
 
-async fn shutdown_signal() -> anyhow::Result<&'static str> {
+pub(crate) async fn shutdown_signal() -> anyhow::Result<&'static str> {
     use tokio::signal::unix::{signal, SignalKind};
     let mut term = signal(SignalKind::terminate())?;
     let mut int = signal(SignalKind::interrupt())?;

@@ -15,9 +15,6 @@
 //!   limit set by the grip ([`Grip`]): a firm grip holds the tool against
 //!   its weight, a pivot grip lets it turn in the grasp as MODEL.md assumes
 //!   (no moment at S).
-pub mod approach;
-pub mod episode;
-pub mod planner;
 
 use crate::model::geometry::{add, rot_c, sub};
 use crate::model::Scenario;

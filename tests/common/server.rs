@@ -1,4 +1,5 @@
-//! Starts `tactool serve` on a free loopback port for a test, stops it on drop.
+//! Starts `tactool serve` or `tactool mock-robot` on a free loopback port for
+//! a test, stops it on drop.
 #![allow(dead_code)]
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -10,14 +11,28 @@ pub struct Server {
 }
 
 impl Server {
+    /// `tactool serve` with `extra` arguments.
     pub fn start(extra: &[&str]) -> Self {
+        let mut args = vec!["serve", "--listen", "127.0.0.1:0"];
+        args.extend_from_slice(extra);
+        Self::spawn(&args)
+    }
+
+    /// `tactool mock-robot` with `extra` arguments.
+    pub fn mock_robot(extra: &[&str]) -> Self {
+        let mut args = vec!["mock-robot", "--listen", "127.0.0.1:0"];
+        args.extend_from_slice(extra);
+        Self::spawn(&args)
+    }
+
+    /// A tactool command that prints `listening on ADDR` first.
+    fn spawn(args: &[&str]) -> Self {
         let mut child = Command::new(env!("CARGO_BIN_EXE_tactool"))
-            .args(["serve", "--listen", "127.0.0.1:0"])
-            .args(extra)
+            .args(args)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
-            .expect("start tactool serve");
+            .expect("start tactool");
         let stdout = child.stdout.take().expect("stdout");
         let mut line = String::new();
         BufReader::new(stdout)

@@ -1,15 +1,17 @@
-//! One episode on the simulated robot: plan, then replay the plan (open
+//! One episode of the control daemon: plan, then replay the plan (open
 //! loop) or run the tactile closed loop (pads → θ_S → estimator → MPC →
-//! command), and judge it against the ground truth.
+//! command) on a [`Robot`], and judge it against the robot's ground truth
+//! when it has one (a simulator).
 use super::approach::Approach;
-pub use super::planner::{Grpc, InProcess, Planner, Step, Warm};
-use super::{Grip, Push, Sim, SimConfig, Truth};
+use super::planner::{Planner, Warm};
 use crate::estimator::{estimate, EstimatorConfig, Observation};
 use crate::model::geometry::{add, rot_c};
 use crate::model::mpc::reference_from_plan;
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::Scenario;
-use crate::tactile::{calibration_run, GelModel, Noise, SlipRegression};
+use crate::robot::{Command, Robot};
+use crate::sim::{Grip, Truth};
+use crate::tactile::{calibration_run, GelModel, SlipRegression};
 use serde::Serialize;
 
 /// Open loop replays the plan; closed loop runs the tactile MPC.
@@ -24,11 +26,11 @@ pub enum Controller {
 #[derive(Debug, Clone)]
 pub struct EpisodeConfig {
     pub controller: Controller,
-    /// The tool's slip in the grasp at t = 0 (rad).
-    pub slip: f64,
-    pub pushes: Vec<Push>,
-    /// The object's mass in the plant, when it differs from the planner's.
-    pub plant_mass: Option<f64>,
+    /// Control steps per second; `None`: one per knot (1 / dt).
+    pub rate_hz: Option<f64>,
+    /// The θ_S regression; `None`: fitted on a simulated calibration run
+    /// with `seed`.
+    pub tactile_model: Option<SlipRegression>,
     pub seed: u64,
     /// Seconds the last command is held after the plan's end.
     pub hold: f64,
@@ -50,9 +52,8 @@ impl Default for EpisodeConfig {
     fn default() -> Self {
         Self {
             controller: Controller::Closed,
-            slip: 0.0,
-            pushes: Vec::new(),
-            plant_mass: None,
+            rate_hz: None,
+            tactile_model: None,
             seed: 1,
             hold: 1.0,
             max_b_loss: 0.3,
@@ -62,7 +63,7 @@ impl Default for EpisodeConfig {
     }
 }
 
-/// One control step, as logged.
+/// One control step, as logged (ground truth NaN without one).
 #[derive(Debug, Clone, Serialize)]
 pub struct StepLog {
     pub t: f64,
@@ -99,59 +100,85 @@ pub struct EpisodeResult {
     pub truth: Vec<Truth>,
 }
 
-/// The gripper command for a knot: p_S from the kinematics plus the planned
+/// The gripper position for a knot: p_S from the kinematics plus the planned
 /// force over the grasp stiffness (the paper's stiffness control).
-fn gripper_command(sc: &Scenario, x: [f64; 3], w_g: [f64; 2], k: f64) -> [f64; 2] {
+fn gripper_position(sc: &Scenario, x: [f64; 3], w_g: [f64; 2], k: f64) -> [f64; 2] {
     let f = rot_c(x[2], w_g);
     add(kinematics(sc, x).p_s, [f[0] / k, f[1] / k])
 }
 
-/// Runs an episode: `planner_sc` is what the planner believes, `sc` the plant.
+/// The θ_S regression of an episode.
+fn tactile_model(cfg: &EpisodeConfig) -> anyhow::Result<SlipRegression> {
+    if let Some(m) = &cfg.tactile_model {
+        return Ok(m.clone());
+    }
+    let samples = calibration_run(
+        &GelModel::default(),
+        cfg.seed ^ 0xCA11,
+        400,
+        60f64.to_radians(),
+    );
+    Ok(SlipRegression::fit(&samples, 5, 5)?.0)
+}
+
+/// Runs an episode of scenario `sc` (what the planner believes) on `robot`.
 pub fn run(
     sc: &Scenario,
     cfg: &EpisodeConfig,
     planner: &mut dyn Planner,
+    robot: &mut dyn Robot,
+) -> anyhow::Result<EpisodeResult> {
+    run_with(sc, cfg, planner, robot, &mut |_| {})
+}
+
+/// [`run`], calling `on_step` after every control step.
+pub fn run_with(
+    sc: &Scenario,
+    cfg: &EpisodeConfig,
+    planner: &mut dyn Planner,
+    robot: &mut dyn Robot,
+    on_step: &mut dyn FnMut(&StepLog),
 ) -> anyhow::Result<EpisodeResult> {
     let (plan, plan_x) = planner.plan(sc)?;
-    let sim_cfg = SimConfig {
-        object_mass: cfg.plant_mass,
-        ..SimConfig::default()
-    };
-    let mut sim = Sim::new(sc, sim_cfg, cfg.slip);
-    cfg.pushes.iter().for_each(|p| sim.add_push(*p));
-    let k_grasp = sim.grasp_stiffness();
-    let gel = GelModel::default();
-    let (regression, _) = SlipRegression::fit(
-        &calibration_run(&gel, cfg.seed ^ 0xCA11, 400, 60f64.to_radians()),
-        5,
-        5,
-    )?;
-    let mut noise = Noise::new(cfg.seed);
-    let reference_frame = gel.frame(0.0, &mut noise);
+    let k_grasp = robot.grasp_stiffness()?;
+    let regression = tactile_model(cfg)?;
+    let reference_frame = robot.tactile_reference()?;
     let mut est_cfg = EstimatorConfig::for_scenario(sc);
     let mut last_valid = sc.start[0];
     let n = sc.horizon;
     let layout = Layout::new(n);
-    let hold_knots = (cfg.hold / sc.dt).round() as usize;
+    let period = 1.0 / cfg.rate_hz.unwrap_or(1.0 / sc.dt);
+    anyhow::ensure!(
+        period.is_finite() && period > 0.0,
+        "the control rate must be > 0"
+    );
+    // The episode lasts the plan and the hold, on the robot's clock (a
+    // real-time loop that falls behind takes fewer steps, not more time).
+    let duration = n as f64 * sc.dt + cfg.hold;
     let mut history: Vec<Observation> = Vec::new();
     let mut log = Vec::new();
-    let mut truth = Vec::new();
     let mut warm: Warm = Some((plan_x.clone(), None));
-    let mut cmd = sim.commanded();
     // The last MPC command (target state and force), held when a step fails.
     let mut held = (plan.state(0), plan.w_g[0]);
     let mut max_err: f64 = 0.0;
     let mut solve_ms = Vec::new();
-    let mut wall = std::time::Duration::ZERO;
-    // Closed loop: the knot at which B was (re)touched, the MPC's time zero.
-    let mut touched_at: Option<usize> = None;
+    // Wall-clock time from the first MPC step on: the rate the loop ran at.
+    let mut mpc_since: Option<std::time::Instant> = None;
+    // Closed loop: when B was (re)touched, the MPC's time zero, and the
+    // knot of the last solve (the warm start shifts by the knots since).
+    let mut touched_at: Option<f64> = None;
+    let mut last_knot = 0;
     let mut approach = Approach::default();
-    for j in 0..=n + hold_knots {
-        let now = sim.truth();
-        let frame = gel.frame(now.theta_s, &mut noise);
-        let theta_s_est = regression.predict(&frame, &reference_frame);
-        // The encoders read where the stiffness-controlled gripper is (S),
-        // not where it was commanded.
+    let start = robot.read()?;
+    let t_start = start.t;
+    let mut cmd = (start.p_s, start.theta_g);
+    for i in 0.. {
+        let now = robot.read()?;
+        let t = now.t - t_start;
+        if t > duration + period / 2.0 {
+            break;
+        }
+        let theta_s_est = regression.predict(&now.frame, &reference_frame);
         history.push(Observation {
             p_s: now.p_s,
             theta_g: now.theta_g,
@@ -173,69 +200,85 @@ pub fn run(
                 last_valid
             }
         };
-        max_err = max_err.max((theta_o_est - now.theta_o).abs());
+        let truth_o = now.truth.map_or(f64::NAN, |tr| tr.theta_o);
+        if truth_o.is_finite() {
+            max_err = max_err.max((theta_o_est - truth_o).abs());
+        }
         let valid = est.as_ref().is_some_and(|e| e.valid);
         if cfg.controller == Controller::Closed && touched_at.is_none() && valid {
-            touched_at = Some(j);
+            touched_at = Some(t);
         }
-        let knot = j.min(n);
+        let knot = ((t / sc.dt).round() as usize).min(n);
+        // The plan's knot the controller follows (the closed loop's clock
+        // starts when B is touched).
+        let mut ref_knot = knot;
         // Open loop: the plan assumes a pivoting grasp from the start.
-        sim.set_grip(match (cfg.controller, touched_at) {
+        let grip = match (cfg.controller, touched_at) {
             (Controller::Closed, None) => Grip::Firm,
             _ => Grip::Pivot,
-        });
-        let (goal_cmd, theta_g, w_g, ms, its) = match (cfg.controller, touched_at) {
+        };
+        let (goal, theta_g, w_g, ms, its) = match (cfg.controller, touched_at) {
             (Controller::Open, _) => {
-                let next = (j + 1).min(n);
+                let next = (((t + period) / sc.dt).round() as usize).min(n);
                 let x = plan.state(next);
-                let cmd = gripper_command(sc, x, plan.w_g[knot], k_grasp);
-                (cmd, plan.theta_g[next], plan.w_g[knot], 0.0, 0)
+                let p = gripper_position(sc, x, plan.w_g[knot], k_grasp);
+                (p, plan.theta_g[next], plan.w_g[knot], 0.0, 0)
             }
             (Controller::Closed, None) => {
                 let newest = history[history.len() - 1];
-                let s = approach.next(&est_cfg, theta_o_est, cmd.0, &newest);
-                (s, cmd.1, [0.0; 2], 0.0, 0)
+                let p = approach.next(&est_cfg, theta_o_est, cmd.0, &newest);
+                (p, cmd.1, [0.0; 2], 0.0, 0)
             }
-            (Controller::Closed, Some(j0)) => {
-                let knot = (j - j0).min(n);
+            (Controller::Closed, Some(t0)) => {
+                let k = (((t - t0) / sc.dt).round() as usize).min(n);
                 let x_hat = [
                     theta_o_est,
                     now.theta_g + theta_s_est + est_cfg.delta,
                     now.theta_g,
                 ];
-                let reference = reference_from_plan(&plan.theta_o, knot, n);
-                let t0 = std::time::Instant::now();
+                let reference = reference_from_plan(&plan.theta_o, k, n);
+                if let Some((x, m)) = warm.take() {
+                    let shift = k.saturating_sub(last_knot);
+                    warm = Some(match m {
+                        Some(m) if shift > 0 => {
+                            let (x, m) = layout.shift(&x, &m, shift);
+                            (x, Some(m))
+                        }
+                        other => (x, other),
+                    });
+                }
+                mpc_since.get_or_insert_with(std::time::Instant::now);
+                ref_knot = k;
                 let answer = planner.step(sc, x_hat, &reference, warm.clone(), cfg.step_budget);
-                wall += t0.elapsed();
                 match answer {
                     Ok(step) if step.solved => {
+                        last_knot = k;
                         solve_ms.push(step.solve_ms);
-                        let (x, m) = layout.shift(&step.x, &step.multipliers, 1);
-                        warm = Some((x, Some(m)));
+                        warm = Some((step.x, Some(step.multipliers)));
                         let x1 = step
                             .trajectory
                             .state(cfg.lead_knots.clamp(1, step.trajectory.knots() - 1));
                         held = (x1, step.trajectory.w_g[0]);
-                        let cmd = gripper_command(sc, x1, held.1, k_grasp);
-                        (cmd, x1[2], held.1, step.solve_ms, step.iterations)
+                        let p = gripper_position(sc, x1, held.1, k_grasp);
+                        (p, x1[2], held.1, step.solve_ms, step.iterations)
                     }
                     // No answer within the step's budget: hold the last
                     // command; the next step starts from the same warm start.
                     other => {
                         let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
-                        let cmd = gripper_command(sc, held.0, held.1, k_grasp);
-                        (cmd, held.0[2], held.1, ms, its)
+                        let p = gripper_position(sc, held.0, held.1, k_grasp);
+                        (p, held.0[2], held.1, ms, its)
                     }
                 }
             }
         };
         log.push(StepLog {
-            t: now.t,
-            knot: j,
-            theta_o_true: now.theta_o,
+            t,
+            knot: i,
+            theta_o_true: truth_o,
             theta_o_est,
-            theta_o_ref: plan.theta_o[knot],
-            theta_s_true: now.theta_s,
+            theta_o_ref: plan.theta_o[ref_knot],
+            theta_s_true: now.truth.map_or(f64::NAN, |tr| tr.theta_s),
             theta_s_est,
             theta_g_cmd: theta_g,
             w_g,
@@ -244,22 +287,28 @@ pub fn run(
             solve_ms: ms,
             iterations: its,
         });
-        // Move the command toward the next knot's over the knot's time.
-        let goal_cmd = (goal_cmd, theta_g);
-        let chunks = 10;
-        for c in 1..=chunks {
-            let s = c as f64 / chunks as f64;
-            let p = [
-                cmd.0[0] + s * (goal_cmd.0[0] - cmd.0[0]),
-                cmd.0[1] + s * (goal_cmd.0[1] - cmd.0[1]),
-            ];
-            sim.command(p, cmd.1 + s * (goal_cmd.1 - cmd.1));
-            sim.advance(sc.dt / chunks as f64);
-            truth.push(sim.truth());
+        if let Some(l) = log.last() {
+            on_step(l);
         }
-        cmd = goal_cmd;
+        cmd = (goal, theta_g);
+        robot.command(&Command {
+            p_g: goal,
+            theta_g,
+            grip,
+            duration: period,
+        })?;
+        robot.wait(period)?;
     }
-    let (success, failure, final_theta_o) = judge(sc, &truth, cfg.max_b_loss);
+    let truth = robot.truth_log()?;
+    let (success, failure, final_theta_o) = if truth.is_empty() {
+        (
+            false,
+            Some("not judged: the robot reports no ground truth".to_string()),
+            f64::NAN,
+        )
+    } else {
+        judge(sc, &truth, cfg.max_b_loss)
+    };
     let steps = log.len();
     let median = crate::stats::median(&solve_ms);
     Ok(EpisodeResult {
@@ -273,7 +322,7 @@ pub fn run(
         mpc_rate_hz: if solve_ms.is_empty() {
             f64::NAN
         } else {
-            solve_ms.len() as f64 / wall.as_secs_f64()
+            solve_ms.len() as f64 / mpc_since.map_or(f64::NAN, |s| s.elapsed().as_secs_f64())
         },
         steps,
         log,

@@ -1,0 +1,104 @@
+//! `tactool daemon`: the robot-side control loop. It plans with the Planner
+//! service, then replays the plan or runs the tactile closed loop on a
+//! robot: the simulator in this process (`--robot sim`) or one served over
+//! gRPC (`--robot ADDR`, e.g. `tactool mock-robot`).
+use super::episode::{report, DisturbanceArgs, OutputArgs};
+use super::ScenarioArg;
+use crate::daemon::{run_with, Controller, EpisodeConfig, Grpc, StepLog};
+use crate::robot::{RemoteRobot, Robot, SimRobot};
+use crate::tactile::SlipRegression;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct DaemonArgs {
+    /// The Planner service (`tactool serve`), e.g. http://127.0.0.1:50051.
+    #[arg(long, value_name = "URL")]
+    pub server: String,
+    /// `sim`: the simulator in this process; otherwise a robot's gRPC
+    /// address (host:port or URL), e.g. a `tactool mock-robot`.
+    #[arg(long, value_name = "sim|ADDR", default_value = "sim")]
+    pub robot: String,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
+    /// open: replay the plan; closed: tactile estimator + MPC every step.
+    #[arg(long, value_enum, default_value_t = Controller::Closed)]
+    pub controller: Controller,
+    /// Control steps per second (default: one per knot, 1/dt).
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
+    /// The θ_S regression (from `tactool calibrate`); default: fitted at
+    /// start on a simulated calibration run.
+    #[arg(long, value_name = "FILE")]
+    pub tactile_model: Option<PathBuf>,
+    /// With `--robot sim` only: the simulated plant's disturbances.
+    #[command(flatten)]
+    pub disturbances: DisturbanceArgs,
+    /// Tactile frames per second of `--robot sim`.
+    #[arg(long, default_value_t = 30.0)]
+    pub tactile_hz: f64,
+    /// No progress lines (one per second of robot time, on stderr).
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub output: OutputArgs,
+}
+
+/// `host:port` becomes `http://host:port`.
+fn url(addr: &str) -> String {
+    if addr.contains("://") {
+        addr.to_string()
+    } else {
+        format!("http://{addr}")
+    }
+}
+
+pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
+    let sc = a.scenario.load()?;
+    if let Some(r) = a.rate {
+        anyhow::ensure!(
+            r.is_finite() && (0.5..=1000.0).contains(&r),
+            "--rate = {r}: must be within [0.5, 1000] Hz"
+        );
+    }
+    let d = a.disturbances.disturbances(None)?;
+    let mut robot: Box<dyn Robot> = if a.robot == "sim" {
+        Box::new(SimRobot::new(&sc, &d, a.disturbances.seed, a.tactile_hz))
+    } else {
+        anyhow::ensure!(
+            d.slip == 0.0 && d.pushes.is_empty(),
+            "--slip-deg and --push-at are for --robot sim; a served robot has its own (tactool mock-robot --slip-deg …)"
+        );
+        Box::new(RemoteRobot::connect(&url(&a.robot))?)
+    };
+    let tactile_model = match &a.tactile_model {
+        Some(p) => Some(SlipRegression::load(p)?),
+        None => None,
+    };
+    let cfg = EpisodeConfig {
+        controller: a.controller,
+        rate_hz: a.rate,
+        tactile_model,
+        seed: a.disturbances.seed,
+        ..EpisodeConfig::default()
+    };
+    let mut planner = Grpc::connect(&url(&a.server))?;
+    let quiet = a.quiet || a.output.json;
+    let mut last = f64::NEG_INFINITY;
+    let mut progress = |l: &StepLog| {
+        if !quiet && l.t - last >= 1.0 - 1e-9 {
+            last = l.t;
+            eprintln!(
+                "t = {:5.1} s  θ_O {:6.2}° (reference {:6.2}°)  θ_S {:6.2}°  {}  MPC {:6.1} ms, {} it",
+                l.t,
+                l.theta_o_est.to_degrees(),
+                l.theta_o_ref.to_degrees(),
+                l.theta_s_est.to_degrees(),
+                if l.contact { "contact" } else { "approaching" },
+                l.solve_ms,
+                l.iterations
+            );
+        }
+    };
+    let r = run_with(&sc, &cfg, &mut planner, robot.as_mut(), &mut progress)?;
+    report(&sc, &r, &a.output)
+}

@@ -1,0 +1,206 @@
+//! What `sim`, `daemon` and `mock-robot` share: the simulated disturbances,
+//! and an episode's summary, logs and plots.
+use crate::daemon::{EpisodeResult, StepLog};
+use crate::model::Scenario;
+use crate::report::{line_chart, scene, Series};
+use crate::robot::Disturbances;
+use crate::sim::Push;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// The simulated plant's disturbances and noise.
+#[derive(Debug, clap::Args)]
+pub struct DisturbanceArgs {
+    /// The tool's slip in the grasp at t = 0, degrees (its tip starts off B).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub slip_deg: f64,
+    /// Push the object at these times (s), for --push-duration with --push-force.
+    #[arg(long = "push-at", value_name = "SECONDS")]
+    pub push_at: Vec<f64>,
+    /// How long each push lasts (s).
+    #[arg(long, default_value_t = 0.2)]
+    pub push_duration: f64,
+    /// Push force (N, world x) at the object's centre of mass.
+    #[arg(long, default_value_t = -0.5, allow_negative_numbers = true)]
+    pub push_force: f64,
+    /// Seed of the tactile noise (and of the regression's calibration run).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+impl DisturbanceArgs {
+    /// The disturbances, with the plant's mass when it differs.
+    pub fn disturbances(&self, plant_mass: Option<f64>) -> anyhow::Result<Disturbances> {
+        anyhow::ensure!(
+            self.slip_deg.is_finite() && self.slip_deg.abs() <= 30.0,
+            "--slip-deg = {}: must be within ±30",
+            self.slip_deg
+        );
+        for &t in &self.push_at {
+            anyhow::ensure!(t.is_finite() && t >= 0.0, "--push-at = {t}: must be >= 0");
+        }
+        anyhow::ensure!(
+            self.push_duration.is_finite() && self.push_duration > 0.0,
+            "--push-duration = {}: must be > 0",
+            self.push_duration
+        );
+        anyhow::ensure!(
+            self.push_force.is_finite(),
+            "--push-force = {}: must be finite",
+            self.push_force
+        );
+        if let Some(m) = plant_mass {
+            anyhow::ensure!(m.is_finite() && m > 0.0, "object mass {m} kg: must be > 0");
+        }
+        Ok(Disturbances {
+            slip: self.slip_deg.to_radians(),
+            pushes: self
+                .push_at
+                .iter()
+                .map(|&at| Push {
+                    at,
+                    duration: self.push_duration,
+                    force: [self.push_force, 0.0],
+                })
+                .collect(),
+            plant_mass,
+        })
+    }
+}
+
+/// How an episode's result is shown.
+#[derive(Debug, clap::Args)]
+pub struct OutputArgs {
+    /// Print one JSON object (the summary) on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the step log (CSV, JSON) and plots into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct Summary<'a> {
+    controller: crate::daemon::Controller,
+    success: bool,
+    failure: &'a Option<String>,
+    final_theta_o: f64,
+    max_estimator_error_deg: f64,
+    mpc_median_ms: f64,
+    mpc_rate_hz: f64,
+    steps: usize,
+}
+
+/// Prints the summary, writes the files; the exit code (0: success).
+pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Result<i32> {
+    if o.json {
+        let s = Summary {
+            controller: r.controller,
+            success: r.success,
+            failure: &r.failure,
+            final_theta_o: r.final_theta_o,
+            max_estimator_error_deg: r.max_estimator_error_deg,
+            mpc_median_ms: r.mpc_median_ms,
+            mpc_rate_hz: r.mpc_rate_hz,
+            steps: r.steps,
+        };
+        println!("{}", serde_json::to_string(&s)?);
+    } else {
+        println!(
+            "{:?} loop: {} — θ_O {:.2}° (goal {:.2}°), estimator error ≤ {:.2}°, MPC median {:.1} ms at {:.1} Hz, {} steps{}",
+            r.controller,
+            if r.success { "success" } else { "FAILED" },
+            r.final_theta_o.to_degrees(),
+            r.goal.to_degrees(),
+            r.max_estimator_error_deg,
+            r.mpc_median_ms,
+            r.mpc_rate_hz,
+            r.steps,
+            r.failure.as_ref().map(|f| format!(": {f}")).unwrap_or_default()
+        );
+    }
+    if let Some(dir) = &o.out {
+        write(dir, sc, r)?;
+        if !o.json {
+            println!("wrote {}", dir.display());
+        }
+    }
+    Ok(if r.success { 0 } else { 1 })
+}
+
+/// The step log as CSV and JSON, and the plots.
+pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,contact,solve_ms,iterations\n");
+    for l in &r.log {
+        csv += &format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            l.t,
+            l.knot,
+            l.theta_o_true,
+            l.theta_o_est,
+            l.theta_o_ref,
+            l.theta_s_true,
+            l.theta_s_est,
+            l.theta_g_cmd,
+            l.w_g[0],
+            l.w_g[1],
+            l.estimator_valid,
+            l.contact,
+            l.solve_ms,
+            l.iterations
+        );
+    }
+    std::fs::write(dir.join("steps.csv"), csv)?;
+    std::fs::write(dir.join("episode.json"), serde_json::to_string(r)?)?;
+    let deg = |name: &'static str, f: &dyn Fn(&StepLog) -> f64| Series {
+        name,
+        points: r.log.iter().map(|l| (l.t, f(l).to_degrees())).collect(),
+    };
+    line_chart(
+        dir,
+        "theta_o",
+        "θ_O: estimate, ground truth, reference",
+        "degrees",
+        &[
+            deg("estimate", &|l| l.theta_o_est),
+            deg("ground truth", &|l| l.theta_o_true),
+            deg("reference (plan)", &|l| l.theta_o_ref),
+        ],
+    )?;
+    line_chart(
+        dir,
+        "theta_g",
+        "Gripper angle θ_G (commanded)",
+        "degrees",
+        &[deg("θ_G", &|l| l.theta_g_cmd)],
+    )?;
+    line_chart(
+        dir,
+        "theta_s",
+        "Tool rotation in the grasp θ_S: tactile vs ground truth",
+        "degrees",
+        &[
+            deg("tactile", &|l| l.theta_s_est),
+            deg("ground truth", &|l| l.theta_s_true),
+        ],
+    )?;
+    line_chart(
+        dir,
+        "forces",
+        "Gripper force w_G (commanded)",
+        "newtons",
+        &[
+            Series {
+                name: "w_G x",
+                points: r.log.iter().map(|l| (l.t, l.w_g[0])).collect(),
+            },
+            Series {
+                name: "w_G y",
+                points: r.log.iter().map(|l| (l.t, l.w_g[1])).collect(),
+            },
+        ],
+    )?;
+    scene::write(dir, sc, &scene::truth_poses(sc, &r.truth))?;
+    Ok(())
+}

@@ -1,0 +1,44 @@
+//! `tactool mock-robot`: the simulated robot served over gRPC
+//! (`tactool.robot.v1`), as a hardware driver would serve the real one.
+use super::episode::DisturbanceArgs;
+use super::ScenarioArg;
+use crate::robot::server::{serve, ClockMode};
+use crate::robot::SimRobot;
+use std::net::SocketAddr;
+
+#[derive(Debug, clap::Args)]
+pub struct MockRobotArgs {
+    /// Address to listen on (port 0: any free port; the first line on stdout
+    /// says which).
+    #[arg(long, default_value = "127.0.0.1:50061")]
+    pub listen: SocketAddr,
+    /// realtime: the physics follows the wall clock; lockstep: time moves
+    /// only when the client calls Advance (reproducible runs).
+    #[arg(long, value_enum, default_value_t = ClockMode::Realtime)]
+    pub clock: ClockMode,
+    /// Tactile frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    pub tactile_hz: f64,
+    /// The scene: the scenario's object, tool and start (one episode per
+    /// process; restart it for another).
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
+    #[command(flatten)]
+    pub disturbances: DisturbanceArgs,
+    /// The object's mass in the plant, when it differs from the scenario's.
+    #[arg(long, value_name = "M")]
+    pub plant_mass_kg: Option<f64>,
+}
+
+pub fn run(a: &MockRobotArgs) -> anyhow::Result<i32> {
+    let sc = a.scenario.load()?;
+    anyhow::ensure!(
+        a.tactile_hz.is_finite() && a.tactile_hz >= 1.0,
+        "--tactile-hz = {}: must be >= 1",
+        a.tactile_hz
+    );
+    let d = a.disturbances.disturbances(a.plant_mass_kg)?;
+    let robot = SimRobot::new(&sc, &d, a.disturbances.seed, a.tactile_hz);
+    tokio::runtime::Runtime::new()?.block_on(serve(robot, a.listen, a.clock))?;
+    Ok(0)
+}

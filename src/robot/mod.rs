@@ -1,0 +1,64 @@
+//! The robot interface of the control daemon: read the encoders and the
+//! pads, command the gripper. Two implementations: the simulator in this
+//! process ([`SimRobot`]) and a robot served over gRPC by another process
+//! ([`RemoteRobot`], e.g. `tactool mock-robot`, or a hardware driver).
+mod remote;
+pub mod server;
+mod sim_robot;
+mod wire;
+
+pub use remote::RemoteRobot;
+pub use sim_robot::{Disturbances, SimRobot};
+
+use crate::sim::{Grip, Truth};
+use crate::tactile::TactileFrame;
+
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    #[error("robot connection: {0}")]
+    Transport(#[from] tonic::transport::Error),
+    #[error("robot: {0}")]
+    Status(#[from] tonic::Status),
+    #[error("robot: {0}")]
+    Io(#[from] std::io::Error),
+    #[error("robot: {0}")]
+    Protocol(String),
+}
+
+/// What the robot reports at one instant.
+#[derive(Debug, Clone)]
+pub struct Reading {
+    /// The robot's clock (s).
+    pub t: f64,
+    /// Encoders: the grasp centre S (where the stiffness-controlled gripper
+    /// is, not where it was commanded) and the gripper angle θ_G.
+    pub p_s: [f64; 2],
+    pub theta_g: f64,
+    /// The newest tactile frame.
+    pub frame: TactileFrame,
+    /// Ground truth, from a simulator only.
+    pub truth: Option<Truth>,
+}
+
+/// A gripper command: reach (p_G, θ_G) linearly over `duration` seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Command {
+    pub p_g: [f64; 2],
+    pub theta_g: f64,
+    pub grip: Grip,
+    pub duration: f64,
+}
+
+pub trait Robot {
+    /// The pads' frame at grasp time (θ_S = 0).
+    fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError>;
+    /// The gripper's translational stiffness K (N/m).
+    fn grasp_stiffness(&mut self) -> Result<f64, RobotError>;
+    fn read(&mut self) -> Result<Reading, RobotError>;
+    fn command(&mut self, c: &Command) -> Result<(), RobotError>;
+    /// Lets `seconds` of the robot's time pass (a lockstep simulator steps
+    /// its physics; a real-time robot is waited for).
+    fn wait(&mut self, seconds: f64) -> Result<(), RobotError>;
+    /// Everything a simulator recorded (empty from hardware).
+    fn truth_log(&mut self) -> Result<Vec<Truth>, RobotError>;
+}

@@ -1,0 +1,154 @@
+//! A robot served over gRPC (`tactool.robot.v1.Robot`) by another process.
+use super::wire;
+use super::{Command, Reading, Robot, RobotError};
+use crate::service::proto::tactool::robot::v1 as rpb;
+use crate::sim::Truth;
+use crate::tactile::TactileFrame;
+use rpb::robot_client::RobotClient;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tonic::transport::Channel;
+
+/// How long a read waits for the tactile frame the robot says it has.
+const FRAME_WAIT: Duration = Duration::from_secs(2);
+
+/// The newest frame from the stream (robot time, message).
+type Newest = Arc<Mutex<Option<rpb::TactileFrame>>>;
+
+pub struct RemoteRobot {
+    rt: tokio::runtime::Runtime,
+    client: RobotClient<Channel>,
+    info: rpb::Info,
+    rest: Vec<[f64; 2]>,
+    newest: Newest,
+    /// Real time: when the last wait ended (the next one is counted from it,
+    /// so that the loop keeps its rate whatever the time spent in between).
+    deadline: Option<Instant>,
+}
+
+impl RemoteRobot {
+    /// Connects (e.g. `http://127.0.0.1:50061`) and subscribes to the pads.
+    pub fn connect(url: &str) -> Result<Self, RobotError> {
+        // Two threads: the tactile stream is read while the caller waits.
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(1)
+            .enable_all()
+            .build()?;
+        let endpoint = Channel::from_shared(url.to_string())
+            .map_err(|e| RobotError::Protocol(format!("robot address {url:?}: {e}")))?
+            .tcp_nodelay(true)
+            .connect_timeout(Duration::from_secs(5));
+        let mut client = rt.block_on(RobotClient::connect(endpoint))?;
+        let info = rt
+            .block_on(client.get_info(rpb::InfoRequest {}))?
+            .into_inner();
+        let rest = info.marker_rest.iter().map(|v| [v.x, v.y]).collect();
+        let newest: Newest = Arc::default();
+        let mut stream = rt
+            .block_on(client.stream_tactile(rpb::TactileRequest {}))?
+            .into_inner();
+        let sink = newest.clone();
+        rt.spawn(async move {
+            while let Ok(Some(f)) = stream.message().await {
+                if let Ok(mut n) = sink.lock() {
+                    *n = Some(f);
+                }
+            }
+        });
+        Ok(Self {
+            rt,
+            client,
+            info,
+            rest,
+            newest,
+            deadline: None,
+        })
+    }
+
+    fn lockstep(&self) -> bool {
+        self.info.clock == rpb::Clock::Lockstep as i32
+    }
+
+    /// The streamed frame of time `t` or later.
+    fn frame_since(&self, t: f64) -> Result<TactileFrame, RobotError> {
+        let until = Instant::now() + FRAME_WAIT;
+        loop {
+            let newest = self
+                .newest
+                .lock()
+                .map_err(|_| RobotError::Protocol("tactile stream reader panicked".into()))?
+                .clone();
+            match newest {
+                Some(f) if f.t >= t => return wire::frame(&f, &self.rest),
+                _ if Instant::now() > until => {
+                    return Err(RobotError::Protocol(format!(
+                        "no tactile frame of t = {t:.3} s within {FRAME_WAIT:?}"
+                    )))
+                }
+                _ => std::thread::sleep(Duration::from_millis(1)),
+            }
+        }
+    }
+}
+
+impl Robot for RemoteRobot {
+    fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError> {
+        let r = self
+            .info
+            .reference
+            .as_ref()
+            .ok_or_else(|| RobotError::Protocol("Info.reference is missing".into()))?;
+        wire::frame(r, &self.rest)
+    }
+
+    fn grasp_stiffness(&mut self) -> Result<f64, RobotError> {
+        Ok(self.info.grasp_stiffness)
+    }
+
+    fn read(&mut self) -> Result<Reading, RobotError> {
+        let s = self
+            .rt
+            .block_on(self.client.get_state(rpb::StateRequest {}))?
+            .into_inner();
+        let frame = self.frame_since(s.tactile_t)?;
+        Ok(Reading {
+            t: s.t,
+            p_s: wire::arr(&s.p_s),
+            theta_g: s.theta_g,
+            frame,
+            truth: s.truth.as_ref().map(wire::truth),
+        })
+    }
+
+    fn command(&mut self, c: &Command) -> Result<(), RobotError> {
+        self.rt
+            .block_on(self.client.command(wire::command_msg(c)))?;
+        Ok(())
+    }
+
+    fn wait(&mut self, seconds: f64) -> Result<(), RobotError> {
+        if self.lockstep() {
+            self.rt
+                .block_on(self.client.advance(rpb::AdvanceRequest { seconds }))?;
+            return Ok(());
+        }
+        let now = Instant::now();
+        let next = self.deadline.unwrap_or(now) + Duration::from_secs_f64(seconds.max(0.0));
+        if next > now {
+            std::thread::sleep(next - now);
+        }
+        self.deadline = Some(next.max(now));
+        Ok(())
+    }
+
+    fn truth_log(&mut self) -> Result<Vec<Truth>, RobotError> {
+        if !self.info.has_truth {
+            return Ok(Vec::new());
+        }
+        let log = self
+            .rt
+            .block_on(self.client.get_truth_log(rpb::TruthLogRequest {}))?
+            .into_inner();
+        Ok(log.samples.iter().map(wire::truth).collect())
+    }
+}

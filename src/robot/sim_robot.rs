@@ -1,0 +1,157 @@
+//! The simulator as a robot: the physics of [`crate::sim`], the pads of
+//! [`crate::tactile`], and a driver that moves the commanded pose linearly
+//! over each command's duration (as an arm driver follows a segment).
+use super::{Command, Reading, Robot, RobotError};
+use crate::model::Scenario;
+use crate::sim::{Push, Sim, SimConfig, Truth};
+use crate::tactile::{GelModel, Noise, TactileFrame};
+
+/// What happens to the plant that the planner does not know.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Disturbances {
+    /// The tool's slip in the grasp at t = 0 (rad): its tip starts off B.
+    pub slip: f64,
+    pub pushes: Vec<Push>,
+    /// The object's mass in the plant, when it differs from the scenario's.
+    pub plant_mass: Option<f64>,
+}
+
+/// A gripper pose: position and angle.
+type Pose = ([f64; 2], f64);
+
+/// The command segment being followed: from, to, start time, duration.
+type Segment = (Pose, Pose, f64, f64);
+
+/// The driver's interpolation step, which is also the ground truth's
+/// sampling period (s).
+const TICK: f64 = 0.01;
+
+pub struct SimRobot {
+    sim: Sim,
+    gel: GelModel,
+    noise: Noise,
+    reference: TactileFrame,
+    frame: TactileFrame,
+    frame_t: f64,
+    frame_period: f64,
+    next_frame: f64,
+    segment: Segment,
+    truth: Vec<Truth>,
+}
+
+impl SimRobot {
+    /// A scene at the scenario's start; `seed` drives the pads' noise.
+    pub fn new(sc: &Scenario, d: &Disturbances, seed: u64, tactile_hz: f64) -> Self {
+        let cfg = SimConfig {
+            object_mass: d.plant_mass,
+            ..SimConfig::default()
+        };
+        let mut sim = Sim::new(sc, cfg, d.slip);
+        d.pushes.iter().for_each(|p| sim.add_push(*p));
+        let gel = GelModel::default();
+        let mut noise = Noise::new(seed);
+        // The pads' frame when the tool was grasped, before any slip.
+        let reference = gel.frame(0.0, &mut noise);
+        let frame = gel.frame(sim.truth().theta_s, &mut noise);
+        let now = sim.commanded();
+        let truth = vec![sim.truth()];
+        Self {
+            sim,
+            gel,
+            noise,
+            reference,
+            frame,
+            frame_t: 0.0,
+            frame_period: 1.0 / tactile_hz.max(1e-3),
+            next_frame: 0.0,
+            segment: (now, now, 0.0, 0.0),
+            truth,
+        }
+    }
+
+    pub fn tactile_hz(&self) -> f64 {
+        1.0 / self.frame_period
+    }
+
+    /// The newest tactile frame and when the pads produced it.
+    pub fn frame(&self) -> (f64, &TactileFrame) {
+        (self.frame_t, &self.frame)
+    }
+
+    /// The commanded gripper position and angle (where the segment is now).
+    pub fn commanded(&self) -> ([f64; 2], f64) {
+        self.sim.commanded()
+    }
+
+    /// One driver tick: the commanded pose along the segment, physics, and
+    /// a tactile frame when one is due.
+    fn tick(&mut self) {
+        let t = self.sim.truth().t + TICK;
+        let ((p0, a0), (p1, a1), t0, dur) = self.segment;
+        let s = if dur > 0.0 {
+            ((t - t0) / dur).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let p = [p0[0] + s * (p1[0] - p0[0]), p0[1] + s * (p1[1] - p0[1])];
+        self.sim.command(p, a0 + s * (a1 - a0));
+        self.sim.advance(TICK);
+        let now = self.sim.truth();
+        if now.t + 1e-9 >= self.next_frame {
+            self.frame = self.gel.frame(now.theta_s, &mut self.noise);
+            self.frame_t = now.t;
+            self.next_frame += self.frame_period;
+        }
+        self.truth.push(now);
+    }
+}
+
+impl Robot for SimRobot {
+    fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError> {
+        Ok(self.reference.clone())
+    }
+
+    fn grasp_stiffness(&mut self) -> Result<f64, RobotError> {
+        Ok(self.sim.grasp_stiffness())
+    }
+
+    fn read(&mut self) -> Result<Reading, RobotError> {
+        let truth = self.sim.truth();
+        Ok(Reading {
+            t: truth.t,
+            p_s: truth.p_s,
+            theta_g: truth.theta_g,
+            frame: self.frame.clone(),
+            truth: Some(truth),
+        })
+    }
+
+    fn command(&mut self, c: &Command) -> Result<(), RobotError> {
+        let finite = c
+            .p_g
+            .iter()
+            .chain([&c.theta_g, &c.duration])
+            .all(|x| x.is_finite());
+        if !finite || c.duration < 0.0 {
+            return Err(RobotError::Protocol(format!(
+                "command {c:?}: every value must be finite, the duration >= 0"
+            )));
+        }
+        self.sim.set_grip(c.grip);
+        let from = self.sim.commanded();
+        self.segment = (from, (c.p_g, c.theta_g), self.sim.truth().t, c.duration);
+        Ok(())
+    }
+
+    fn wait(&mut self, seconds: f64) -> Result<(), RobotError> {
+        let ticks = (seconds / TICK).round().max(0.0) as usize;
+        for _ in 0..ticks {
+            self.tick();
+        }
+        Ok(())
+    }
+
+    fn truth_log(&mut self) -> Result<Vec<Truth>, RobotError> {
+        Ok(self.truth.clone())
+    }
+}

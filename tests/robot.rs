@@ -1,0 +1,86 @@
+//! The whole loop in three processes, as on a robot PC: the Planner service,
+//! the simulated robot served over gRPC, and the control daemon, all on
+//! loopback. The robot runs a lockstep clock, so that the outcome does not
+//! depend on this machine's load.
+mod common;
+use common::server::{grpcurl, Server};
+use std::process::Command;
+
+/// Runs `tactool daemon` against a planner and a robot; its JSON summary.
+fn daemon(planner: &Server, robot: &Server, controller: &str) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args(["daemon", "--server", &planner.url(), "--robot", &robot.addr])
+        .args(["--controller", controller, "--json"])
+        .output()
+        .expect("run tactool daemon");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "daemon output {stdout:?} ({e}); stderr {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+#[test]
+fn after_a_10_degree_slip_closed_loop_succeeds_and_open_loop_fails() {
+    // R1 with the tool turned 10° in the grasp at t = 0 (its tip 3 cm off
+    // B), as in the paper's Table I.
+    let planner = Server::start(&["--workers", "1"]);
+    let robot_args = ["--clock", "lockstep", "--slip-deg", "10"];
+    let closed = daemon(&planner, &Server::mock_robot(&robot_args), "closed");
+    assert_eq!(closed["success"], true, "{closed}");
+    let goal = 20f64.to_radians();
+    let final_o = closed["final_theta_o"].as_f64().unwrap_or(f64::NAN);
+    assert!((final_o - goal).abs() < 2f64.to_radians(), "{closed}");
+    assert!(closed["mpc_median_ms"].as_f64().unwrap_or(0.0) > 0.0);
+
+    let open = daemon(&planner, &Server::mock_robot(&robot_args), "open");
+    assert_eq!(open["success"], false, "{open}");
+    let failure = open["failure"].as_str().unwrap_or_default();
+    assert!(failure.contains("contact B"), "{open}");
+    let final_o = open["final_theta_o"].as_f64().unwrap_or(f64::NAN);
+    assert!((final_o - goal).abs() > 2f64.to_radians(), "{open}");
+}
+
+#[test]
+fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
+    let robot = Server::mock_robot(&[]);
+    let run = |args: &[&str]| {
+        let out = Command::new(grpcurl())
+            .arg("-plaintext")
+            .args(args)
+            .output()
+            .expect("grpcurl");
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).to_string()
+                + &String::from_utf8_lossy(&out.stderr),
+        )
+    };
+    let (ok, list) = run(&[&robot.addr, "list"]);
+    assert!(ok && list.contains("tactool.robot.v1.Robot"), "{list}");
+    let (ok, state) = run(&[&robot.addr, "tactool.robot.v1.Robot/GetState"]);
+    assert!(
+        ok && state.contains("pS") && state.contains("truth"),
+        "{state}"
+    );
+    // A real-time robot refuses Advance; a command needs a grip.
+    let (ok, msg) = run(&[
+        "-d",
+        r#"{"seconds": 1}"#,
+        &robot.addr,
+        "tactool.robot.v1.Robot/Advance",
+    ]);
+    assert!(!ok && msg.contains("FailedPrecondition"), "{msg}");
+    let (ok, msg) = run(&[
+        "-d",
+        r#"{"p_g": {"x": 0.1, "y": 0.2}, "theta_g": 2.3}"#,
+        &robot.addr,
+        "tactool.robot.v1.Robot/Command",
+    ]);
+    assert!(
+        !ok && msg.contains("InvalidArgument") && msg.contains("grip"),
+        "{msg}"
+    );
+}
