@@ -211,7 +211,10 @@ pub fn run_with(
         let knot = ((t / sc.dt).round() as usize).min(n);
         // The plan's knot the controller follows (the closed loop's clock
         // starts when B is touched).
-        let mut ref_knot = knot;
+        let mut ref_knot = match (cfg.controller, touched_at) {
+            (Controller::Closed, None) => 0,
+            _ => knot,
+        };
         // Open loop: the plan assumes a pivoting grasp from the start.
         let grip = match (cfg.controller, touched_at) {
             (Controller::Closed, None) => Grip::Firm,

@@ -104,19 +104,6 @@ impl Drop for Server {
 
 /// grpcurl from PATH or Go's bin directory (`scripts/setup.sh` installs it).
 pub fn grpcurl() -> std::path::PathBuf {
-    let mut dirs: Vec<std::path::PathBuf> = std::env::var_os("PATH")
-        .map(|p| std::env::split_paths(&p).collect())
-        .unwrap_or_default();
-    if let Ok(out) = Command::new("go").args(["env", "GOPATH"]).output() {
-        dirs.push(
-            std::path::PathBuf::from(String::from_utf8_lossy(&out.stdout).trim()).join("bin"),
-        );
-    }
-    if let Some(home) = std::env::var_os("HOME") {
-        dirs.push(std::path::PathBuf::from(home).join("go/bin"));
-    }
-    dirs.into_iter()
-        .map(|d| d.join("grpcurl"))
-        .find(|p| p.is_file())
+    tactool::cli::bench_grpc::which("grpcurl")
         .expect("grpcurl not found: run scripts/setup.sh (go install github.com/fullstorydev/grpcurl/cmd/grpcurl@v1.9.3)")
 }
