@@ -7,6 +7,7 @@ use super::ScenarioArg;
 use crate::daemon::{run_with, Controller, EpisodeConfig, Grpc, StepLog};
 use crate::robot::{RemoteRobot, Robot, SimRobot};
 use crate::tactile::SlipRegression;
+use anyhow::Context;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -30,6 +31,9 @@ pub struct DaemonArgs {
     /// start on a simulated calibration run.
     #[arg(long, value_name = "FILE")]
     pub tactile_model: Option<PathBuf>,
+    /// Samples in the estimator's sliding history (one per step).
+    #[arg(long, default_value_t = 200, value_name = "N")]
+    pub estimator_history: usize,
     /// With `--robot sim` only: the simulated plant's disturbances.
     #[command(flatten)]
     pub disturbances: DisturbanceArgs,
@@ -60,6 +64,11 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
             "--rate = {r}: must be within [0.5, 1000] Hz"
         );
     }
+    anyhow::ensure!(
+        a.estimator_history >= 2,
+        "--estimator-history = {}: must be >= 2",
+        a.estimator_history
+    );
     let d = a.disturbances.disturbances(None)?;
     let mut robot: Box<dyn Robot> = if a.robot == "sim" {
         Box::new(SimRobot::new(&sc, &d, a.disturbances.seed, a.tactile_hz))
@@ -79,9 +88,11 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         rate_hz: a.rate,
         tactile_model,
         seed: a.disturbances.seed,
+        history: a.estimator_history,
         ..EpisodeConfig::default()
     };
-    let mut planner = Grpc::connect(&url(&a.server))?;
+    let mut planner = Grpc::connect(&url(&a.server))
+        .with_context(|| format!("cannot reach the planner at {}", a.server))?;
     let quiet = a.quiet || a.output.json;
     let mut last = f64::NEG_INFINITY;
     let mut progress = |l: &StepLog| {

@@ -46,6 +46,12 @@ pub struct EpisodeConfig {
     /// command (a knot lasts 0.1 s on R1). `None`: no limit, so that runs are
     /// the same whatever the machine's load (tests).
     pub step_budget: Option<std::time::Duration>,
+    /// Samples in the estimator's sliding history (one per control step;
+    /// it also restarts after an invalid estimate). The default covers R1's
+    /// whole episode: measured on R1's closed loop, windows of 20 or 50
+    /// samples kept the estimator's error (0.5–0.7°) but made the estimate
+    /// jitter, and the MPC took twice the iterations (4082 against 2177).
+    pub history: usize,
 }
 
 impl Default for EpisodeConfig {
@@ -59,6 +65,7 @@ impl Default for EpisodeConfig {
             max_b_loss: 0.3,
             lead_knots: 4,
             step_budget: Some(std::time::Duration::from_millis(500)),
+            history: 200,
         }
     }
 }
@@ -191,6 +198,12 @@ pub fn run_with(
         let theta_o_est = match &est {
             Some(e) if e.valid => {
                 last_valid = e.current();
+                // A sliding history: the oldest sample leaves, and the fit's
+                // angle at the new oldest one becomes the prior θ_O,0.
+                if history.len() >= cfg.history && e.theta_o.len() > 1 {
+                    history.remove(0);
+                    est_cfg.theta_o0 = e.theta_o[1];
+                }
                 last_valid
             }
             _ => {

@@ -15,7 +15,7 @@ use crate::tactile::TactileFrame;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
-    #[error("robot connection: {0}")]
+    #[error("cannot reach the robot")]
     Transport(#[from] tonic::transport::Error),
     #[error("robot: {0}")]
     Status(#[from] tonic::Status),
