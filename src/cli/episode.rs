@@ -131,10 +131,10 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
 /// The step log as CSV and JSON, and the plots.
 pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,contact,solve_ms,iterations\n");
+    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations\n");
     for l in &r.log {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             l.t,
             l.knot,
             l.theta_o_true,
@@ -146,6 +146,7 @@ pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()>
             l.w_g[0],
             l.w_g[1],
             l.estimator_valid,
+            l.estimator_rms_mm,
             l.contact,
             l.solve_ms,
             l.iterations

@@ -83,6 +83,8 @@ pub struct StepLog {
     pub theta_g_cmd: f64,
     pub w_g: [f64; 2],
     pub estimator_valid: bool,
+    /// The estimator's RMS residual (mm; NaN when it failed).
+    pub estimator_rms_mm: f64,
     /// The controller believes B is touched (closed loop: it approaches
     /// until then, with a firm grip).
     pub contact: bool,
@@ -299,6 +301,7 @@ pub fn run_with(
             theta_g_cmd: theta_g,
             w_g,
             estimator_valid: valid,
+            estimator_rms_mm: est.as_ref().map_or(f64::NAN, |e| e.rms * 1e3),
             contact: cfg.controller == Controller::Open || touched_at.is_some(),
             solve_ms: ms,
             iterations: its,
