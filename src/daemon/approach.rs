@@ -9,9 +9,9 @@ use crate::model::geometry::{add, rot_c, sub};
 const STANDOFF: f64 = 0.01;
 /// The longest move per knot towards the stand-off, and along the axis (m).
 const TRAVEL: f64 = 0.01;
-const ADVANCE: f64 = 0.002;
+const ADVANCE: f64 = 0.001;
 /// How far past B the last target lies, so that the face presses on it (m).
-const PRESS: f64 = 0.002;
+const PRESS: f64 = 0.001;
 
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Approach {

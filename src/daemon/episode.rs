@@ -149,13 +149,21 @@ pub fn run_with(
     on_step: &mut dyn FnMut(&StepLog),
 ) -> anyhow::Result<EpisodeResult> {
     let (plan, plan_x) = planner.plan(sc)?;
+    let n = sc.horizon;
+    let layout = Layout::new(n);
+    anyhow::ensure!(
+        plan_x.len() == layout.num_variables() && plan.knots() == n + 1,
+        "the plan has {} variables and {} knots; the scenario needs {} and {}",
+        plan_x.len(),
+        plan.knots(),
+        layout.num_variables(),
+        n + 1
+    );
     let k_grasp = robot.grasp_stiffness()?;
     let regression = tactile_model(cfg)?;
     let reference_frame = robot.tactile_reference()?;
     let mut est_cfg = EstimatorConfig::for_scenario(sc);
     let mut last_valid = sc.start[0];
-    let n = sc.horizon;
-    let layout = Layout::new(n);
     let period = 1.0 / cfg.rate_hz.unwrap_or(1.0 / sc.dt);
     anyhow::ensure!(
         period.is_finite() && period > 0.0,
@@ -269,7 +277,7 @@ pub fn run_with(
                 ref_knot = k;
                 let answer = planner.step(sc, x_hat, &reference, warm.clone(), cfg.step_budget);
                 match answer {
-                    Ok(step) if step.solved => {
+                    Ok(step) if step.solved && layout.fits(&step.x, &step.multipliers) => {
                         last_knot = k;
                         solve_ms.push(step.solve_ms);
                         warm = Some((step.x, Some(step.multipliers)));
@@ -281,8 +289,11 @@ pub fn run_with(
                         (p, x1[2], held.1, step.solve_ms, step.iterations)
                     }
                     // No answer within the step's budget: hold the last
-                    // command; the next step starts from the same warm start.
+                    // command; the next step starts from the plan at its
+                    // knot, as M1 does (a stale warm start, shifted further
+                    // at every miss, kept real-time runs from recovering).
                     other => {
+                        warm = Some((layout.shift_x(&plan_x, k), None));
                         let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
                         let p = gripper_position(sc, held.0, held.1, k_grasp);
                         (p, held.0[2], held.1, ms, its)

@@ -39,19 +39,32 @@ impl Layout {
         self.rate_row(self.horizon())
     }
 
+    /// Whether `x` and `mult` have this layout's sizes (what [`Self::shift`]
+    /// needs; a solution from elsewhere may not).
+    pub fn fits(&self, x: &[f64], mult: &Multipliers) -> bool {
+        let n = self.num_variables();
+        x.len() == n
+            && mult.z_l.len() == n
+            && mult.z_u.len() == n
+            && mult.lambda.len() == self.num_constraints()
+    }
+
+    /// The variables `x` moved `by` knots earlier (the last knot repeated).
+    pub fn shift_x(&self, x: &[f64], by: usize) -> Vec<f64> {
+        let n = self.horizon();
+        (0..self.knots)
+            .flat_map(|k| {
+                let src = (k + by).min(n);
+                x[NZ * src..NZ * (src + 1)].iter().copied()
+            })
+            .collect()
+    }
+
     /// Moves a solution `by` knots earlier (the last knot repeated), for a
     /// receding-horizon warm start: variables, bound multipliers and
-    /// constraint multipliers alike.
+    /// constraint multipliers alike (sizes as [`Self::fits`] checks).
     pub fn shift(&self, x: &[f64], mult: &Multipliers, by: usize) -> (Vec<f64>, Multipliers) {
         let n = self.horizon();
-        let knots = |v: &[f64]| -> Vec<f64> {
-            (0..self.knots)
-                .flat_map(|k| {
-                    let src = (k + by).min(n);
-                    v[NZ * src..NZ * (src + 1)].iter().copied()
-                })
-                .collect()
-        };
         let rows = ROWS_PER_KNOT;
         let mut lambda: Vec<f64> = (0..self.knots)
             .flat_map(|k| {
@@ -64,10 +77,10 @@ impl Layout {
             mult.lambda[src..src + 3].iter().copied()
         }));
         (
-            knots(x),
+            self.shift_x(x, by),
             Multipliers {
-                z_l: knots(&mult.z_l),
-                z_u: knots(&mult.z_u),
+                z_l: self.shift_x(&mult.z_l, by),
+                z_u: self.shift_x(&mult.z_u, by),
                 lambda,
             },
         )
