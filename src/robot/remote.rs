@@ -38,7 +38,10 @@ impl RemoteRobot {
             .map_err(|e| RobotError::Protocol(format!("robot address {url:?}: {e}")))?
             .tcp_nodelay(true)
             .connect_timeout(Duration::from_secs(5));
-        let mut client = rt.block_on(RobotClient::connect(endpoint))?;
+        // A truth log holds 100 samples a second of the episode.
+        let mut client = rt
+            .block_on(RobotClient::connect(endpoint))?
+            .max_decoding_message_size(64 << 20);
         let info = rt
             .block_on(client.get_info(rpb::InfoRequest {}))?
             .into_inner();
