@@ -45,7 +45,8 @@ fn after_a_10_degree_slip_closed_loop_succeeds_and_open_loop_fails() {
 
 #[test]
 fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
-    let robot = Server::mock_robot(&[]);
+    let robot = Server::mock_robot(&["--clock", "realtime"]);
+    let lockstep = Server::mock_robot(&[]);
     let run = |args: &[&str]| {
         let out = Command::new(grpcurl())
             .arg("-plaintext")
@@ -73,6 +74,17 @@ fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
         "tactool.robot.v1.Robot/Advance",
     ]);
     assert!(!ok && msg.contains("FailedPrecondition"), "{msg}");
+    // The default lockstep clock moves by what Advance asks: 0.5 s is 50
+    // ticks of 10 ms.
+    let (ok, state) = run(&[
+        "-d",
+        r#"{"seconds": 0.5}"#,
+        &lockstep.addr,
+        "tactool.robot.v1.Robot/Advance",
+    ]);
+    let t: serde_json::Value = serde_json::from_str(&state).unwrap_or_default();
+    let t = t["t"].as_f64().unwrap_or(f64::NAN);
+    assert!(ok && (t - 0.5).abs() < 1e-9, "{state}");
     let (ok, msg) = run(&[
         "-d",
         r#"{"p_g": {"x": 0.1, "y": 0.2}, "theta_g": 2.3}"#,

@@ -11,7 +11,6 @@ fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
     let cfg = EpisodeConfig {
         controller,
         seed,
-        step_budget: None,
         ..EpisodeConfig::default()
     };
     run(&sc, &cfg, &mut InProcess, &mut robot(&sc, slip_deg, seed)).unwrap()
@@ -55,7 +54,6 @@ fn after_a_forced_contact_loss_the_estimator_flags_itself_invalid() {
     };
     let cfg = EpisodeConfig {
         controller: Controller::Open,
-        step_budget: None,
         ..EpisodeConfig::default()
     };
     let mut robot = SimRobot::new(&sc, &d, 1, 30.0);
@@ -136,7 +134,6 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     let server = Server::start(&["--workers", "1"]);
     let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
-        step_budget: None,
         ..EpisodeConfig::default()
     };
     let mut planner = Grpc::connect(&server.url()).unwrap();

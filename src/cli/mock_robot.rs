@@ -12,9 +12,11 @@ pub struct MockRobotArgs {
     /// says which).
     #[arg(long, default_value = "127.0.0.1:50061")]
     pub listen: SocketAddr,
-    /// realtime: the physics follows the wall clock; lockstep: time moves
-    /// only when the client calls Advance (reproducible runs).
-    #[arg(long, value_enum, default_value_t = ClockMode::Realtime)]
+    /// lockstep: time moves only when the client calls Advance (reproducible
+    /// runs, whatever the machine's load); realtime: the physics follows the
+    /// wall clock, as hardware does (the closed loop then needs MPC steps
+    /// shorter than a knot; see the README).
+    #[arg(long, value_enum, default_value_t = ClockMode::Lockstep)]
     pub clock: ClockMode,
     /// Tactile frames per second.
     #[arg(long, default_value_t = 30.0)]

@@ -42,9 +42,10 @@ pub struct EpisodeConfig {
     /// (measured with K = 2000 N/m: θ_O stayed at 0.1° with x_1, reached the
     /// goal with x_4).
     pub lead_knots: usize,
-    /// The longest an MPC step may take before the loop holds its last
-    /// command (a knot lasts 0.1 s on R1). `None`: no limit, so that runs are
-    /// the same whatever the machine's load (tests).
+    /// On a real-time robot, the longest an MPC step may take before the
+    /// loop holds its last command (a knot lasts 0.1 s on R1). A lockstep
+    /// robot waits for the loop, so its steps have no limit and its runs are
+    /// the same whatever the machine's load.
     pub step_budget: Option<std::time::Duration>,
     /// Samples in the estimator's sliding history (one per control step;
     /// it also restarts after an invalid estimate). The default covers R1's
@@ -160,6 +161,7 @@ pub fn run_with(
         n + 1
     );
     let k_grasp = robot.grasp_stiffness()?;
+    let budget = cfg.step_budget.filter(|_| robot.real_time());
     let regression = tactile_model(cfg)?;
     let reference_frame = robot.tactile_reference()?;
     let mut est_cfg = EstimatorConfig::for_scenario(sc);
@@ -275,7 +277,7 @@ pub fn run_with(
                 }
                 mpc_since.get_or_insert_with(std::time::Instant::now);
                 ref_knot = k;
-                let answer = planner.step(sc, x_hat, &reference, warm.clone(), cfg.step_budget);
+                let answer = planner.step(sc, x_hat, &reference, warm.clone(), budget);
                 match answer {
                     Ok(step) if step.solved && layout.fits(&step.x, &step.multipliers) => {
                         last_knot = k;

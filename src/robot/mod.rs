@@ -50,6 +50,9 @@ pub struct Command {
 }
 
 pub trait Robot {
+    /// Whether the robot's time runs on its own (hardware, a real-time
+    /// simulator), rather than only in [`Robot::wait`].
+    fn real_time(&self) -> bool;
     /// The pads' frame at grasp time (θ_S = 0).
     fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError>;
     /// The gripper's translational stiffness K (N/m).

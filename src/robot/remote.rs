@@ -95,6 +95,10 @@ impl RemoteRobot {
 }
 
 impl Robot for RemoteRobot {
+    fn real_time(&self) -> bool {
+        !self.lockstep()
+    }
+
     fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError> {
         let r = self
             .info

@@ -16,10 +16,10 @@ use tonic::{Request, Response, Status};
 /// How the mock robot's time runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum ClockMode {
-    /// With the wall clock, whether or not the client keeps up.
-    Realtime,
     /// Only when the client calls Advance.
     Lockstep,
+    /// With the wall clock, whether or not the client keeps up.
+    Realtime,
 }
 
 /// The real-time driver's period (s).

@@ -107,6 +107,10 @@ impl SimRobot {
 }
 
 impl Robot for SimRobot {
+    fn real_time(&self) -> bool {
+        false
+    }
+
     fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError> {
         Ok(self.reference.clone())
     }
