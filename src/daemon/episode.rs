@@ -265,22 +265,23 @@ pub fn run_with(
                     now.theta_g,
                 ];
                 let reference = reference_from_plan(&plan.theta_o, k, n);
+                // The warm start is at `last_knot`: move it to this one.
                 if let Some((x, m)) = warm.take() {
-                    let shift = k.saturating_sub(last_knot);
+                    let by = k.saturating_sub(last_knot);
                     warm = Some(match m {
-                        Some(m) if shift > 0 => {
-                            let (x, m) = layout.shift(&x, &m, shift);
+                        Some(m) => {
+                            let (x, m) = layout.shift(&x, &m, by);
                             (x, Some(m))
                         }
-                        other => (x, other),
+                        None => (layout.shift_x(&x, by), None),
                     });
                 }
+                last_knot = k;
                 mpc_since.get_or_insert_with(std::time::Instant::now);
                 ref_knot = k;
                 let answer = planner.step(sc, x_hat, &reference, warm.clone(), budget);
                 match answer {
                     Ok(step) if step.solved && layout.fits(&step.x, &step.multipliers) => {
-                        last_knot = k;
                         solve_ms.push(step.solve_ms);
                         warm = Some((step.x, Some(step.multipliers)));
                         let x1 = step

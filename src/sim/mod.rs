@@ -306,7 +306,7 @@ impl Sim {
             k * (self.p_g[0] - p_s[0]) - c * v_s[0],
             k * (self.p_g[1] - p_s[1]) - c * v_s[1],
         ];
-        // The pads: a weak rotational spring that slips past its limit.
+        // The pads: a rotational spring that slips past the grip's limit.
         let twist = self.theta_g + self.grasp_rest - theta_t;
         let limit = match self.grip {
             Grip::Firm => self.cfg.hold_torque_limit,
