@@ -198,11 +198,12 @@ pub fn run_with(
             break;
         }
         let theta_s_est = regression.predict(&now.frame, &reference_frame);
-        history.push(Observation {
+        let obs = Observation {
             p_s: now.p_s,
             theta_g: now.theta_g,
             theta_s: theta_s_est,
-        });
+        };
+        history.push(obs);
         let est = estimate(&est_cfg, &history).ok();
         // An invalid estimate (a contact slipped, or B is not yet touched)
         // is not used: hold the last valid angle and start a new history
@@ -219,8 +220,7 @@ pub fn run_with(
                 last_valid
             }
             _ => {
-                let newest = history[history.len() - 1];
-                history = vec![newest];
+                history = vec![obs];
                 est_cfg.theta_o0 = last_valid;
                 last_valid
             }
@@ -234,17 +234,17 @@ pub fn run_with(
             touched_at = Some(t);
         }
         let knot = ((t / sc.dt).round() as usize).min(n);
-        // The plan's knot the controller follows (the closed loop's clock
-        // starts when B is touched).
-        let mut ref_knot = match (cfg.controller, touched_at) {
+        // The plan's knot the controller follows: the closed loop's clock
+        // starts when B is touched, and stays at 0 while it approaches.
+        let ref_knot = match (cfg.controller, touched_at) {
+            (Controller::Open, _) => knot,
             (Controller::Closed, None) => 0,
-            _ => knot,
+            (Controller::Closed, Some(t0)) => (((t - t0) / sc.dt).round() as usize).min(n),
         };
-        // Open loop: the plan assumes a pivoting grasp from the start.
-        let grip = match (cfg.controller, touched_at) {
-            (Controller::Closed, None) => Grip::Firm,
-            _ => Grip::Pivot,
-        };
+        // Only the approach grips firmly: the plan and the MPC assume a
+        // pivoting grasp.
+        let approaching = cfg.controller == Controller::Closed && touched_at.is_none();
+        let grip = if approaching { Grip::Firm } else { Grip::Pivot };
         let (goal, theta_g, w_g, ms, its) = match (cfg.controller, touched_at) {
             (Controller::Open, _) => {
                 let next = (((t + period) / sc.dt).round() as usize).min(n);
@@ -253,12 +253,11 @@ pub fn run_with(
                 (p, plan.theta_g[next], plan.w_g[knot], 0.0, 0)
             }
             (Controller::Closed, None) => {
-                let newest = history[history.len() - 1];
-                let p = approach.next(&est_cfg, theta_o_est, cmd.0, &newest);
+                let p = approach.next(&est_cfg, theta_o_est, cmd.0, &obs);
                 (p, cmd.1, [0.0; 2], 0.0, 0)
             }
-            (Controller::Closed, Some(t0)) => {
-                let k = (((t - t0) / sc.dt).round() as usize).min(n);
+            (Controller::Closed, Some(_)) => {
+                let k = ref_knot;
                 let x_hat = [
                     theta_o_est,
                     now.theta_g + theta_s_est + est_cfg.delta,
@@ -278,7 +277,6 @@ pub fn run_with(
                 }
                 last_knot = k;
                 mpc_since.get_or_insert_with(std::time::Instant::now);
-                ref_knot = k;
                 let answer = planner.step(sc, x_hat, &reference, warm.clone(), budget);
                 match answer {
                     Ok(step) if step.solved && layout.fits(&step.x, &step.multipliers) => {
@@ -316,7 +314,7 @@ pub fn run_with(
             w_g,
             estimator_valid: valid,
             estimator_rms_mm: est.as_ref().map_or(f64::NAN, |e| e.rms * 1e3),
-            contact: cfg.controller == Controller::Open || touched_at.is_some(),
+            contact: !approaching,
             solve_ms: ms,
             iterations: its,
         });

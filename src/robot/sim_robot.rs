@@ -52,9 +52,10 @@ impl SimRobot {
         let mut noise = Noise::new(seed);
         // The pads' frame when the tool was grasped, before any slip.
         let reference = gel.frame(0.0, &mut noise);
-        let frame = gel.frame(sim.truth().theta_s, &mut noise);
+        let start = sim.truth();
+        let frame = gel.frame(start.theta_s, &mut noise);
         let now = sim.commanded();
-        let truth = vec![sim.truth()];
+        let truth = vec![start];
         Self {
             sim,
             gel,
@@ -83,10 +84,18 @@ impl SimRobot {
         self.sim.commanded()
     }
 
+    /// The ground truth now: the log's newest sample (recorded every tick).
+    fn now(&self) -> Truth {
+        self.truth
+            .last()
+            .copied()
+            .unwrap_or_else(|| self.sim.truth())
+    }
+
     /// One driver tick: the commanded pose along the segment, physics, and
     /// a tactile frame when one is due.
     fn tick(&mut self) {
-        let t = self.sim.truth().t + TICK;
+        let t = self.now().t + TICK;
         let ((p0, a0), (p1, a1), t0, dur) = self.segment;
         let s = if dur > 0.0 {
             ((t - t0) / dur).clamp(0.0, 1.0)
@@ -120,7 +129,7 @@ impl Robot for SimRobot {
     }
 
     fn read(&mut self) -> Result<Reading, RobotError> {
-        let truth = self.sim.truth();
+        let truth = self.now();
         Ok(Reading {
             t: truth.t,
             p_s: truth.p_s,
@@ -143,7 +152,7 @@ impl Robot for SimRobot {
         }
         self.sim.set_grip(c.grip);
         let from = self.sim.commanded();
-        self.segment = (from, (c.p_g, c.theta_g), self.sim.truth().t, c.duration);
+        self.segment = (from, (c.p_g, c.theta_g), self.now().t, c.duration);
         Ok(())
     }
 
