@@ -2,10 +2,10 @@
 //! service, then replays the plan or runs the tactile closed loop on a
 //! robot: the simulator in this process (`--robot sim`) or one served over
 //! gRPC (`--robot ADDR`, e.g. `tactool mock-robot`).
-use super::episode::{report, DisturbanceArgs, OutputArgs};
+use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
 use crate::daemon::{run_with, Controller, EpisodeConfig, Grpc, StepLog};
-use crate::robot::{RemoteRobot, Robot, SimRobot};
+use crate::robot::{RemoteRobot, Robot};
 use crate::tactile::SlipRegression;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -34,12 +34,9 @@ pub struct DaemonArgs {
     /// Samples in the estimator's sliding history (one per step).
     #[arg(long, default_value_t = 200, value_name = "N")]
     pub estimator_history: usize,
-    /// With `--robot sim` only: the simulated plant's disturbances.
+    /// With `--robot sim` only: the simulated robot's settings.
     #[command(flatten)]
-    pub disturbances: DisturbanceArgs,
-    /// Tactile frames per second of `--robot sim`.
-    #[arg(long, default_value_t = 30.0)]
-    pub tactile_hz: f64,
+    pub sim: SimRobotArgs,
     /// No progress lines (one per second of robot time, on stderr).
     #[arg(long)]
     pub quiet: bool,
@@ -69,10 +66,10 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         "--estimator-history = {}: must be >= 2",
         a.estimator_history
     );
-    let d = a.disturbances.disturbances(None)?;
     let mut robot: Box<dyn Robot> = if a.robot == "sim" {
-        Box::new(SimRobot::new(&sc, &d, a.disturbances.seed, a.tactile_hz))
+        Box::new(a.sim.robot(&sc, None)?)
     } else {
+        let d = a.sim.disturbances(None)?;
         anyhow::ensure!(
             d.slip == 0.0 && d.pushes.is_empty(),
             "--slip-deg and --push-at are for --robot sim; a served robot has its own (tactool mock-robot --slip-deg …)"
@@ -87,7 +84,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         controller: a.controller,
         rate_hz: a.rate,
         tactile_model,
-        seed: a.disturbances.seed,
+        seed: a.sim.seed,
         history: a.estimator_history,
         ..EpisodeConfig::default()
     };

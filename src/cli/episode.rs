@@ -1,16 +1,16 @@
-//! What `sim`, `daemon` and `mock-robot` share: the simulated disturbances,
-//! and an episode's summary, logs and plots.
+//! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
+//! settings, and an episode's summary, logs and plots.
 use crate::daemon::{EpisodeResult, StepLog};
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
-use crate::robot::Disturbances;
+use crate::robot::{Disturbances, SimRobot};
 use crate::sim::Push;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
-/// The simulated plant's disturbances and noise.
+/// The simulated robot: the plant's disturbances, the pads' rate and noise.
 #[derive(Debug, clap::Args)]
-pub struct DisturbanceArgs {
+pub struct SimRobotArgs {
     /// The tool's slip in the grasp at t = 0, degrees (its tip starts off B).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub slip_deg: f64,
@@ -26,9 +26,24 @@ pub struct DisturbanceArgs {
     /// Seed of the tactile noise (and of the regression's calibration run).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Tactile frames per second.
+    #[arg(long, default_value_t = 30.0)]
+    pub tactile_hz: f64,
 }
 
-impl DisturbanceArgs {
+impl SimRobotArgs {
+    /// The simulated robot for scenario `sc`, with the plant's object mass
+    /// when it differs from the scenario's.
+    pub fn robot(&self, sc: &Scenario, plant_mass: Option<f64>) -> anyhow::Result<SimRobot> {
+        anyhow::ensure!(
+            self.tactile_hz.is_finite() && self.tactile_hz >= 1.0,
+            "--tactile-hz = {}: must be >= 1",
+            self.tactile_hz
+        );
+        let d = self.disturbances(plant_mass)?;
+        Ok(SimRobot::new(sc, &d, self.seed, self.tactile_hz))
+    }
+
     /// The disturbances, with the plant's mass when it differs.
     pub fn disturbances(&self, plant_mass: Option<f64>) -> anyhow::Result<Disturbances> {
         anyhow::ensure!(

@@ -1,9 +1,8 @@
 //! `tactool mock-robot`: the simulated robot served over gRPC
 //! (`tactool.robot.v1`), as a hardware driver would serve the real one.
-use super::episode::DisturbanceArgs;
+use super::episode::SimRobotArgs;
 use super::ScenarioArg;
 use crate::robot::server::{serve, ClockMode};
-use crate::robot::SimRobot;
 use std::net::SocketAddr;
 
 #[derive(Debug, clap::Args)]
@@ -18,15 +17,12 @@ pub struct MockRobotArgs {
     /// shorter than a knot; see the README).
     #[arg(long, value_enum, default_value_t = ClockMode::Lockstep)]
     pub clock: ClockMode,
-    /// Tactile frames per second.
-    #[arg(long, default_value_t = 30.0)]
-    pub tactile_hz: f64,
     /// The scene: the scenario's object, tool and start (one episode per
     /// process; restart it for another).
     #[command(flatten)]
     pub scenario: ScenarioArg,
     #[command(flatten)]
-    pub disturbances: DisturbanceArgs,
+    pub robot: SimRobotArgs,
     /// The object's mass in the plant, when it differs from the scenario's.
     #[arg(long, value_name = "M")]
     pub plant_mass_kg: Option<f64>,
@@ -34,13 +30,7 @@ pub struct MockRobotArgs {
 
 pub fn run(a: &MockRobotArgs) -> anyhow::Result<i32> {
     let sc = a.scenario.load()?;
-    anyhow::ensure!(
-        a.tactile_hz.is_finite() && a.tactile_hz >= 1.0,
-        "--tactile-hz = {}: must be >= 1",
-        a.tactile_hz
-    );
-    let d = a.disturbances.disturbances(a.plant_mass_kg)?;
-    let robot = SimRobot::new(&sc, &d, a.disturbances.seed, a.tactile_hz);
+    let robot = a.robot.robot(&sc, a.plant_mass_kg)?;
     tokio::runtime::Runtime::new()?.block_on(serve(robot, a.listen, a.clock))?;
     Ok(0)
 }

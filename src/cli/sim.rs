@@ -1,9 +1,8 @@
 //! `tactool sim`: one episode on the simulated robot, in one process
 //! (planning in process, or via `--server`).
-use super::episode::{report, DisturbanceArgs, OutputArgs};
+use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
 use crate::daemon::{run, Controller, EpisodeConfig, Grpc, InProcess};
-use crate::robot::SimRobot;
 
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
@@ -13,13 +12,10 @@ pub struct SimArgs {
     #[arg(long, value_enum, default_value_t = Controller::Closed)]
     pub controller: Controller,
     #[command(flatten)]
-    pub disturbances: DisturbanceArgs,
+    pub robot: SimRobotArgs,
     /// The object mass the planner believes (the plant keeps the scenario's).
     #[arg(long, value_name = "M")]
     pub planner_mass_kg: Option<f64>,
-    /// Tactile frames per second.
-    #[arg(long, default_value_t = 30.0)]
-    pub tactile_hz: f64,
     #[command(flatten)]
     pub output: OutputArgs,
     /// Ask this Planner service (e.g. http://127.0.0.1:50051) instead of
@@ -38,18 +34,12 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
         );
         planner_sc.object.mass = m;
     }
-    anyhow::ensure!(
-        a.tactile_hz.is_finite() && a.tactile_hz >= 1.0,
-        "--tactile-hz = {}: must be >= 1",
-        a.tactile_hz
-    );
-    let d = a
-        .disturbances
-        .disturbances(a.planner_mass_kg.map(|_| plant.object.mass))?;
-    let mut robot = SimRobot::new(&plant, &d, a.disturbances.seed, a.tactile_hz);
+    let mut robot = a
+        .robot
+        .robot(&plant, a.planner_mass_kg.map(|_| plant.object.mass))?;
     let cfg = EpisodeConfig {
         controller: a.controller,
-        seed: a.disturbances.seed,
+        seed: a.robot.seed,
         ..EpisodeConfig::default()
     };
     let r = match &a.server {
