@@ -12,10 +12,23 @@ fn main() {
             std::process::exit(1);
         }
     };
+    // Ipopt 3.11 ships HSLLoader.h, whose LSL_setMA27 lets a program plug in
+    // its own MA27 routines (our KKT solver); 3.14 loads them from a library
+    // named by the `hsllib` option instead.
+    let lsl = lib
+        .include_paths
+        .iter()
+        .any(|d| d.join("HSLLoader.h").exists());
+    println!("cargo::rustc-check-cfg=cfg(ipopt_lsl)");
+    let mut header = String::from("#include <IpStdCInterface.h>\n");
+    if lsl {
+        println!("cargo::rustc-cfg=ipopt_lsl");
+        header.push_str("#include <HSLLoader.h>\n");
+    }
     let mut builder = bindgen::Builder::default()
-        .header_contents("wrapper.h", "#include <IpStdCInterface.h>\n")
-        .allowlist_function("CreateIpoptProblem|FreeIpoptProblem|AddIpopt.*Option|OpenIpoptOutputFile|SetIntermediateCallback|IpoptSolve")
-        .allowlist_type("ApplicationReturnStatus|Bool|Number|Index|Int")
+        .header_contents("wrapper.h", &header)
+        .allowlist_function("CreateIpoptProblem|FreeIpoptProblem|AddIpopt.*Option|OpenIpoptOutputFile|SetIntermediateCallback|IpoptSolve|LSL_setMA27")
+        .allowlist_type("ApplicationReturnStatus|Bool|Number|Index|Int|ipfint")
         .rustified_enum("ApplicationReturnStatus")
         .parse_callbacks(Box::new(bindgen::CargoCallbacks::new()));
     for dir in &lib.include_paths {

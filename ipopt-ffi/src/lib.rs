@@ -8,6 +8,8 @@
 //!   user callback) and says why it stopped;
 //! - catches panics in callbacks: the solve ends with [`StopReason::Panic`],
 //!   nothing unwinds through C;
+//! - factors the KKT systems with MUMPS or with our own LDLᵀ (crate `kkt`,
+//!   plugged in through MA27's interface; [`LinearSolver`]);
 //! - serialises solves process-wide. Ipopt 3.11 with Debian's sequential MUMPS
 //!   is not thread-safe (two concurrent solves in one process crash), so a
 //!   second thread calling [`Solver::solve`] waits for the first. For
@@ -15,11 +17,12 @@
 //!
 //! Builds against Ipopt 3.11 (Debian 12) and 3.14 (Debian 13).
 
+mod ma27;
 mod problem;
 mod solver;
 mod status;
 mod sys;
 
 pub use problem::{Multipliers, Problem, StartingPoint};
-pub use solver::{Iteration, OptionValue, Solution, SolveError, Solver, StopReason};
+pub use solver::{Iteration, LinearSolver, OptionValue, Solution, SolveError, Solver, StopReason};
 pub use status::Status;

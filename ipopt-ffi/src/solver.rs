@@ -1,4 +1,5 @@
 //! The solve: options, callbacks (trampolines into [`Problem`]), results.
+use crate::ma27;
 use crate::problem::{Multipliers, Problem, StartingPoint};
 use crate::status::Status;
 use crate::sys::{self, IpBool};
@@ -31,6 +32,56 @@ impl std::fmt::Display for OptionValue {
     }
 }
 
+/// Which sparse symmetric indefinite solver factors Ipopt's KKT systems.
+///
+/// The default is `Ldl` where this Ipopt can take it (3.11's LSL_setMA27),
+/// else `Mumps`: `Ldl` matches MUMPS in status, objective and iterations on
+/// the project's problems and is several times faster (`bench/RESULTS.md`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// Debian's sequential MUMPS (`linear_solver mumps`).
+    Mumps,
+    /// Our LDLᵀ (crate `kkt`) behind MA27's interface (`linear_solver ma27`).
+    Ldl,
+}
+
+impl Default for LinearSolver {
+    fn default() -> Self {
+        if ma27::AVAILABLE {
+            Self::Ldl
+        } else {
+            Self::Mumps
+        }
+    }
+}
+
+impl LinearSolver {
+    pub const ALL: [Self; 2] = [Self::Mumps, Self::Ldl];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Mumps => "mumps",
+            Self::Ldl => "ldl",
+        }
+    }
+}
+
+impl std::fmt::Display for LinearSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for LinearSolver {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|l| l.name() == s)
+            .ok_or_else(|| format!("{s:?}: expected mumps or ldl"))
+    }
+}
+
 /// Why a solve was stopped before Ipopt finished on its own.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum StopReason {
@@ -42,6 +93,9 @@ pub enum StopReason {
     Callback,
     /// A callback panicked; the message is kept.
     Panic(String),
+    /// Our linear solver failed (an error or a panic inside it); Ipopt then
+    /// ends with an error status. The message says what failed.
+    LinearSolver(String),
 }
 
 /// What Ipopt reports once per iteration.
@@ -83,6 +137,8 @@ pub enum SolveError {
     Create,
     #[error("option name or value contains a NUL byte: {0}")]
     Nul(String),
+    #[error("linear solver {0} is not available with this Ipopt (it needs HSLLoader's LSL_setMA27, as in Ipopt 3.11)")]
+    LinearSolverUnavailable(LinearSolver),
 }
 
 /// The outcome of a solve that ran.
@@ -110,6 +166,7 @@ type IterFn<'a> = dyn FnMut(&Iteration) -> bool + 'a;
 /// a library must not write to stdout; set `print_level` to see Ipopt's log.
 pub struct Solver<'a> {
     options: Vec<(String, OptionValue)>,
+    linear_solver: LinearSolver,
     on_iteration: Option<Box<IterFn<'a>>>,
     deadline: Option<Instant>,
     cancel: Option<Arc<AtomicBool>>,
@@ -128,6 +185,7 @@ impl<'a> Solver<'a> {
                 ("print_level".into(), OptionValue::Int(0)),
                 ("sb".into(), OptionValue::Str("yes".into())),
             ],
+            linear_solver: LinearSolver::default(),
             on_iteration: None,
             deadline: None,
             cancel: None,
@@ -148,6 +206,13 @@ impl<'a> Solver<'a> {
     }
     pub fn num_option(&mut self, name: &str, value: f64) -> &mut Self {
         self.option(name, OptionValue::Num(value))
+    }
+
+    /// Chooses the KKT solver (default: [`LinearSolver::default`]). An explicit
+    /// `linear_solver` option overrides it.
+    pub fn linear_solver(&mut self, ls: LinearSolver) -> &mut Self {
+        self.linear_solver = ls;
+        self
     }
 
     /// Called once per iteration; returning `false` stops the solve
@@ -190,7 +255,8 @@ impl<'a> Solver<'a> {
         let (mut g_l, mut g_u) = (vec![0.0; m], vec![0.0; m]);
         problem.constraint_bounds(&mut g_l, &mut g_u);
 
-        let mut options = self.options.clone();
+        let mut options = self.linear_solver_options()?;
+        options.extend(self.options.iter().cloned());
         if start.multipliers.is_some() && !options.iter().any(|(k, _)| k == "warm_start_init_point")
         {
             options.push((
@@ -235,6 +301,9 @@ impl<'a> Solver<'a> {
         let mut obj = 0.0;
 
         let _guard = SOLVE_LOCK.lock().unwrap_or_else(|p| p.into_inner());
+        ma27::register();
+        ma27::begin_solve(m);
+        let _end = EndSolve;
         let log = ErrorLog::new();
         // SAFETY: every pointer handed to Ipopt points into a live, correctly
         // sized buffer owned by this frame; `ctx` outlives the IpoptSolve call;
@@ -298,6 +367,9 @@ impl<'a> Solver<'a> {
             drop(handle);
             (status, t0.elapsed())
         };
+        if let (None, Some(msg)) = (&ctx.stop, ma27::end_solve()) {
+            ctx.stop = Some(StopReason::LinearSolver(msg));
+        }
         Ok(Solution {
             status: Status::from_raw(status.0),
             stop: ctx.stop,
@@ -309,6 +381,34 @@ impl<'a> Solver<'a> {
             solve_time: status.1,
             callback_time: ctx.callback_time,
         })
+    }
+}
+
+impl Solver<'_> {
+    /// The options that select [`Self::linear_solver`] (the caller's own
+    /// options come after them and win).
+    fn linear_solver_options(&self) -> Result<Vec<(String, OptionValue)>, SolveError> {
+        let s = |k: &str, v: &str| (k.to_owned(), OptionValue::Str(v.to_owned()));
+        Ok(match self.linear_solver {
+            LinearSolver::Mumps => vec![s("linear_solver", "mumps")],
+            LinearSolver::Ldl if ma27::AVAILABLE => vec![
+                s("linear_solver", "ma27"),
+                // MC19 (Ipopt's scaling for MA27) comes from HSL: not here.
+                s("linear_system_scaling", "none"),
+            ],
+            LinearSolver::Ldl => {
+                return Err(SolveError::LinearSolverUnavailable(LinearSolver::Ldl))
+            }
+        })
+    }
+}
+
+/// Frees the linear solver's factors on every path out of a solve.
+struct EndSolve;
+
+impl Drop for EndSolve {
+    fn drop(&mut self) {
+        ma27::end_solve();
     }
 }
 

@@ -320,3 +320,20 @@ fn two_threads_solving_at_once_both_get_the_optimum() {
         }
     }
 }
+
+#[test]
+fn both_linear_solvers_reach_the_optimum_alike() {
+    let mut runs = Vec::new();
+    for ls in ipopt_ffi::LinearSolver::ALL {
+        let sol = Solver::new()
+            .linear_solver(ls)
+            .solve(&Hs071::default(), &start())
+            .unwrap();
+        assert_hs071_optimum(&sol);
+        assert_eq!(sol.stop, None, "{ls}");
+        runs.push((ls, sol.iterations, sol.objective));
+    }
+    let (a, b) = (runs[0], runs[1]);
+    assert!(a.1.abs_diff(b.1) <= 2, "iterations differ: {runs:?}");
+    assert!((a.2 - b.2).abs() <= 1e-9 * a.2.abs(), "{runs:?}");
+}

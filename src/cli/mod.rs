@@ -13,7 +13,7 @@ pub mod sim;
 
 use crate::model::{Scenario, SolveOptions};
 use clap::{Parser, Subcommand};
-use ipopt_ffi::OptionValue;
+use ipopt_ffi::{LinearSolver, OptionValue};
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
@@ -96,6 +96,9 @@ pub struct SolverArgs {
     /// numbers, the rest as strings.
     #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = parse_ipopt_option)]
     pub ipopt: Vec<(String, OptionValue)>,
+    /// The KKT solver: `ldl` (ours, crate kkt) or Debian's `mumps`.
+    #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
 }
 
 impl SolverArgs {
@@ -103,6 +106,7 @@ impl SolverArgs {
         SolveOptions {
             print_level: self.print_level,
             extra: self.ipopt.clone(),
+            linear_solver: self.linear_solver,
             ..SolveOptions::default()
         }
     }

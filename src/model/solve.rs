@@ -1,18 +1,21 @@
 //! Running one transcription through Ipopt and reporting the outcome.
 use super::trajectory::Trajectory;
 use crate::nlp::Nlp;
-use ipopt_ffi::{Multipliers, OptionValue, Solver, StartingPoint, Status, StopReason};
+use ipopt_ffi::{
+    LinearSolver, Multipliers, OptionValue, Solver, StartingPoint, Status, StopReason,
+};
 use serde::Serialize;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
 /// Solver settings a caller may change. Defaults are MODEL.md's comparison
-/// settings: exact Hessian, tol 1e-8, MUMPS.
+/// settings (exact Hessian, tol 1e-8) with our LDLᵀ as the KKT solver.
 #[derive(Debug, Clone)]
 pub struct SolveOptions {
     pub tol: f64,
     pub max_iter: Option<i32>,
+    pub linear_solver: LinearSolver,
     pub deadline: Option<Instant>,
     pub cancel: Option<Arc<AtomicBool>>,
     /// Ipopt's print_level (0 = silent); the log goes to stdout.
@@ -26,6 +29,7 @@ impl Default for SolveOptions {
         Self {
             tol: 1e-8,
             max_iter: None,
+            linear_solver: LinearSolver::default(),
             deadline: None,
             cancel: None,
             print_level: 0,
@@ -93,7 +97,7 @@ pub fn run(
 ) -> Result<Report, ModelError> {
     let mut s = Solver::new();
     s.num_option("tol", opts.tol)
-        .str_option("linear_solver", "mumps")
+        .linear_solver(opts.linear_solver)
         .str_option("hessian_approximation", "exact")
         .int_option("print_level", opts.print_level);
     if let Some(m) = opts.max_iter {
@@ -121,7 +125,7 @@ pub fn run(
     }
     let sol = s.solve(nlp, start)?;
     let outcome = match (&sol.stop, sol.status) {
-        (Some(StopReason::Panic(_)), _) => Outcome::Failed,
+        (Some(StopReason::Panic(_) | StopReason::LinearSolver(_)), _) => Outcome::Failed,
         (Some(_), _) => Outcome::Stopped,
         (None, st) if st.is_success() => Outcome::Solved,
         (None, Status::InfeasibleProblemDetected) => Outcome::Infeasible,

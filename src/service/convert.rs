@@ -394,6 +394,7 @@ fn summary(rep: &Report, reason: Option<String>) -> pb::SolveSummary {
         )),
         Some(StopReason::Cancelled) => Some("cancelled by the client".into()),
         Some(StopReason::Panic(m)) => Some(format!("solver callback panicked: {m}")),
+        Some(StopReason::LinearSolver(m)) => Some(m.clone()),
         Some(StopReason::Callback) => Some("stopped".into()),
         None => reason,
     };
