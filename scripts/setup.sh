@@ -36,8 +36,10 @@ else
   echo "setup: go not found; grpcurl tests will be skipped with a message" >&2
 fi
 
-# The Python example client (examples/python) and its test.
-python3 -m pip install -q --root-user-action=ignore -r examples/python/requirements.txt
+# The Python example client (examples/python) and its test; the CasADi peers
+# of `tactool bench solver` (bench/peers).
+python3 -m pip install -q --root-user-action=ignore -r examples/python/requirements.txt \
+  -r bench/peers/requirements.txt
 
 pkg-config --modversion ipopt >/dev/null
 echo "setup: ok (Ipopt $(pkg-config --modversion ipopt), $(cargo --version))"

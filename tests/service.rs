@@ -195,11 +195,19 @@ fn eight_concurrent_clients_get_the_serial_answers() {
 }
 
 /// A plan slow enough to interrupt (about a second and a half here).
+/// A plan that takes seconds (N = 1200 with MUMPS: our LDLᵀ would finish it
+/// before the tests' kills and deadlines land).
 fn slow_plan() -> pb::PlanRequest {
-    client::plan_request(pb::ScenarioRef {
-        horizon: Some(1200),
-        ..client::r1()
-    })
+    pb::PlanRequest {
+        solver: Some(pb::SolverOptions {
+            linear_solver: pb::LinearSolver::Mumps as i32,
+            ..Default::default()
+        }),
+        ..client::plan_request(pb::ScenarioRef {
+            horizon: Some(1200),
+            ..client::r1()
+        })
+    }
 }
 
 #[test]
@@ -361,6 +369,29 @@ fn with_spec(f: impl FnOnce(&mut pb::ScenarioSpec)) -> pb::PlanRequest {
 }
 
 #[test]
+fn both_linear_solvers_answer_over_grpc_alike() {
+    let s = Server::start(&["--workers", "1", "--linear-solver", "mumps"]);
+    let url = s.url();
+    let [mumps, ldl] = [pb::LinearSolver::Unspecified, pb::LinearSolver::Ldl].map(|ls| {
+        rt().block_on(async {
+            let mut c = client::connect(&url).await.unwrap();
+            let req = pb::PlanRequest {
+                solver: Some(pb::SolverOptions {
+                    linear_solver: ls as i32,
+                    ..Default::default()
+                }),
+                ..client::plan_request(client::r1())
+            };
+            c.plan_trajectory(req).await.unwrap().into_inner()
+        })
+    });
+    let (a, b) = (mumps.summary.unwrap(), ldl.summary.unwrap());
+    assert_eq!(a.ipopt_status, b.ipopt_status);
+    assert!((a.objective - b.objective).abs() <= 1e-7 * a.objective.abs());
+    assert!(a.iterations.abs_diff(b.iterations) <= 2);
+}
+
+#[test]
 fn bad_input_is_invalid_argument_naming_the_field() {
     let s = Server::start(&["--workers", "1"]);
     let url = s.url();
@@ -461,9 +492,20 @@ fn bad_input_is_invalid_argument_naming_the_field() {
                     solver: Some(pb::SolverOptions {
                         tol: Some(-1.0),
                         max_iter: None,
+                        ..Default::default()
                     }),
                 },
                 "solver.tol",
+            ),
+            (
+                pb::PlanRequest {
+                    scenario: Some(client::r1()),
+                    solver: Some(pb::SolverOptions {
+                        linear_solver: 99,
+                        ..Default::default()
+                    }),
+                },
+                "solver.linear_solver",
             ),
         ];
         for (req, field) in cases {

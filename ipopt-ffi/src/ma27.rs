@@ -52,6 +52,8 @@ struct Registry {
     slots: Vec<Slot>,
     cache: Vec<Cached>,
     error: Option<String>,
+    /// Test hook: the next factorization panics ([`crate::Solver::inject_linear_solver_panic`]).
+    inject_panic: bool,
 }
 
 static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
@@ -60,6 +62,7 @@ static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
     slots: Vec::new(),
     cache: Vec::new(),
     error: None,
+    inject_panic: false,
 });
 
 fn registry() -> std::sync::MutexGuard<'static, Registry> {
@@ -84,8 +87,9 @@ pub(crate) fn register() {
 
 /// Starts a solve of a problem with `constraints` rows (called under the
 /// solve lock).
-pub(crate) fn begin_solve(constraints: usize) {
+pub(crate) fn begin_solve(constraints: usize, inject_panic: bool) {
     let mut r = registry();
+    r.inject_panic = inject_panic;
     r.generation = r.generation.wrapping_add(1) & 0x3fff_ffff;
     r.constraints = constraints;
     r.slots.clear();
@@ -192,6 +196,10 @@ enum Factored {
 fn factor(ikeep: &[sys::ipfint], values: &[f64]) -> Result<(usize, Factored), String> {
     let mut guard = registry();
     let r = &mut *guard;
+    if std::mem::take(&mut r.inject_panic) {
+        drop(guard);
+        panic!("injected fault");
+    }
     let idx = handle(ikeep, r.generation, r.slots.len())
         .ok_or("ma27bd: IKEEP does not hold an analysis of this solve")?;
     let slot = &mut r.slots[idx];

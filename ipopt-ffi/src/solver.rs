@@ -167,6 +167,7 @@ type IterFn<'a> = dyn FnMut(&Iteration) -> bool + 'a;
 pub struct Solver<'a> {
     options: Vec<(String, OptionValue)>,
     linear_solver: LinearSolver,
+    inject_panic: bool,
     on_iteration: Option<Box<IterFn<'a>>>,
     deadline: Option<Instant>,
     cancel: Option<Arc<AtomicBool>>,
@@ -186,6 +187,7 @@ impl<'a> Solver<'a> {
                 ("sb".into(), OptionValue::Str("yes".into())),
             ],
             linear_solver: LinearSolver::default(),
+            inject_panic: false,
             on_iteration: None,
             deadline: None,
             cancel: None,
@@ -212,6 +214,14 @@ impl<'a> Solver<'a> {
     /// `linear_solver` option overrides it.
     pub fn linear_solver(&mut self, ls: LinearSolver) -> &mut Self {
         self.linear_solver = ls;
+        self
+    }
+
+    /// Test hook: the first factorization of our linear solver in this solve
+    /// panics, as a bug in it would (the solve must end cleanly).
+    #[doc(hidden)]
+    pub fn inject_linear_solver_panic(&mut self) -> &mut Self {
+        self.inject_panic = true;
         self
     }
 
@@ -302,7 +312,7 @@ impl<'a> Solver<'a> {
 
         let _guard = SOLVE_LOCK.lock().unwrap_or_else(|p| p.into_inner());
         ma27::register();
-        ma27::begin_solve(m);
+        ma27::begin_solve(m, self.inject_panic);
         let _end = EndSolve;
         let log = ErrorLog::new();
         // SAFETY: every pointer handed to Ipopt points into a live, correctly

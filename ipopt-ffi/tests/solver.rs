@@ -14,6 +14,8 @@ struct Hs071 {
     evals: std::cell::Cell<usize>,
     /// Sleep per objective evaluation (test of deadlines).
     slow: Option<Duration>,
+    /// A NaN in every Hessian (reaches the linear solver).
+    nan_hessian: bool,
 }
 
 impl Problem for Hs071 {
@@ -85,6 +87,9 @@ impl Problem for Hs071 {
         v[7] = s * x[0] + l[0] * x[0] * x[2];
         v[8] = s * x[0] + l[0] * x[0] * x[1];
         v[9] = l[1] * 2.0;
+        if self.nan_hessian {
+            v[4] = f64::NAN;
+        }
         true
     }
 }
@@ -336,4 +341,32 @@ fn both_linear_solvers_reach_the_optimum_alike() {
     let (a, b) = (runs[0], runs[1]);
     assert!(a.1.abs_diff(b.1) <= 2, "iterations differ: {runs:?}");
     assert!((a.2 - b.2).abs() <= 1e-9 * a.2.abs(), "{runs:?}");
+}
+
+#[test]
+fn nan_or_panic_in_our_linear_solver_ends_the_solve_with_its_reason() {
+    let p = Hs071 {
+        nan_hessian: true,
+        ..Hs071::default()
+    };
+    let sol = Solver::new()
+        .linear_solver(ipopt_ffi::LinearSolver::Ldl)
+        .solve(&p, &start())
+        .unwrap();
+    assert!(!sol.status.is_success(), "{:?}", sol.status);
+    match &sol.stop {
+        Some(StopReason::LinearSolver(m)) => assert!(m.contains("not finite"), "{m}"),
+        other => panic!("stop = {other:?}"),
+    }
+    let sol = Solver::new()
+        .linear_solver(ipopt_ffi::LinearSolver::Ldl)
+        .inject_linear_solver_panic()
+        .solve(&Hs071::default(), &start())
+        .unwrap();
+    match &sol.stop {
+        Some(StopReason::LinearSolver(m)) => assert!(m.contains("injected fault"), "{m}"),
+        other => panic!("stop = {other:?}"),
+    }
+    // The process is fine and the next solve succeeds.
+    assert_hs071_optimum(&Solver::new().solve(&Hs071::default(), &start()).unwrap());
 }

@@ -1,6 +1,7 @@
 //! The sparse LDLᵀ against dense references: solutions against Gaussian
 //! elimination with partial pivoting, inertia against the eigenvalues of a
 //! cyclic Jacobi method (two independent formulations).
+#![allow(clippy::needless_range_loop)] // dense index arithmetic reads best as loops
 use kkt::{Analysis, Factor, Inertia, Settings};
 use std::sync::Arc;
 

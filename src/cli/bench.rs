@@ -1,15 +1,25 @@
-//! `tactool bench`: solve times of R1 (PlanTrajectory) and M2 (SolveMpcStep).
+//! `tactool bench solver`: R1, M1, M2 and R1 at other horizons, with MUMPS
+//! and with our LDLᵀ, beside the CasADi peers (`bench/peers/`), in one run.
 //! Build with `--release`; timings belong here, not in tests.
 use super::{ScenarioArg, SolverArgs};
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
-use crate::model::{Outcome, Report};
-use crate::stats::{median, percentile};
-use ipopt_ffi::OptionValue;
+use crate::model::{Outcome, Report, Scenario, SolveOptions};
+use crate::stats::median;
+use ipopt_ffi::{LinearSolver, OptionValue};
 use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write};
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchCommand {
+    /// Solve times against CasADi + Ipopt and CasADi + FATROP (R1, M1, M2, R1 at N = 80..640).
+    Solver(SolverBenchArgs),
+}
 
 #[derive(Debug, clap::Args)]
-pub struct BenchArgs {
+pub struct SolverBenchArgs {
     #[command(flatten)]
     pub scenario: ScenarioArg,
     /// Repetitions of each case (medians are reported).
@@ -18,7 +28,13 @@ pub struct BenchArgs {
     /// M2's receding-horizon steps.
     #[arg(long, default_value_t = 40)]
     pub steps: usize,
-    /// Also print Ipopt's own timing statistics for one R1 solve.
+    /// Horizons N at which R1 is also planned (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "80,160,320,640")]
+    pub horizons: Vec<usize>,
+    /// Leave out the CasADi peers.
+    #[arg(long)]
+    pub no_peers: bool,
+    /// Also print Ipopt's own timing statistics for one R1 solve per linear solver.
     #[arg(long)]
     pub ipopt_timing: bool,
     /// Print one JSON object instead of the table.
@@ -28,106 +44,440 @@ pub struct BenchArgs {
     pub solver: SolverArgs,
 }
 
-#[derive(Debug, Serialize)]
-struct Case {
-    name: &'static str,
+/// One case of one solver: medians over its solves.
+#[derive(Debug, Clone, Serialize)]
+struct Timing {
     solves: usize,
     median_ms: f64,
-    p90_ms: f64,
     median_iterations: f64,
-    /// Share of solve time in the model's callbacks (f, ∇f, g, J, H).
-    callback_share: f64,
+    /// Share of solve time in our callbacks (f, ∇f, g, J, H); peers: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    callback_share: Option<f64>,
+    all_solved: bool,
+    /// The objective of each solve of the first run, in order.
+    objectives: Vec<f64>,
 }
 
-fn case(name: &'static str, reports: &[&Report]) -> Case {
-    let ms: Vec<f64> = reports.iter().map(|r| r.solve_ms).collect();
-    let p90 = percentile(&ms, 0.9);
-    let total: f64 = ms.iter().sum();
-    let cb: f64 = reports.iter().map(|r| r.callback_ms).sum();
-    Case {
-        name,
-        solves: reports.len(),
-        median_ms: median(&ms),
-        p90_ms: p90,
-        median_iterations: median(
-            &reports
-                .iter()
-                .map(|r| f64::from(r.iterations))
-                .collect::<Vec<_>>(),
-        ),
-        callback_share: cb / total,
+impl Timing {
+    fn of(reports: &[Report], first_run: usize) -> Self {
+        // What a caller waits (NLP built + solved), as the peers are timed.
+        let ms: Vec<f64> = reports.iter().map(|r| r.wall_ms).collect();
+        let total: f64 = reports.iter().map(|r| r.solve_ms).sum();
+        let cb: f64 = reports.iter().map(|r| r.callback_ms).sum();
+        Self {
+            solves: reports.len(),
+            median_ms: median(&ms),
+            median_iterations: median(
+                &reports
+                    .iter()
+                    .map(|r| f64::from(r.iterations))
+                    .collect::<Vec<_>>(),
+            ),
+            callback_share: Some(cb / total),
+            all_solved: reports.iter().all(|r| r.outcome == Outcome::Solved),
+            objectives: reports[..first_run].iter().map(|r| r.objective).collect(),
+        }
     }
 }
 
-pub fn run(a: &BenchArgs) -> anyhow::Result<i32> {
+/// Objectives agree when every pair is within 1e-5 relative (else the time
+/// comparison is void: the solvers did not solve the same problem).
+const AGREEMENT: f64 = 1e-5;
+
+fn max_rel_diff(a: &[f64], b: &[f64]) -> Option<f64> {
+    (a.len() == b.len() && !a.is_empty()).then(|| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs() / x.abs().max(1e-12))
+            .fold(0.0, f64::max)
+    })
+}
+
+#[derive(Debug, Serialize)]
+struct Comparison {
+    peer: String,
+    /// Our (default linear solver) median over the peer's.
+    ratio: Option<f64>,
+    objective_rel_diff: Option<f64>,
+    valid: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Case {
+    name: String,
+    ours: BTreeMap<String, Timing>,
+    peers: BTreeMap<String, Timing>,
+    comparisons: Vec<Comparison>,
+}
+
+#[derive(Debug, Serialize)]
+struct Output {
+    linear_solver: String,
+    cases: Vec<Case>,
+    /// time(R1, N = 640) / time(R1, N = 160) with our linear solver.
+    scaling_640_over_160: Option<f64>,
+    peers_skipped: Vec<String>,
+    targets: Vec<Target>,
+}
+
+#[derive(Debug, Serialize)]
+struct Target {
+    what: &'static str,
+    limit: f64,
+    value: Option<f64>,
+    met: Option<bool>,
+}
+
+/// Progress on stderr: one line redrawn on a terminal, else one per item.
+struct Progress {
+    done: usize,
+    total: usize,
+    tty: bool,
+    t0: std::time::Instant,
+}
+
+impl Progress {
+    fn new(total: usize) -> Self {
+        Self {
+            done: 0,
+            total,
+            tty: std::io::stderr().is_terminal(),
+            t0: std::time::Instant::now(),
+        }
+    }
+    fn step(&mut self, what: &str) {
+        self.done += 1;
+        let width = 30;
+        let fill = width * self.done / self.total.max(1);
+        let line = format!(
+            "[{}{}] {}/{} {:>5.1}s {what}",
+            "#".repeat(fill),
+            ".".repeat(width - fill),
+            self.done,
+            self.total,
+            self.t0.elapsed().as_secs_f64()
+        );
+        let mut e = std::io::stderr();
+        if self.tty {
+            let _ = write!(e, "\r{line:<90}");
+            if self.done == self.total {
+                let _ = writeln!(e);
+            }
+        } else {
+            let _ = writeln!(e, "{line}");
+        }
+    }
+}
+
+pub fn run(cmd: &BenchCommand) -> anyhow::Result<i32> {
+    match cmd {
+        BenchCommand::Solver(a) => solver(a),
+    }
+}
+
+/// Our solves of every case with one linear solver: (name, reports, runs'
+/// first-run count).
+fn ours(
+    sc: &Scenario,
+    a: &SolverBenchArgs,
+    opts: &SolveOptions,
+    progress: &mut Progress,
+) -> anyhow::Result<Vec<(String, Vec<Report>, usize)>> {
+    let ls = opts.linear_solver;
+    let (mut r1, mut m1, mut m2) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..a.runs {
+        let p = plan(sc, opts)?.report;
+        anyhow::ensure!(
+            p.outcome == Outcome::Solved,
+            "R1 plan not solved with {ls}: {}",
+            p.ipopt_status
+        );
+        let cases = run_cases(
+            sc,
+            &p.trajectory,
+            &p.x,
+            crate::model::mpc::M1_KNOT,
+            crate::model::mpc::M1_SLIP_DEG.to_radians(),
+            a.steps,
+            opts,
+        )?;
+        r1.push(p);
+        m1.push(cases.m1);
+        m2.extend(cases.m2);
+        progress.step(&format!("R1, M1, M2 with {ls}"));
+    }
+    let mut out = vec![
+        ("R1".to_owned(), r1, 1),
+        ("M1".to_owned(), m1, 1),
+        ("M2".to_owned(), m2, a.steps),
+    ];
+    for &n in &a.horizons {
+        let sc_n = sc.clone().with_horizon(n)?;
+        let mut reps = Vec::new();
+        for _ in 0..a.runs {
+            reps.push(plan(&sc_n, opts)?.report);
+        }
+        progress.step(&format!("R1 N={n} with {ls}"));
+        out.push((format!("R1 N={n}"), reps, 1));
+    }
+    Ok(out)
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct PeerCase {
+    median_ms: f64,
+    median_iterations: f64,
+    objectives: Vec<f64>,
+    solved: bool,
+    solves: usize,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct PeerOutput {
+    cases: BTreeMap<String, PeerCase>,
+}
+
+/// `bench/peers/casadi_peers.py` of this source tree, or of the working
+/// directory.
+fn peer_script() -> Option<PathBuf> {
+    let rel = "bench/peers/casadi_peers.py";
+    [
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel),
+        PathBuf::from(rel),
+    ]
+    .into_iter()
+    .find(|p| p.exists())
+}
+
+fn peer(solver: &str, a: &SolverBenchArgs) -> Result<BTreeMap<String, Timing>, String> {
+    let script = peer_script().ok_or("bench/peers/casadi_peers.py not found")?;
+    let horizons: Vec<String> = a.horizons.iter().map(|n| n.to_string()).collect();
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .args(["--solver", solver, "--runs", &a.runs.to_string()])
+        .args(["--steps", &a.steps.to_string()])
+        .args(["--horizons", &horizons.join(",")])
+        .output()
+        .map_err(|e| format!("python3: {e}"))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or("").trim();
+        return Err(format!(
+            "{} failed ({last}; `pip install casadi`?)",
+            script.display()
+        ));
+    }
+    let parsed: PeerOutput =
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("peer output: {e}"))?;
+    Ok(parsed
+        .cases
+        .into_iter()
+        .map(|(k, c)| {
+            (
+                k,
+                Timing {
+                    solves: c.solves,
+                    median_ms: c.median_ms,
+                    median_iterations: c.median_iterations,
+                    callback_share: None,
+                    all_solved: c.solved,
+                    objectives: c.objectives,
+                },
+            )
+        })
+        .collect())
+}
+
+fn solver(a: &SolverBenchArgs) -> anyhow::Result<i32> {
     if cfg!(debug_assertions) {
         eprintln!(
             "tactool bench: this is a debug build; build with --release for meaningful times"
         );
     }
     anyhow::ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
+    anyhow::ensure!(a.steps >= 1, "--steps = {}: must be at least 1", a.steps);
     let sc = a.scenario.load()?;
-    let opts = a.solver.options();
-    let mut plans = Vec::new();
-    let mut m1 = Vec::new();
-    let mut m2 = Vec::new();
-    for _ in 0..a.runs {
-        let p = plan(&sc, &opts)?.report;
-        anyhow::ensure!(
-            p.outcome == Outcome::Solved,
-            "R1 plan not solved: {}",
-            p.ipopt_status
-        );
-        let cases = run_cases(
-            &sc,
-            &p.trajectory,
-            &p.x,
-            20,
-            10f64.to_radians(),
-            a.steps,
-            &opts,
-        )?;
-        anyhow::ensure!(
-            cases.m2.iter().all(|r| r.outcome == Outcome::Solved),
-            "an M2 step was not solved"
-        );
-        m1.push(cases.m1);
-        m2.extend(cases.m2);
-        plans.push(p);
+    let base = a.solver.options();
+    let peers = ["ipopt", "fatrop"];
+    let n_peers = if a.no_peers { 0 } else { peers.len() };
+    let mut progress =
+        Progress::new(LinearSolver::ALL.len() * (a.runs + a.horizons.len()) + n_peers);
+    let mut ours_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
+    let mut order = Vec::new();
+    for ls in LinearSolver::ALL {
+        let opts = SolveOptions {
+            linear_solver: ls,
+            ..base.clone()
+        };
+        for (name, reps, first) in ours(&sc, a, &opts, &mut progress)? {
+            if !order.contains(&name) {
+                order.push(name.clone());
+            }
+            ours_by
+                .entry(name)
+                .or_default()
+                .insert(ls.name().to_owned(), Timing::of(&reps, first));
+        }
     }
-    let cases = [
-        case("R1 plan (N=160)", &plans.iter().collect::<Vec<_>>()),
-        case("M1 step (cold duals)", &m1.iter().collect::<Vec<_>>()),
-        case("M2 steps (warm)", &m2.iter().collect::<Vec<_>>()),
+    let mut peer_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
+    let mut skipped = Vec::new();
+    if !a.no_peers {
+        for p in peers {
+            let label = format!("casadi+{p}");
+            match peer(p, a) {
+                Ok(cases) => {
+                    for (name, t) in cases {
+                        peer_by.entry(name).or_default().insert(label.clone(), t);
+                    }
+                }
+                Err(e) => skipped.push(format!("{label}: {e}")),
+            }
+            progress.step(&label);
+        }
+    }
+    let mine = base.linear_solver.name().to_owned();
+    let cases: Vec<Case> = order
+        .iter()
+        .map(|name| {
+            let ours = ours_by.remove(name).unwrap_or_default();
+            let peers = peer_by.remove(name).unwrap_or_default();
+            let comparisons = peers
+                .iter()
+                .map(|(label, t)| {
+                    let me = ours.get(&mine);
+                    let diff = me.and_then(|m| max_rel_diff(&m.objectives, &t.objectives));
+                    let valid = diff.is_some_and(|d| d <= AGREEMENT)
+                        && t.all_solved
+                        && me.is_some_and(|m| m.all_solved);
+                    Comparison {
+                        peer: label.clone(),
+                        ratio: me.map(|m| m.median_ms / t.median_ms),
+                        objective_rel_diff: diff,
+                        valid,
+                    }
+                })
+                .collect();
+            Case {
+                name: name.clone(),
+                ours,
+                peers,
+                comparisons,
+            }
+        })
+        .collect();
+    let ms = |case: &str| {
+        cases
+            .iter()
+            .find(|c| c.name == case)
+            .and_then(|c| c.ours.get(&mine))
+            .map(|t| t.median_ms)
+    };
+    let scaling = ms("R1 N=640").zip(ms("R1 N=160")).map(|(a, b)| a / b);
+    let ratio = |case: &str, peer: &str| {
+        cases
+            .iter()
+            .find(|c| c.name == case)
+            .and_then(|c| c.comparisons.iter().find(|p| p.peer == peer))
+            .filter(|p| p.valid)
+            .and_then(|p| p.ratio)
+    };
+    let target = |what, limit: f64, value: Option<f64>| Target {
+        what,
+        limit,
+        value,
+        met: value.map(|v| v <= limit),
+    };
+    let targets = vec![
+        target("M2 / casadi+fatrop", 1.0, ratio("M2", "casadi+fatrop")),
+        target("M2 / casadi+ipopt", 0.5, ratio("M2", "casadi+ipopt")),
+        target("R1 / casadi+fatrop", 1.0, ratio("R1", "casadi+fatrop")),
+        target("time(N=640) / time(N=160)", 4.4, scaling),
     ];
+    let out = Output {
+        linear_solver: mine,
+        cases,
+        scaling_640_over_160: scaling,
+        peers_skipped: skipped,
+        targets,
+    };
     if a.json {
-        println!("{}", serde_json::to_string(&cases)?);
+        println!("{}", serde_json::to_string(&out)?);
     } else {
-        println!(
-            "{:<22} {:>6} {:>10} {:>10} {:>10} {:>10}",
-            "case", "solves", "median ms", "p90 ms", "med. iter", "callbacks"
-        );
-        for c in &cases {
+        print_table(&out);
+    }
+    if a.ipopt_timing {
+        for ls in LinearSolver::ALL {
+            let mut o = base.clone();
+            o.linear_solver = ls;
+            o.print_level = o.print_level.max(3);
+            o.extra.push((
+                "print_timing_statistics".into(),
+                OptionValue::Str("yes".into()),
+            ));
+            println!("\nIpopt's timing statistics for one R1 plan with {ls}:");
+            plan(&sc, &o)?;
+        }
+    }
+    Ok(0)
+}
+
+fn print_table(out: &Output) {
+    let cols = ["ldl", "mumps", "casadi+ipopt", "casadi+fatrop"];
+    print!("{:<10}", "case");
+    for c in cols {
+        print!(" {c:>20}");
+    }
+    println!(" {:>9}", "callbacks");
+    for case in &out.cases {
+        print!("{:<10}", case.name);
+        for c in cols {
+            let t = case.ours.get(c).or_else(|| case.peers.get(c));
+            match t {
+                Some(t) => print!(
+                    " {:>20}",
+                    format!(
+                        "{:.2} ms {:>4} it{}",
+                        t.median_ms,
+                        t.median_iterations,
+                        if t.all_solved { "" } else { "!" }
+                    )
+                ),
+                None => print!(" {:>20}", "-"),
+            }
+        }
+        let cb = case
+            .ours
+            .get(&out.linear_solver)
+            .and_then(|t| t.callback_share);
+        println!(" {:>8.1}%", 100.0 * cb.unwrap_or(f64::NAN));
+        for p in &case.comparisons {
+            let verdict = match (p.valid, p.objective_rel_diff) {
+                (true, Some(d)) => format!("objectives agree ({d:.1e})"),
+                (false, Some(d)) => {
+                    format!("VOID: objectives differ by {d:.1e} (or a solve failed)")
+                }
+                _ => "VOID: objectives not comparable".into(),
+            };
             println!(
-                "{:<22} {:>6} {:>10.2} {:>10.2} {:>10} {:>9.1}%",
-                c.name,
-                c.solves,
-                c.median_ms,
-                c.p90_ms,
-                c.median_iterations,
-                100.0 * c.callback_share
+                "{:<10}   {} / {}: {:.2}×, {verdict}",
+                "",
+                out.linear_solver,
+                p.peer,
+                p.ratio.unwrap_or(f64::NAN)
             );
         }
     }
-    if a.ipopt_timing {
-        let mut o = opts.clone();
-        o.print_level = o.print_level.max(3);
-        o.extra.push((
-            "print_timing_statistics".into(),
-            OptionValue::Str("yes".into()),
-        ));
-        println!("\nIpopt's timing statistics for one R1 plan:");
-        plan(&sc, &o)?;
+    for s in &out.peers_skipped {
+        println!("peer skipped: {s}");
     }
-    Ok(0)
+    println!("\ntargets ({} ≤ limit):", out.linear_solver);
+    for t in &out.targets {
+        let v = t.value.map_or("n/a".into(), |v| format!("{v:.2}"));
+        let met = match t.met {
+            Some(true) => "met",
+            Some(false) => "NOT met",
+            None => "not measured",
+        };
+        println!("  {:<28} {v:>6} (limit {:.2}): {met}", t.what, t.limit);
+    }
 }

@@ -74,8 +74,8 @@ fn bench(a: &BenchGrpcArgs, addr: &str) -> anyhow::Result<i32> {
             &sc,
             &p.trajectory,
             &p.x,
-            20,
-            10f64.to_radians(),
+            crate::model::mpc::M1_KNOT,
+            crate::model::mpc::M1_SLIP_DEG.to_radians(),
             a.steps,
             &opts,
         )?;

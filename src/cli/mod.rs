@@ -35,8 +35,9 @@ pub enum Command {
     MpcStep(mpc_step::MpcArgs),
     /// List the embedded library of objects, tools and surfaces.
     Library,
-    /// Time R1 and M2 solves (release builds): medians, iterations, callback share.
-    Bench(bench::BenchArgs),
+    /// Benchmarks (release builds): `bench solver` times R1, M1, M2 beside the CasADi peers.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
     /// Time SolveMpcStep over gRPC against the in-process solve, and ghz throughput.
     BenchGrpc(bench_grpc::BenchGrpcArgs),
     /// Record tactile calibration data, fit the θ_S regression, save it.

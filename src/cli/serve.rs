@@ -1,5 +1,6 @@
 //! `tactool serve` and its hidden `tactool worker`.
 use crate::service::{serve, worker, PoolConfig, ServeConfig};
+use ipopt_ffi::LinearSolver;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -27,6 +28,9 @@ pub struct ServeArgs {
     /// Largest request accepted, in bytes.
     #[arg(long, default_value_t = 8 << 20)]
     pub max_message_bytes: usize,
+    /// The workers' KKT solver when a request does not name one.
+    #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
 }
 
 #[derive(Debug, clap::Args)]
@@ -35,6 +39,8 @@ pub struct WorkerArgs {
     pub socket: PathBuf,
     #[arg(long)]
     pub id: u32,
+    #[arg(long, default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
 }
 
 pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
@@ -56,6 +62,7 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
             workers,
             queue: a.queue,
             max_solve: Duration::from_millis(a.max_solve_ms),
+            linear_solver: a.linear_solver,
         },
         grace: Duration::from_secs(a.grace_secs),
         max_message: a.max_message_bytes,
@@ -68,6 +75,6 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
 }
 
 pub fn worker(a: &WorkerArgs) -> anyhow::Result<i32> {
-    worker::run(&a.socket, a.id)?;
+    worker::run(&a.socket, a.id, a.linear_solver)?;
     Ok(0)
 }

@@ -6,6 +6,11 @@ use super::trajectory::Trajectory;
 use super::transcription::{build, knot_guess, Ends, Layout};
 use ipopt_ffi::{Multipliers, StartingPoint};
 
+/// MODEL.md's M1: the step at this knot of the plan ...
+pub const M1_KNOT: usize = 20;
+/// ... with the tool slipped by this many degrees in the grasp.
+pub const M1_SLIP_DEG: f64 = 10.0;
+
 /// One MPC step's problem: from x̂ track θ̄_{O,k}, k = 1..=N.
 pub struct MpcStep<'a> {
     pub scenario: &'a Scenario,
@@ -40,6 +45,7 @@ pub fn reference_from_plan(plan_theta_o: &[f64], t: usize, horizon: usize) -> Ve
 
 /// Solves one MPC step.
 pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
+    let started = std::time::Instant::now();
     let sc = step.scenario;
     let n = step.reference.len();
     if n == 0 {
@@ -84,7 +90,7 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     };
     x[..NZ].copy_from_slice(&knot_guess(sc, step.x_hat));
     let warm = multipliers.is_some();
-    run(&nlp, &StartingPoint { x, multipliers }, opts, warm)
+    run(started, &nlp, &StartingPoint { x, multipliers }, opts, warm)
 }
 
 /// M1 and M2 of MODEL.md on a solved plan.

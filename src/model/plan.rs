@@ -47,6 +47,7 @@ pub struct Plan {
 
 /// Solves PlanTrajectory for `sc`.
 pub fn plan(sc: &Scenario, opts: &SolveOptions) -> Result<Plan, ModelError> {
+    let started = std::time::Instant::now();
     sc.validate()?;
     let layout = Layout::new(sc.horizon);
     let ends = Ends {
@@ -54,7 +55,13 @@ pub fn plan(sc: &Scenario, opts: &SolveOptions) -> Result<Plan, ModelError> {
         theta_o_final: Some(sc.goal),
     };
     let nlp = build(sc, layout, ends, &plan_costs(sc));
-    let report = run(&nlp, &StartingPoint::primal(initial_guess(sc)), opts, false)?;
+    let report = run(
+        started,
+        &nlp,
+        &StartingPoint::primal(initial_guess(sc)),
+        opts,
+        false,
+    )?;
     let need = knots_needed(sc);
     let reason = match report.outcome {
         Outcome::Solved => None,

@@ -69,6 +69,8 @@ pub struct Report {
     pub iterations: u32,
     pub objective: f64,
     pub solve_ms: f64,
+    /// What the caller waited: building the NLP, the solve, the report.
+    pub wall_ms: f64,
     /// Part of `solve_ms` spent evaluating the model and its derivatives.
     pub callback_ms: f64,
     pub trajectory: Trajectory,
@@ -88,8 +90,10 @@ pub enum ModelError {
     Input(String),
 }
 
-/// Solves `nlp` from `start` with `opts`.
+/// Solves `nlp` from `start` with `opts`; `started` is when the caller
+/// began building it (for [`Report::wall_ms`]).
 pub fn run(
+    started: Instant,
     nlp: &Nlp,
     start: &StartingPoint,
     opts: &SolveOptions,
@@ -138,6 +142,7 @@ pub fn run(
         iterations: sol.iterations,
         objective: sol.objective,
         solve_ms: sol.solve_time.as_secs_f64() * 1e3,
+        wall_ms: started.elapsed().as_secs_f64() * 1e3,
         callback_ms: sol.callback_time.as_secs_f64() * 1e3,
         trajectory: Trajectory::from_x(&sol.x),
         x: sol.x,

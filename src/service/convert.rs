@@ -10,7 +10,7 @@ use crate::model::scenario::{Friction, ObjectSpec, Range, ToolSpec, MAX_HORIZON}
 use crate::model::solve::{ModelError, Outcome, Report, SolveOptions};
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::Scenario;
-use ipopt_ffi::{Multipliers, StopReason};
+use ipopt_ffi::{LinearSolver, Multipliers, StopReason};
 use tonic::{Code, Status};
 
 /// Largest polygon accepted (vertices).
@@ -222,6 +222,7 @@ pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
 /// Ipopt settings a request may set.
 pub fn solver_options(s: &Option<pb::SolverOptions>) -> Result<SolveOptions, Status> {
     let mut o = SolveOptions::default();
+    requested_linear_solver(s)?;
     if let Some(s) = s {
         if let Some(t) = s.tol {
             if !(t.is_finite() && t > 0.0 && t < 1.0) {
@@ -237,6 +238,22 @@ pub fn solver_options(s: &Option<pb::SolverOptions>) -> Result<SolveOptions, Sta
         }
     }
     Ok(o)
+}
+
+/// The KKT solver a request asks for (`None`: the server's default).
+pub fn requested_linear_solver(
+    s: &Option<pb::SolverOptions>,
+) -> Result<Option<LinearSolver>, Status> {
+    let raw = s.as_ref().map_or(0, |s| s.linear_solver);
+    match pb::LinearSolver::try_from(raw) {
+        Ok(pb::LinearSolver::Unspecified) => Ok(None),
+        Ok(pb::LinearSolver::Mumps) => Ok(Some(LinearSolver::Mumps)),
+        Ok(pb::LinearSolver::Ldl) => Ok(Some(LinearSolver::Ldl)),
+        Err(_) => Err(bad(
+            "solver.linear_solver",
+            format!("{raw}: not a LinearSolver"),
+        )),
+    }
 }
 
 fn finite_all(v: &[f64], field: &str) -> Result<(), Status> {
@@ -432,6 +449,7 @@ pub fn plan(r: &pb::PlanRequest, opts: SolveOptions) -> Result<pb::PlanResponse,
     let opts = SolveOptions {
         tol: o.tol,
         max_iter: o.max_iter,
+        linear_solver: requested_linear_solver(&r.solver)?.unwrap_or(opts.linear_solver),
         ..opts
     };
     let p = plan::plan(&sc, &opts).map_err(model_error)?;
@@ -448,6 +466,7 @@ pub fn mpc(r: &pb::MpcRequest, opts: SolveOptions) -> Result<pb::MpcResponse, St
     let opts = SolveOptions {
         tol: input.options.tol,
         max_iter: input.options.max_iter,
+        linear_solver: requested_linear_solver(&r.solver)?.unwrap_or(opts.linear_solver),
         ..opts
     };
     let step = MpcStep {

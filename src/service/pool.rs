@@ -20,6 +20,8 @@ pub struct PoolConfig {
     pub queue: usize,
     /// Longest a solve may run (a stop at the next Ipopt iteration after it).
     pub max_solve: Duration,
+    /// The workers' KKT solver when a request names none.
+    pub linear_solver: ipopt_ffi::LinearSolver,
 }
 
 struct Worker {
@@ -90,6 +92,8 @@ impl Pool {
             .arg(&self.socket)
             .arg("--id")
             .arg(id.to_string())
+            .arg("--linear-solver")
+            .arg(self.config.linear_solver.name())
             .stdin(std::process::Stdio::null())
             .kill_on_drop(true)
             .spawn()?;

@@ -6,6 +6,7 @@
 use super::frame::{read_sync, write_sync};
 use super::{convert, wpb};
 use crate::model::SolveOptions;
+use ipopt_ffi::LinearSolver;
 use std::os::unix::net::UnixStream;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::Path;
@@ -14,7 +15,7 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 /// Runs the worker loop until the server closes the socket.
-pub fn run(socket: &Path, id: u32) -> anyhow::Result<()> {
+pub fn run(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow::Result<()> {
     let stream = UnixStream::connect(socket)?;
     let mut writer = stream.try_clone()?;
     let mut reader = stream;
@@ -53,14 +54,15 @@ pub fn run(socket: &Path, id: u32) -> anyhow::Result<()> {
         });
     }
     for job in rx {
-        let reply = execute(job, cancel.clone());
+        let reply = execute(job, cancel.clone(), linear_solver);
         write_sync(&mut writer, &reply)?;
     }
     Ok(())
 }
 
-fn execute(job: wpb::Job, cancel: Arc<AtomicBool>) -> wpb::Reply {
+fn execute(job: wpb::Job, cancel: Arc<AtomicBool>, linear_solver: LinearSolver) -> wpb::Reply {
     let opts = SolveOptions {
+        linear_solver,
         deadline: Some(Instant::now() + Duration::from_millis(job.budget_ms)),
         cancel: Some(cancel),
         ..SolveOptions::default()
