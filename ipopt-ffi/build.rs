@@ -15,10 +15,13 @@ fn main() {
     // Ipopt 3.11 ships HSLLoader.h, whose LSL_setMA27 lets a program plug in
     // its own MA27 routines (our KKT solver); 3.14 loads them from a library
     // named by the `hsllib` option instead.
-    let lsl = lib
-        .include_paths
-        .iter()
-        .any(|d| d.join("HSLLoader.h").exists());
+    // IPOPT_FFI_NO_LSL=1 builds the 3.14 path here (no LSL_setMA27).
+    println!("cargo::rerun-if-env-changed=IPOPT_FFI_NO_LSL");
+    let lsl = env::var_os("IPOPT_FFI_NO_LSL").is_none()
+        && lib
+            .include_paths
+            .iter()
+            .any(|d| d.join("HSLLoader.h").exists());
     println!("cargo::rustc-check-cfg=cfg(ipopt_lsl)");
     let mut header = String::from("#include <IpStdCInterface.h>\n");
     if lsl {

@@ -13,7 +13,13 @@ fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
         seed,
         ..EpisodeConfig::default()
     };
-    run(&sc, &cfg, &mut InProcess, &mut robot(&sc, slip_deg, seed)).unwrap()
+    run(
+        &sc,
+        &cfg,
+        &mut InProcess::default(),
+        &mut robot(&sc, slip_deg, seed),
+    )
+    .unwrap()
 }
 
 fn robot(sc: &Scenario, slip_deg: f64, seed: u64) -> SimRobot {
@@ -57,7 +63,7 @@ fn after_a_forced_contact_loss_the_estimator_flags_itself_invalid() {
         ..EpisodeConfig::default()
     };
     let mut robot = SimRobot::new(&sc, &d, 1, 30.0);
-    let r = run(&sc, &cfg, &mut InProcess, &mut robot).unwrap();
+    let r = run(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
     assert!(!r.success);
     assert!(r
         .failure

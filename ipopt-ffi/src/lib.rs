@@ -23,6 +23,12 @@ mod solver;
 mod status;
 mod sys;
 
+/// MA27's four routines backed by our KKT solver, for the `tactool-hsl`
+/// cdylib (an Ipopt that loads HSL routines from a library calls them).
+#[doc(hidden)]
+pub mod hsl {
+    pub use crate::ma27::{ma27ad, ma27bd, ma27cd, ma27id};
+}
 pub use problem::{Multipliers, Problem, StartingPoint};
 pub use solver::{Iteration, LinearSolver, OptionValue, Solution, SolveError, Solver, StopReason};
 pub use status::Status;

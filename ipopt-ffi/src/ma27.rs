@@ -1,12 +1,14 @@
 //! Our KKT solver (crate `kkt`) behind MA27's Fortran interface, handed to
-//! Ipopt 3.11 with `LSL_setMA27`; `linear_solver ma27` then calls it.
+//! Ipopt 3.11 with `LSL_setMA27` (`linear_solver ma27` then calls it), and
+//! exported by the cdylib `tactool-hsl` for an Ipopt that loads HSL
+//! routines from a library (3.14's `hsllib`, 3.11's `libhsl.so`).
 //!
 //! How Ipopt's MA27 interface (`IpMa27TSolverInterface.cpp`) uses the
 //! routines, and what we answer:
 //! - `ma27ad` (once per structure): 1-based triplets `IRN`, `ICN`. We
 //!   analyse and keep the result in our registry; `IKEEP` (3N integers,
 //!   kept by Ipopt until the next analysis) carries its handle. We ask for
-//!   the least workspace (`INFO(5)` = NZ reals, `INFO(6)` = 3 integers):
+//!   the least workspace (`INFO(5)` = NZ reals, `INFO(6)` = 2 integers):
 //!   the factor lives on our side.
 //! - `ma27bd` (per matrix): the values are `A(1..NZ)`; `IW` (reallocated by
 //!   Ipopt after `ma27ad`) gets the handle, `INFO(15)` the number of
@@ -18,20 +20,35 @@
 //!
 //! Signs for the quasi-definite regularisation: Ipopt orders its augmented
 //! system (x, s, c, d), so the last m rows are the constraint rows (m = the
-//! problem's constraints, in the restoration phase too). [`begin_solve`]
-//! passes m; a pattern whose last m rows are coupled among themselves is not
-//! that system and gets no regularisation.
-use crate::sys;
+//! problem's constraints, in the restoration phase too). Inside an
+//! `ipopt-ffi` solve [`begin_solve`] passes m; loaded by Ipopt on its own
+//! (`hsllib`, crate `tactool-hsl`) m is read off the pattern: the longest run
+//! of trailing rows with no entries among themselves (c and d rows couple only
+//! to x and s rows). A pattern whose last m rows are coupled gets no
+//! regularisation.
+//!
+//! Handles are ids, not indices: Ipopt frees its arrays without telling us,
+//! so the registry keeps the newest few factorizations and a stale id finds
+//! nothing (an error, never another matrix's factor).
+#![cfg_attr(not(ipopt_lsl), allow(dead_code))]
 use kkt::{Analysis, Factor, Settings};
+use std::os::raw::c_int;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::{Arc, Mutex, Once};
 
+/// MA27's Fortran INTEGER (`ipfint`, a C int in Debian's builds).
+type Fint = c_int;
+
 /// Marks a handle we wrote into Ipopt's integer arrays.
-const MAGIC: i32 = 0x7AC7_0027;
+const MAGIC: Fint = 0x7AC7_0027;
 /// Analyses kept across solves (MPC steps repeat one pattern).
 const CACHE: usize = 4;
+/// Live factorizations kept (Ipopt has two at once: the problem and its
+/// restoration phase).
+const SLOTS: usize = 8;
 
 struct Slot {
+    id: Fint,
     analysis: Arc<Analysis>,
     factor: Option<Factor>,
 }
@@ -44,11 +61,10 @@ struct Cached {
     analysis: Arc<Analysis>,
 }
 
-#[derive(Default)]
 struct Registry {
-    /// Bumped by every solve, so a stale handle is never followed.
-    generation: i32,
-    constraints: usize,
+    next_id: Fint,
+    /// m of the running `ipopt-ffi` solve; `None` outside one.
+    constraints: Option<usize>,
     slots: Vec<Slot>,
     cache: Vec<Cached>,
     error: Option<String>,
@@ -57,8 +73,8 @@ struct Registry {
 }
 
 static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
-    generation: 0,
-    constraints: 0,
+    next_id: 1,
+    constraints: None,
     slots: Vec::new(),
     cache: Vec::new(),
     error: None,
@@ -79,7 +95,7 @@ pub(crate) fn register() {
     ONCE.call_once(|| {
         // SAFETY: the four functions match the C prototypes of HSLLoader.h
         // (ma27ad_t, ma27bd_t, ma27cd_t, ma27id_t) and live for the program.
-        unsafe { sys::LSL_setMA27(Some(ma27ad), Some(ma27bd), Some(ma27cd), Some(ma27id)) }
+        unsafe { crate::sys::LSL_setMA27(Some(ma27ad), Some(ma27bd), Some(ma27cd), Some(ma27id)) }
     });
     #[cfg(not(ipopt_lsl))]
     ONCE.call_once(|| {});
@@ -90,8 +106,7 @@ pub(crate) fn register() {
 pub(crate) fn begin_solve(constraints: usize, inject_panic: bool) {
     let mut r = registry();
     r.inject_panic = inject_panic;
-    r.generation = r.generation.wrapping_add(1) & 0x3fff_ffff;
-    r.constraints = constraints;
+    r.constraints = Some(constraints);
     r.slots.clear();
     r.error = None;
 }
@@ -100,26 +115,48 @@ pub(crate) fn begin_solve(constraints: usize, inject_panic: bool) {
 pub(crate) fn end_solve() -> Option<String> {
     let mut r = registry();
     r.slots.clear();
+    r.constraints = None;
+    r.inject_panic = false;
     r.error.take()
 }
 
 fn fail(msg: String) {
     let mut r = registry();
+    if r.constraints.is_none() {
+        // Loaded by Ipopt on its own: nobody else will read it.
+        eprintln!("tactool-hsl: {msg}");
+    }
     if r.error.is_none() {
         r.error = Some(msg);
     }
 }
 
-fn handle(arr: &[sys::ipfint], generation: i32, slots: usize) -> Option<usize> {
+fn handle(arr: &[Fint]) -> Option<Fint> {
     match arr {
-        [MAGIC, idx, gen, ..] if *gen == generation && (*idx as usize) < slots && *idx >= 0 => {
-            Some(*idx as usize)
-        }
+        [MAGIC, id, ..] => Some(*id),
         _ => None,
     }
 }
 
-fn signs(n: usize, m: usize, rows: &[usize], cols: &[usize]) -> Vec<i8> {
+/// Constraint rows read off the pattern: the longest run of trailing rows
+/// with no off-diagonal entry among themselves.
+fn trailing_constraints(n: usize, rows: &[usize], cols: &[usize]) -> usize {
+    // The largest neighbour index of each row (none: the row itself).
+    let mut far = (0..n).collect::<Vec<_>>();
+    for (&r, &c) in rows.iter().zip(cols) {
+        far[r] = far[r].max(c);
+        far[c] = far[c].max(r);
+    }
+    // Row i joins the run of rows i+1.. when none of them is its neighbour.
+    let mut first = n;
+    while first > 0 && far[first - 1] < first {
+        first -= 1;
+    }
+    n - first
+}
+
+fn signs(n: usize, m: Option<usize>, rows: &[usize], cols: &[usize]) -> Vec<i8> {
+    let m = m.unwrap_or_else(|| trailing_constraints(n, rows, cols));
     let first = n.saturating_sub(m);
     let coupled = rows
         .iter()
@@ -132,13 +169,12 @@ fn signs(n: usize, m: usize, rows: &[usize], cols: &[usize]) -> Vec<i8> {
     }
 }
 
-/// The analysis of ma27ad; returns the slot index.
-fn analyse(n: usize, irn: &[sys::ipfint], icn: &[sys::ipfint]) -> Result<usize, String> {
-    let to0 = |v: sys::ipfint, what: &str, t: usize| -> Result<usize, String> {
-        if v >= 1 && (v as usize) <= n {
-            Ok(v as usize - 1)
-        } else {
-            Err(format!("{what}[{t}] = {v}: outside 1..={n}"))
+/// The analysis of ma27ad; returns the new slot's id.
+fn analyse(n: usize, irn: &[Fint], icn: &[Fint]) -> Result<Fint, String> {
+    let to0 = |v: Fint, what: &str, t: usize| -> Result<usize, String> {
+        match usize::try_from(v) {
+            Ok(u) if (1..=n).contains(&u) => Ok(u - 1),
+            _ => Err(format!("{what}[{t}] = {v}: outside 1..={n}")),
         }
     };
     let rows = irn
@@ -156,7 +192,7 @@ fn analyse(n: usize, irn: &[sys::ipfint], icn: &[sys::ipfint]) -> Result<usize, 
     let hit = r
         .cache
         .iter()
-        .position(|c| c.n == n && c.m == m && c.rows == rows && c.cols == cols);
+        .position(|c| c.n == n && m.is_none_or(|m| c.m == m) && c.rows == rows && c.cols == cols);
     let analysis = match hit {
         Some(i) => {
             let c = r.cache.remove(i);
@@ -172,7 +208,7 @@ fn analyse(n: usize, irn: &[sys::ipfint], icn: &[sys::ipfint]) -> Result<usize, 
             }
             r.cache.push(Cached {
                 n,
-                m,
+                m: s.iter().filter(|&&v| v < 0).count(),
                 rows,
                 cols,
                 analysis: Arc::clone(&a),
@@ -180,11 +216,17 @@ fn analyse(n: usize, irn: &[sys::ipfint], icn: &[sys::ipfint]) -> Result<usize, 
             a
         }
     };
+    let id = r.next_id;
+    r.next_id = if id == Fint::MAX { 1 } else { id + 1 };
+    if r.slots.len() >= SLOTS {
+        r.slots.remove(0);
+    }
     r.slots.push(Slot {
+        id,
         analysis,
         factor: None,
     });
-    Ok(r.slots.len() - 1)
+    Ok(id)
 }
 
 /// What ma27bd reports.
@@ -193,16 +235,19 @@ enum Factored {
     Singular { rank: usize, negative: usize },
 }
 
-fn factor(ikeep: &[sys::ipfint], values: &[f64]) -> Result<(usize, Factored), String> {
+fn factor(ikeep: &[Fint], values: &[f64]) -> Result<(Fint, Factored), String> {
     let mut guard = registry();
     let r = &mut *guard;
     if std::mem::take(&mut r.inject_panic) {
         drop(guard);
         panic!("injected fault");
     }
-    let idx = handle(ikeep, r.generation, r.slots.len())
-        .ok_or("ma27bd: IKEEP does not hold an analysis of this solve")?;
-    let slot = &mut r.slots[idx];
+    let id = handle(ikeep).ok_or("ma27bd: IKEEP does not hold one of our analyses")?;
+    let slot = r
+        .slots
+        .iter_mut()
+        .find(|s| s.id == id)
+        .ok_or("ma27bd: the analysis is gone (stale IKEEP)")?;
     if slot.factor.is_none() {
         slot.factor = Some(
             Factor::new(Arc::clone(&slot.analysis), Settings::default())
@@ -215,7 +260,7 @@ fn factor(ikeep: &[sys::ipfint], values: &[f64]) -> Result<(usize, Factored), St
         .map_err(|e| format!("factorization: {e}"))?;
     let n = slot.analysis.dim();
     Ok((
-        idx,
+        id,
         if inertia.zero > 0 {
             Factored::Singular {
                 rank: n - inertia.zero,
@@ -229,15 +274,15 @@ fn factor(ikeep: &[sys::ipfint], values: &[f64]) -> Result<(usize, Factored), St
     ))
 }
 
-fn solve(iw: &[sys::ipfint], rhs: &mut [f64]) -> Result<(), String> {
-    let mut guard = registry();
-    let r = &mut *guard;
-    let idx = handle(iw, r.generation, r.slots.len())
-        .ok_or("ma27cd: IW does not hold a factorization of this solve")?;
-    let f = r.slots[idx]
-        .factor
-        .as_mut()
-        .ok_or("ma27cd: the matrix was not factored")?;
+fn solve(iw: &[Fint], rhs: &mut [f64]) -> Result<(), String> {
+    let mut r = registry();
+    let id = handle(iw).ok_or("ma27cd: IW does not hold one of our factorizations")?;
+    let f = r
+        .slots
+        .iter_mut()
+        .find(|s| s.id == id)
+        .and_then(|s| s.factor.as_mut())
+        .ok_or("ma27cd: the factorization is gone or was never made")?;
     f.solve(rhs).map(|_| ()).map_err(|e| format!("solve: {e}"))
 }
 
@@ -260,9 +305,13 @@ fn caught<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Option<T> {
     }
 }
 
+fn to_fint(v: usize) -> Fint {
+    Fint::try_from(v).unwrap_or(Fint::MAX)
+}
+
 /// # Safety
 /// `p` points to `len` readable values when `len > 0`.
-unsafe fn ints<'a>(p: *const sys::ipfint, len: usize) -> &'a [sys::ipfint] {
+unsafe fn ints<'a>(p: *const Fint, len: usize) -> &'a [Fint] {
     if p.is_null() || len == 0 {
         &[]
     } else {
@@ -273,7 +322,7 @@ unsafe fn ints<'a>(p: *const sys::ipfint, len: usize) -> &'a [sys::ipfint] {
 
 /// # Safety
 /// `p` points to `len` writable values when `len > 0`.
-unsafe fn ints_mut<'a>(p: *mut sys::ipfint, len: usize) -> &'a mut [sys::ipfint] {
+unsafe fn ints_mut<'a>(p: *mut Fint, len: usize) -> &'a mut [Fint] {
     if p.is_null() || len == 0 {
         &mut []
     } else {
@@ -286,7 +335,7 @@ unsafe fn ints_mut<'a>(p: *mut sys::ipfint, len: usize) -> &'a mut [sys::ipfint]
 ///
 /// # Safety
 /// `p` is null or points to a readable integer.
-unsafe fn len(p: *const sys::ipfint) -> usize {
+unsafe fn len(p: *const Fint) -> usize {
     if p.is_null() {
         0
     } else {
@@ -296,24 +345,31 @@ unsafe fn len(p: *const sys::ipfint) -> usize {
 }
 
 /// MA27ID: default controls. Ours has none; the arrays are left as they are.
-unsafe extern "C" fn ma27id(_icntl: *mut sys::ipfint, _cntl: *mut f64) {}
+///
+/// # Safety
+/// Ignores its arguments; any pointers do.
+pub unsafe extern "C" fn ma27id(_icntl: *mut Fint, _cntl: *mut f64) {}
 
 /// MA27AD: analysis (see the module doc).
+///
+/// # Safety
+/// Ipopt's MA27 contract: N, NZ point to the sizes, IRN/ICN to NZ indices,
+/// IKEEP to 3N integers, INFO to 20; NSTEPS and OPS are writable (or null).
 #[allow(clippy::too_many_arguments)]
-unsafe extern "C" fn ma27ad(
-    n: *mut sys::ipfint,
-    nz: *mut sys::ipfint,
-    irn: *const sys::ipfint,
-    icn: *const sys::ipfint,
-    _iw: *mut sys::ipfint,
-    _liw: *mut sys::ipfint,
-    ikeep: *mut sys::ipfint,
-    _iw1: *mut sys::ipfint,
-    nsteps: *mut sys::ipfint,
-    _iflag: *mut sys::ipfint,
-    _icntl: *mut sys::ipfint,
+pub unsafe extern "C" fn ma27ad(
+    n: *mut Fint,
+    nz: *mut Fint,
+    irn: *const Fint,
+    icn: *const Fint,
+    _iw: *mut Fint,
+    _liw: *mut Fint,
+    ikeep: *mut Fint,
+    _iw1: *mut Fint,
+    nsteps: *mut Fint,
+    _iflag: *mut Fint,
+    _icntl: *mut Fint,
     _cntl: *mut f64,
-    info: *mut sys::ipfint,
+    info: *mut Fint,
     ops: *mut f64,
 ) {
     // SAFETY: Ipopt passes N, NZ by reference, IRN/ICN of NZ entries, IKEEP
@@ -325,21 +381,20 @@ unsafe extern "C" fn ma27ad(
         let ikeep = ints_mut(ikeep, 3 * dim);
         let (irn, icn) = (ints(irn, nnz), ints(icn, nnz));
         let got = caught("ma27ad", || {
-            if dim == 0 || ikeep.len() < 3 || info.len() < 20 {
+            if dim == 0 || ikeep.len() < 2 || info.len() < 20 {
                 return Err(format!("ma27ad: N = {dim}: nothing to analyse"));
             }
             analyse(dim, irn, icn)
         });
-        let Some(idx) = got else {
+        let Some(id) = got else {
             if let Some(f) = info.first_mut() {
                 *f = -1;
             }
             return;
         };
-        let generation = registry().generation;
-        ikeep[..3].copy_from_slice(&[MAGIC, idx as sys::ipfint, generation]);
-        info[4] = nnz.max(1) as sys::ipfint; // reals Ipopt allocates: A's values
-        info[5] = 3; // integers: our handle
+        ikeep[..2].copy_from_slice(&[MAGIC, id]);
+        info[4] = Fint::try_from(nnz.max(1)).unwrap_or(Fint::MAX); // reals: A's values
+        info[5] = 2; // integers: our handle
         if !nsteps.is_null() {
             *nsteps = 1;
         }
@@ -350,23 +405,26 @@ unsafe extern "C" fn ma27ad(
 }
 
 /// MA27BD: numeric factorization (see the module doc).
+///
+/// # Safety
+/// As [`ma27ad`], with A holding LA ≥ NZ values and IW LIW integers.
 #[allow(clippy::too_many_arguments)]
-unsafe extern "C" fn ma27bd(
-    n: *mut sys::ipfint,
-    nz: *mut sys::ipfint,
-    _irn: *const sys::ipfint,
-    _icn: *const sys::ipfint,
+pub unsafe extern "C" fn ma27bd(
+    n: *mut Fint,
+    nz: *mut Fint,
+    _irn: *const Fint,
+    _icn: *const Fint,
     a: *mut f64,
-    la: *mut sys::ipfint,
-    iw: *mut sys::ipfint,
-    liw: *mut sys::ipfint,
-    ikeep: *mut sys::ipfint,
-    _nsteps: *mut sys::ipfint,
-    maxfrt: *mut sys::ipfint,
-    _iw1: *mut sys::ipfint,
-    _icntl: *mut sys::ipfint,
+    la: *mut Fint,
+    iw: *mut Fint,
+    liw: *mut Fint,
+    ikeep: *mut Fint,
+    _nsteps: *mut Fint,
+    maxfrt: *mut Fint,
+    _iw1: *mut Fint,
+    _icntl: *mut Fint,
     _cntl: *mut f64,
-    info: *mut sys::ipfint,
+    info: *mut Fint,
 ) {
     // SAFETY: as in ma27ad; A has LA ≥ NZ reals, IW has LIW integers.
     unsafe {
@@ -384,45 +442,47 @@ unsafe extern "C" fn ma27bd(
         let ikeep = ints(ikeep, 3 * dim);
         let iw = ints_mut(iw, len(liw));
         let got = caught("ma27bd", || {
-            if iw.len() < 3 {
-                return Err(format!("ma27bd: LIW = {} < 3", iw.len()));
+            if iw.len() < 2 {
+                return Err(format!("ma27bd: LIW = {} < 2", iw.len()));
             }
             factor(ikeep, values)
         });
-        let Some((idx, result)) = got else {
+        let Some((id, result)) = got else {
             info[0] = -1;
             return;
         };
-        let generation = registry().generation;
-        iw[..3].copy_from_slice(&[MAGIC, idx as sys::ipfint, generation]);
+        iw[..2].copy_from_slice(&[MAGIC, id]);
         if !maxfrt.is_null() {
             *maxfrt = 1;
         }
         match result {
-            Factored::Ok { negative } => info[14] = negative as sys::ipfint,
+            Factored::Ok { negative } => info[14] = to_fint(negative),
             Factored::Singular { rank, negative } => {
                 info[0] = 3;
-                info[1] = rank as sys::ipfint;
-                info[14] = negative as sys::ipfint;
+                info[1] = to_fint(rank);
+                info[14] = to_fint(negative);
             }
         }
     }
 }
 
 /// MA27CD: one solve in place (see the module doc).
+///
+/// # Safety
+/// RHS holds N values; IW is the array [`ma27bd`] filled.
 #[allow(clippy::too_many_arguments)]
-unsafe extern "C" fn ma27cd(
-    n: *mut sys::ipfint,
+pub unsafe extern "C" fn ma27cd(
+    n: *mut Fint,
     _a: *mut f64,
-    _la: *mut sys::ipfint,
-    iw: *mut sys::ipfint,
-    liw: *mut sys::ipfint,
+    _la: *mut Fint,
+    iw: *mut Fint,
+    liw: *mut Fint,
     _w: *mut f64,
-    _maxfrt: *mut sys::ipfint,
+    _maxfrt: *mut Fint,
     rhs: *mut f64,
-    _iw1: *mut sys::ipfint,
-    _nsteps: *mut sys::ipfint,
-    _icntl: *mut sys::ipfint,
+    _iw1: *mut Fint,
+    _nsteps: *mut Fint,
+    _icntl: *mut Fint,
     _cntl: *mut f64,
 ) {
     // SAFETY: RHS holds N reals, IW the LIW integers ma27bd filled.

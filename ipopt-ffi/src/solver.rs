@@ -311,7 +311,9 @@ impl<'a> Solver<'a> {
         let mut obj = 0.0;
 
         let _guard = SOLVE_LOCK.lock().unwrap_or_else(|p| p.into_inner());
-        ma27::register();
+        if self.linear_solver == LinearSolver::Ldl {
+            ma27::register();
+        }
         ma27::begin_solve(m, self.inject_panic);
         let _end = EndSolve;
         let log = ErrorLog::new();

@@ -3,6 +3,7 @@
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
 use crate::daemon::{run, Controller, EpisodeConfig, Grpc, InProcess};
+use ipopt_ffi::LinearSolver;
 
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
@@ -22,6 +23,9 @@ pub struct SimArgs {
     /// solving in this process.
     #[arg(long, value_name = "URL")]
     pub server: Option<String>,
+    /// The KKT solver when planning in this process (with --server: the server's).
+    #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
 }
 
 pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
@@ -44,7 +48,12 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
     };
     let r = match &a.server {
         Some(url) => run(&planner_sc, &cfg, &mut Grpc::connect(url)?, &mut robot)?,
-        None => run(&planner_sc, &cfg, &mut InProcess, &mut robot)?,
+        None => {
+            let mut planner = InProcess {
+                linear_solver: a.linear_solver,
+            };
+            run(&planner_sc, &cfg, &mut planner, &mut robot)?
+        }
     };
     report(&plant, &r, &a.output)
 }

@@ -2,7 +2,7 @@
 //! service over gRPC (what a robot PC does).
 use crate::model::{Outcome, Scenario, Trajectory};
 use crate::service::{client, pb};
-use ipopt_ffi::Multipliers;
+use ipopt_ffi::{LinearSolver, Multipliers};
 use std::time::Duration;
 
 /// What the planner is asked: the plan, and MPC steps.
@@ -34,12 +34,24 @@ pub struct Step {
     pub solved: bool,
 }
 
-/// Solves in this process (the model directly).
-pub struct InProcess;
+/// Solves in this process (the model directly) with this KKT solver.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct InProcess {
+    pub linear_solver: LinearSolver,
+}
+
+impl InProcess {
+    fn options(&self) -> crate::model::SolveOptions {
+        crate::model::SolveOptions {
+            linear_solver: self.linear_solver,
+            ..Default::default()
+        }
+    }
+}
 
 impl Planner for InProcess {
     fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
-        let p = crate::model::plan::plan(sc, &Default::default())?;
+        let p = crate::model::plan::plan(sc, &self.options())?;
         anyhow::ensure!(
             p.report.outcome == Outcome::Solved,
             "plan: {}",
@@ -64,7 +76,7 @@ impl Planner for InProcess {
             },
             &crate::model::SolveOptions {
                 deadline: budget.map(|b| std::time::Instant::now() + b),
-                ..Default::default()
+                ..self.options()
             },
         )?;
         Ok(Step {

@@ -1,0 +1,43 @@
+//! tactool's KKT solver as a shared library with MA27's routines, for an
+//! Ipopt that loads HSL from a library: 3.14 with
+//! `hsllib /path/libtactool_hsl.so` and `linear_solver ma27`; 3.11 finds it
+//! as `libhsl.so` on the library path when nothing registered routines
+//! (`LSL_setMA27`) first. Both resolve the Fortran names (`ma27ad_`), some
+//! loaders the plain ones (`ma27ad`): both are exported.
+//!
+//! The routines are `ipopt_ffi::hsl`'s; this crate only names them.
+use ipopt_ffi::hsl;
+use std::os::raw::c_int;
+
+macro_rules! export {
+    ($($name:ident, $alias:ident => $target:ident ( $($arg:ident : $ty:ty),* );)*) => {$(
+        /// # Safety
+        /// Called by Ipopt with MA27's arguments (see `ipopt_ffi::hsl`).
+        #[no_mangle]
+        pub unsafe extern "C" fn $name($($arg: $ty),*) {
+            // SAFETY: the caller's contract is the routine's.
+            unsafe { hsl::$target($($arg),*) }
+        }
+        /// # Safety
+        /// As the Fortran-named routine.
+        #[no_mangle]
+        pub unsafe extern "C" fn $alias($($arg: $ty),*) {
+            // SAFETY: the caller's contract is the routine's.
+            unsafe { hsl::$target($($arg),*) }
+        }
+    )*};
+}
+
+type I = *mut c_int;
+type R = *mut f64;
+type CI = *const c_int;
+
+export! {
+    ma27id_, ma27id => ma27id(icntl: I, cntl: R);
+    ma27ad_, ma27ad => ma27ad(n: I, nz: I, irn: CI, icn: CI, iw: I, liw: I, ikeep: I, iw1: I,
+        nsteps: I, iflag: I, icntl: I, cntl: R, info: I, ops: R);
+    ma27bd_, ma27bd => ma27bd(n: I, nz: I, irn: CI, icn: CI, a: R, la: I, iw: I, liw: I,
+        ikeep: I, nsteps: I, maxfrt: I, iw1: I, icntl: I, cntl: R, info: I);
+    ma27cd_, ma27cd => ma27cd(n: I, a: R, la: I, iw: I, liw: I, w: R, maxfrt: I, rhs: R,
+        iw1: I, nsteps: I, icntl: I, cntl: R);
+}
