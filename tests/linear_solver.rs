@@ -59,19 +59,9 @@ fn r1_m1_m2_match_mumps() {
 
 #[test]
 fn library_combinations_match_mumps() {
-    for o in ["box", "trapezoid", "heavy_box", "bottom_heavy"] {
-        for t in ["stick", "short_stick", "spatula"] {
-            for s in ["wood", "rubber_mat", "cardboard"] {
-                let sc = Scenario::r1()
-                    .unwrap()
-                    .with_goal_deg(15.0)
-                    .unwrap()
-                    .with_parts(Some(o), Some(t), Some(s))
-                    .unwrap();
-                let [mumps, ldl] = LinearSolver::ALL.map(|ls| plan(&sc, &opts(ls)).unwrap().report);
-                assert_alike(&format!("{o}/{t}/{s}"), &mumps, &ldl);
-            }
-        }
+    for (name, sc) in common::library_scenarios() {
+        let [mumps, ldl] = LinearSolver::ALL.map(|ls| plan(&sc, &opts(ls)).unwrap().report);
+        assert_alike(&name, &mumps, &ldl);
     }
 }
 

@@ -160,6 +160,21 @@ fn factor(k: &Kkt) -> Factor {
     f
 }
 
+/// Solves a random right-hand side both ways: (max error / max |x|, refinement).
+fn solve_both(k: &Kkt, rng: &mut Rng) -> (f64, kkt::Refinement) {
+    let mut f = factor(k);
+    let b: Vec<f64> = (0..k.n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+    let want = dense_solve(&k.dense, &b);
+    let mut got = b.clone();
+    let info = f.solve(&mut got).expect("solve");
+    let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    let err = got
+        .iter()
+        .zip(&want)
+        .fold(0.0f64, |m, (g, w)| m.max((g - w).abs()));
+    (err / scale, info)
+}
+
 #[test]
 fn solutions_match_dense_elimination() {
     let mut rng = Rng(7);
@@ -168,18 +183,8 @@ fn solutions_match_dense_elimination() {
         let m = m.min(nx);
         let delta = if case % 2 == 0 { 0.0 } else { 1e-6 };
         let k = kkt(&mut rng, nx, m, 2.0, delta);
-        let mut f = factor(&k);
-        let b: Vec<f64> = (0..k.n).map(|_| rng.uniform(-1.0, 1.0)).collect();
-        let want = dense_solve(&k.dense, &b);
-        let mut got = b.clone();
-        let info = f.solve(&mut got).expect("solve");
-        let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        for (i, (g, w)) in got.iter().zip(&want).enumerate() {
-            assert!(
-                (g - w).abs() <= 1e-9 * scale,
-                "case {case}: x[{i}] = {g}, dense {w} (refinement {info:?})"
-            );
-        }
+        let (err, info) = solve_both(&k, &mut rng);
+        assert!(err <= 1e-9, "case {case}: relative error {err} ({info:?})");
         assert!(info.residual < 1e-13, "case {case}: {info:?}");
     }
 }
@@ -265,17 +270,8 @@ fn nearly_singular_systems_are_solved_by_refinement() {
     let mut rng = Rng(5);
     for case in 0..10 {
         let k = kkt(&mut rng, 30, 12, 1e-6, 1e-10);
-        let mut f = factor(&k);
-        let b: Vec<f64> = (0..k.n).map(|_| rng.uniform(-1.0, 1.0)).collect();
-        let want = dense_solve(&k.dense, &b);
-        let mut got = b.clone();
-        let info = f.solve(&mut got).expect("solve");
-        let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        let err = got
-            .iter()
-            .zip(&want)
-            .fold(0.0f64, |m, (g, w)| m.max((g - w).abs()));
-        assert!(err <= 1e-8 * scale, "case {case}: error {err} ({info:?})");
+        let (err, info) = solve_both(&k, &mut rng);
+        assert!(err <= 1e-8, "case {case}: relative error {err} ({info:?})");
         assert!(info.steps >= 1, "case {case}: refinement was not needed?");
     }
 }

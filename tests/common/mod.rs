@@ -153,3 +153,23 @@ pub fn mpc_objective(sc: &Scenario, t: &Trajectory, reference: &[f64]) -> f64 {
     }
     j
 }
+
+/// The library's 36 combinations that plan at R1's task with a 15° goal:
+/// (name, scenario).
+pub fn library_scenarios() -> Vec<(String, Scenario)> {
+    let mut out = Vec::new();
+    for o in ["box", "trapezoid", "heavy_box", "bottom_heavy"] {
+        for t in ["stick", "short_stick", "spatula"] {
+            for s in ["wood", "rubber_mat", "cardboard"] {
+                let sc = Scenario::r1()
+                    .unwrap()
+                    .with_goal_deg(15.0)
+                    .unwrap()
+                    .with_parts(Some(o), Some(t), Some(s))
+                    .unwrap();
+                out.push((format!("{o}/{t}/{s}"), sc));
+            }
+        }
+    }
+    out
+}
