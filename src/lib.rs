@@ -1,9 +1,10 @@
 //! tactool: planning and closed-loop control of tactile tool manipulation.
 //!
 //! Layers: `ipopt-ffi` (the solver) → [`nlp`] (blocks, exact sparse
-//! derivatives) → [`model`] (MODEL.md) → [`service`] (the gRPC planner),
-//! [`daemon`] (the control loop) over [`robot`] (the robot interface), with
-//! [`sim`] (the physics plant), [`tactile`] and [`estimator`] → [`cli`]
+//! derivatives) → [`model`] (MODEL.md) → [`daemon`] (the control loop) over
+//! [`robot`] (the robot interface), with [`sim`] (the physics plant),
+//! [`tactile`] and [`estimator`]; [`wire`] (protobuf ↔ domain) and
+//! [`service`] (the gRPC planner, the robot over gRPC) at the edge → [`cli`]
 //! (the binary's commands).
 pub mod cli;
 pub mod daemon;
@@ -16,3 +17,5 @@ pub mod service;
 pub mod sim;
 pub mod stats;
 pub mod tactile;
+pub mod tools;
+pub mod wire;

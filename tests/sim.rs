@@ -1,9 +1,10 @@
 //! Episodes on the simulated robot (rapier2d), judged by its ground truth.
 mod common;
 use common::server::Server;
-use tactool::daemon::{run, Controller, EpisodeConfig, EpisodeResult, Grpc, InProcess};
+use tactool::daemon::{run, Controller, EpisodeConfig, EpisodeResult, InProcess};
 use tactool::model::Scenario;
 use tactool::robot::{Disturbances, SimRobot};
+use tactool::service::client::GrpcPlanner;
 use tactool::sim::Push;
 
 fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
@@ -142,7 +143,7 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     let cfg = EpisodeConfig {
         ..EpisodeConfig::default()
     };
-    let mut planner = Grpc::connect(&server.url()).unwrap();
+    let mut planner = GrpcPlanner::connect(&server.url()).unwrap();
     let remote = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, cfg.seed)).unwrap();
     let local = episode(Controller::Closed, 0.0, cfg.seed);
     assert!(remote.success, "{:?}", remote.failure);

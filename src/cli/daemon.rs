@@ -4,8 +4,10 @@
 //! gRPC (`--robot ADDR`, e.g. `tactool mock-robot`).
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
-use crate::daemon::{run_with, Controller, EpisodeConfig, Grpc, StepLog};
-use crate::robot::{RemoteRobot, Robot};
+use crate::daemon::{run_with, Controller, EpisodeConfig, StepLog};
+use crate::robot::Robot;
+use crate::service::client::GrpcPlanner;
+use crate::service::robot::RemoteRobot;
 use crate::tactile::SlipRegression;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -88,7 +90,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         history: a.estimator_history,
         ..EpisodeConfig::default()
     };
-    let mut planner = Grpc::connect(&url(&a.server))
+    let mut planner = GrpcPlanner::connect(&url(&a.server))
         .with_context(|| format!("cannot reach the planner at {}", a.server))?;
     let quiet = a.quiet || a.output.json;
     let mut last = f64::NEG_INFINITY;

@@ -2,8 +2,26 @@
 //! (`tactool.robot.v1`), as a hardware driver would serve the real one.
 use super::episode::SimRobotArgs;
 use super::ScenarioArg;
-use crate::robot::server::{serve, ClockMode};
+use crate::service::robot::{serve, ClockMode};
 use std::net::SocketAddr;
+
+/// `--clock`: how the mock robot's time runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Clock {
+    /// Only when the client calls Advance.
+    Lockstep,
+    /// With the wall clock, whether or not the client keeps up.
+    Realtime,
+}
+
+impl From<Clock> for ClockMode {
+    fn from(c: Clock) -> Self {
+        match c {
+            Clock::Lockstep => Self::Lockstep,
+            Clock::Realtime => Self::Realtime,
+        }
+    }
+}
 
 #[derive(Debug, clap::Args)]
 pub struct MockRobotArgs {
@@ -15,8 +33,8 @@ pub struct MockRobotArgs {
     /// runs, whatever the machine's load); realtime: the physics follows the
     /// wall clock, as hardware does (the closed loop then needs MPC steps
     /// shorter than a knot; see the README).
-    #[arg(long, value_enum, default_value_t = ClockMode::Lockstep)]
-    pub clock: ClockMode,
+    #[arg(long, value_enum, default_value_t = Clock::Lockstep)]
+    pub clock: Clock,
     /// The scene: the scenario's object, tool and start (one episode per
     /// process; restart it for another).
     #[command(flatten)]
@@ -31,6 +49,6 @@ pub struct MockRobotArgs {
 pub fn run(a: &MockRobotArgs) -> anyhow::Result<i32> {
     let sc = a.scenario.load()?;
     let robot = a.robot.robot(&sc, a.plant_mass_kg)?;
-    tokio::runtime::Runtime::new()?.block_on(serve(robot, a.listen, a.clock))?;
+    tokio::runtime::Runtime::new()?.block_on(serve(robot, a.listen, a.clock.into()))?;
     Ok(0)
 }

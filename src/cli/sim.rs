@@ -2,7 +2,8 @@
 //! (planning in process, or via `--server`).
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
-use crate::daemon::{run, Controller, EpisodeConfig, Grpc, InProcess};
+use crate::daemon::{run, Controller, EpisodeConfig, InProcess};
+use crate::service::client::GrpcPlanner;
 use ipopt_ffi::LinearSolver;
 
 #[derive(Debug, clap::Args)]
@@ -47,7 +48,12 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
         ..EpisodeConfig::default()
     };
     let r = match &a.server {
-        Some(url) => run(&planner_sc, &cfg, &mut Grpc::connect(url)?, &mut robot)?,
+        Some(url) => run(
+            &planner_sc,
+            &cfg,
+            &mut GrpcPlanner::connect(url)?,
+            &mut robot,
+        )?,
         None => {
             let mut planner = InProcess {
                 linear_solver: a.linear_solver,

@@ -6,7 +6,7 @@ use super::approach::Approach;
 use super::planner::{Planner, Warm};
 use crate::estimator::{estimate, EstimatorConfig, Observation};
 use crate::model::geometry::{add, rot_c};
-use crate::model::mpc::reference_from_plan;
+use crate::model::mpc::{reference_from_plan, WarmStart};
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::Scenario;
 use crate::robot::{Command, Robot};
@@ -176,7 +176,7 @@ pub fn run_with(
     let duration = n as f64 * sc.dt + cfg.hold;
     let mut history: Vec<Observation> = Vec::new();
     let mut log = Vec::new();
-    let mut warm: Warm = Some((plan_x.clone(), None));
+    let mut warm: Warm = Some(WarmStart::at(plan_x.clone(), None));
     // The last MPC command (target state and force), held when a step fails.
     let mut held = (plan.state(0), plan.w_g[0]);
     let mut max_err: f64 = 0.0;
@@ -265,15 +265,9 @@ pub fn run_with(
                 ];
                 let reference = reference_from_plan(&plan.theta_o, k, n);
                 // The warm start is at `last_knot`: move it to this one.
-                if let Some((x, m)) = warm.take() {
+                if let Some(w) = warm.take() {
                     let by = k.saturating_sub(last_knot);
-                    warm = Some(match m {
-                        Some(m) => {
-                            let (x, m) = layout.shift(&x, &m, by);
-                            (x, Some(m))
-                        }
-                        None => (layout.shift_x(&x, by), None),
-                    });
+                    warm = Some(WarmStart::shifted(layout, w.x(), w.multipliers(), by));
                 }
                 last_knot = k;
                 mpc_since.get_or_insert_with(std::time::Instant::now);
@@ -281,7 +275,7 @@ pub fn run_with(
                 match answer {
                     Ok(step) if step.solved && layout.fits(&step.x, &step.multipliers) => {
                         solve_ms.push(step.solve_ms);
-                        warm = Some((step.x, Some(step.multipliers)));
+                        warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                         let x1 = step
                             .trajectory
                             .state(cfg.lead_knots.clamp(1, step.trajectory.knots() - 1));
@@ -294,7 +288,7 @@ pub fn run_with(
                     // knot, as M1 does (a stale warm start, shifted further
                     // at every miss, kept real-time runs from recovering).
                     other => {
-                        warm = Some((layout.shift_x(&plan_x, k), None));
+                        warm = Some(WarmStart::shifted(layout, &plan_x, None, k));
                         let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
                         let p = gripper_position(sc, held.0, held.1, k_grasp);
                         (p, held.0[2], held.1, ms, its)

@@ -6,4 +6,4 @@ pub mod episode;
 pub mod planner;
 
 pub use episode::{run, run_with, Controller, EpisodeConfig, EpisodeResult, StepLog};
-pub use planner::{Grpc, InProcess, Planner, Step, Warm};
+pub use planner::{InProcess, Planner, Step, Warm};

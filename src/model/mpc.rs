@@ -11,15 +11,54 @@ pub const M1_KNOT: usize = 20;
 /// ... with the tool slipped by this many degrees in the grasp.
 pub const M1_SLIP_DEG: f64 = 10.0;
 
+/// Where an MPC step starts: a previous solution (x, and its multipliers
+/// when it has them) moved to this step. Knot 0 is replaced by x̂ and its
+/// statics forces when the step is solved.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct WarmStart(pub StartingPoint);
+
+impl WarmStart {
+    /// `x` and, if given, its multipliers moved `by` knots earlier (the last
+    /// knot repeated). Sizes as [`Layout::fits`] checks.
+    pub fn shifted(
+        layout: Layout,
+        x: &[f64],
+        multipliers: Option<&Multipliers>,
+        by: usize,
+    ) -> Self {
+        Self(match multipliers {
+            Some(m) => {
+                let (x, m) = layout.shift(x, m, by);
+                StartingPoint {
+                    x,
+                    multipliers: Some(m),
+                }
+            }
+            None => StartingPoint::primal(layout.shift_x(x, by)),
+        })
+    }
+
+    /// A solution as it is (already at this step's knot).
+    pub fn at(x: Vec<f64>, multipliers: Option<Multipliers>) -> Self {
+        Self(StartingPoint { x, multipliers })
+    }
+
+    pub fn x(&self) -> &[f64] {
+        &self.0.x
+    }
+    pub fn multipliers(&self) -> Option<&Multipliers> {
+        self.0.multipliers.as_ref()
+    }
+}
+
 /// One MPC step's problem: from x̂ track θ̄_{O,k}, k = 1..=N.
 pub struct MpcStep<'a> {
     pub scenario: &'a Scenario,
     pub x_hat: [f64; 3],
     /// θ̄_{O,1..=N} (length N).
     pub reference: &'a [f64],
-    /// A previous solution shifted to this step (x, and multipliers if any);
-    /// its knot 0 is replaced by x̂ and its statics forces.
-    pub warm: Option<(Vec<f64>, Option<Multipliers>)>,
+    /// A previous solution moved to this step.
+    pub warm: Option<WarmStart>,
 }
 
 /// The MPC's costs: (θ_{O,k} - θ̄_{O,k})² on knots 1..=N, R on inputs 0..N-1.
@@ -75,11 +114,13 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     };
     let nlp = build(sc, layout, ends, &mpc_costs(sc, step.reference));
     let (mut x, multipliers) = match &step.warm {
-        Some((x, m)) if x.len() == layout.num_variables() => (x.clone(), m.clone()),
-        Some((x, _)) => {
+        Some(WarmStart(w)) if w.x.len() == layout.num_variables() => {
+            (w.x.clone(), w.multipliers.clone())
+        }
+        Some(WarmStart(w)) => {
             return Err(ModelError::Input(format!(
                 "warm start: {} values, expected {} for a horizon of {n}",
-                x.len(),
+                w.x.len(),
                 layout.num_variables()
             )))
         }
@@ -119,19 +160,13 @@ pub fn run_cases(
     let layout = Layout::new(n);
     let [o, tt, g] = plan.state(t);
     let x_hat = [o, tt + slip, g];
-    let zero = Multipliers {
-        z_l: vec![0.0; plan_x.len()],
-        z_u: vec![0.0; plan_x.len()],
-        lambda: vec![0.0; layout.num_constraints()],
-    };
-    let (x1, _) = layout.shift(plan_x, &zero, t);
     let reference = reference_from_plan(&plan.theta_o, t, n);
     let m1 = solve_step(
         &MpcStep {
             scenario: sc,
             x_hat,
             reference: &reference,
-            warm: Some((x1, None)),
+            warm: Some(WarmStart::shifted(layout, plan_x, None, t)),
         },
         opts,
     )?;
@@ -139,14 +174,18 @@ pub fn run_cases(
     for j in 1..=steps {
         let prev = m2.last().unwrap_or(&m1);
         let x_hat = prev.trajectory.state(1);
-        let (x, mult) = layout.shift(&prev.x, &prev.multipliers, 1);
         let reference = reference_from_plan(&plan.theta_o, t + j, n);
         let r = solve_step(
             &MpcStep {
                 scenario: sc,
                 x_hat,
                 reference: &reference,
-                warm: Some((x, Some(mult))),
+                warm: Some(WarmStart::shifted(
+                    layout,
+                    &prev.x,
+                    Some(&prev.multipliers),
+                    1,
+                )),
             },
             opts,
         )?;

@@ -1,13 +1,10 @@
 //! The robot interface of the control daemon: read the encoders and the
-//! pads, command the gripper. Two implementations: the simulator in this
+//! pads, command the gripper. Implementations: the simulator in this
 //! process ([`SimRobot`]) and a robot served over gRPC by another process
-//! ([`RemoteRobot`], e.g. `tactool mock-robot`, or a hardware driver).
-mod remote;
-pub mod server;
+//! (`service::robot::RemoteRobot`: `tactool mock-robot`, or a hardware
+//! driver).
 mod sim_robot;
-mod wire;
 
-pub use remote::RemoteRobot;
 pub use sim_robot::{Disturbances, SimRobot};
 
 use crate::sim::{Grip, Truth};

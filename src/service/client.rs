@@ -1,7 +1,12 @@
-//! A small Rust client for the Planner service (used by the daemon and tests).
-use super::pb;
-pub use super::pb::planner_client::PlannerClient;
+//! A small Rust client for the Planner service, and the daemon's planner
+//! over it ([`GrpcPlanner`]).
+use crate::daemon::{Planner, Step, Warm};
+use crate::model::{Scenario, Trajectory};
+use crate::wire::{pb, planner};
+use std::time::Duration;
 use tonic::transport::Channel;
+
+pub use crate::wire::pb::planner_client::PlannerClient;
 
 /// Connects to `url` (e.g. `http://127.0.0.1:50051`).
 pub async fn connect(url: &str) -> Result<PlannerClient<Channel>, tonic::transport::Error> {
@@ -49,5 +54,56 @@ pub fn mpc_request(
         warm_start: prev_solution,
         warm_start_shift: Some(shift),
         solver: None,
+    }
+}
+
+/// The daemon's [`Planner`] as a client of a `tactool serve`.
+pub struct GrpcPlanner {
+    rt: tokio::runtime::Runtime,
+    client: PlannerClient<Channel>,
+}
+
+impl GrpcPlanner {
+    pub fn connect(url: &str) -> anyhow::Result<Self> {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()?;
+        let client = rt.block_on(connect(url))?;
+        Ok(Self { rt, client })
+    }
+}
+
+impl Planner for GrpcPlanner {
+    fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
+        let r = self
+            .rt
+            .block_on(
+                self.client
+                    .plan_trajectory(plan_request(planner::spec_ref(sc))),
+            )?
+            .into_inner();
+        Ok((
+            planner::trajectory(&r.knots),
+            r.solution.map(|s| s.x).unwrap_or_default(),
+        ))
+    }
+
+    fn step(
+        &mut self,
+        sc: &Scenario,
+        x_hat: [f64; 3],
+        reference: &[f64],
+        warm: Warm,
+        budget: Option<Duration>,
+    ) -> anyhow::Result<Step> {
+        let mut req = tonic::Request::new(planner::mpc_request(sc, x_hat, reference, warm));
+        if let Some(b) = budget {
+            req.set_timeout(b);
+        }
+        let r = self
+            .rt
+            .block_on(self.client.solve_mpc_step(req))?
+            .into_inner();
+        Ok(planner::step(r))
     }
 }

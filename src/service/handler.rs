@@ -1,16 +1,18 @@
-//! The Planner handler: check the request, queue it, map the answer to a
-//! gRPC status, log one line, count it.
-use super::pb::{self, planner_server};
-use super::{convert, wpb, Pool};
+//! The Planner handler: queue the request (a worker checks and solves it),
+//! map the answer to a gRPC status, log one line, count it.
+use super::Pool;
+use crate::wire::pb::{self, planner_server};
+use crate::wire::{planner, wpb};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tonic::{Request, Response, Status};
 
-pub struct Planner {
+/// Implements the generated `Planner` service.
+pub struct PlannerService {
     pool: Arc<Pool>,
 }
 
-impl Planner {
+impl PlannerService {
     pub fn new(pool: Arc<Pool>) -> Self {
         Self { pool }
     }
@@ -39,13 +41,14 @@ fn answer_by(d: Duration) -> Duration {
     d.saturating_sub((d / 10).max(Duration::from_millis(5)))
 }
 
-struct Outcome {
+/// What one request's log line and metrics say.
+struct Logged {
     code: tonic::Code,
     iterations: u32,
     solve_ms: f64,
 }
 
-fn record(method: &'static str, started: Instant, o: &Outcome, message: &str) {
+fn record(method: &'static str, started: Instant, o: &Logged, message: &str) {
     let code = format!("{:?}", o.code);
     metrics::counter!("tactool_requests_total", "method" => method, "code" => code.clone())
         .increment(1);
@@ -64,7 +67,7 @@ fn record(method: &'static str, started: Instant, o: &Outcome, message: &str) {
     );
 }
 
-impl Planner {
+impl PlannerService {
     /// Queues `job` with a budget from the client's deadline and the server
     /// maximum; returns the worker's answer.
     async fn run(
@@ -98,7 +101,7 @@ impl Planner {
 }
 
 #[tonic::async_trait]
-impl planner_server::Planner for Planner {
+impl planner_server::Planner for PlannerService {
     async fn plan_trajectory(
         &self,
         req: Request<pb::PlanRequest>,
@@ -107,7 +110,6 @@ impl planner_server::Planner for Planner {
         let deadline = grpc_timeout(&req);
         let msg = req.into_inner();
         let result = async {
-            convert::plan_input(&msg)?;
             match self.run(wpb::job::Request::Plan(msg), deadline).await? {
                 wpb::reply::Result::Plan(p) => Ok(p),
                 _ => Err(Status::internal("the worker answered another method")),
@@ -125,7 +127,6 @@ impl planner_server::Planner for Planner {
         let deadline = grpc_timeout(&req);
         let msg = req.into_inner();
         let result = async {
-            convert::mpc_input(&msg)?;
             match self.run(wpb::job::Request::Mpc(msg), deadline).await? {
                 wpb::reply::Result::Mpc(m) => Ok(m),
                 _ => Err(Status::internal("the worker answered another method")),
@@ -147,7 +148,7 @@ fn finish<T>(
     let (result, iterations, solve_ms) = match result {
         Ok(v) => {
             let (it, ms, st) = match summary(&v) {
-                Some(s) => (s.iterations, s.solve_ms, convert::status_of(s)),
+                Some(s) => (s.iterations, s.solve_ms, planner::status_of(s)),
                 None => (0, 0.0, Err(Status::internal("the worker sent no summary"))),
             };
             (st.map(|()| v), it, ms)
@@ -165,7 +166,7 @@ fn finish<T>(
     record(
         method,
         started,
-        &Outcome {
+        &Logged {
             code,
             iterations,
             solve_ms,

@@ -1,42 +1,18 @@
 //! The gRPC service `tactool.v1.Planner` (tonic): a thin handler over the
 //! model, solves in worker processes, reflection and health, Prometheus
 //! metrics, graceful shutdown.
+pub mod bench;
 pub mod client;
-pub mod convert;
 mod frame;
 mod handler;
 mod pool;
+pub mod robot;
 pub mod worker;
 
 pub use pool::{Pool, PoolConfig};
 
-/// Code generated from `proto/` (modules mirror the proto packages).
-pub mod proto {
-    pub mod tactool {
-        /// `proto/tactool/v1/planner.proto`: the public API.
-        pub mod v1 {
-            tonic::include_proto!("tactool.v1");
-        }
-        /// `proto/tactool/robot/v1/robot.proto`: the robot interface.
-        pub mod robot {
-            pub mod v1 {
-                tonic::include_proto!("tactool.robot.v1");
-            }
-        }
-        /// `proto/tactool/worker/v1/worker.proto`: server ↔ worker (internal).
-        pub mod worker {
-            pub mod v1 {
-                tonic::include_proto!("tactool.worker.v1");
-            }
-        }
-    }
-}
-
-pub use proto::tactool::v1 as pb;
-use proto::tactool::worker::v1 as wpb;
-
-/// The descriptor set served by reflection.
-pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("tactool_descriptor");
+pub use crate::wire::pb;
+use crate::wire::{wpb, FILE_DESCRIPTOR_SET};
 
 use std::net::SocketAddr;
 use std::time::Duration;
@@ -70,7 +46,7 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     let pool = Pool::start(cfg.pool.clone()).await?;
     let (health_reporter, health) = tonic_health::server::health_reporter();
     health_reporter
-        .set_serving::<pb::planner_server::PlannerServer<handler::Planner>>()
+        .set_serving::<pb::planner_server::PlannerServer<handler::PlannerService>>()
         .await;
     let reflection = || {
         tonic_reflection::server::Builder::configure()
@@ -83,8 +59,9 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     };
     let reflection_v1 = reflection().build_v1()?;
     let reflection_v1alpha = reflection().build_v1alpha()?;
-    let planner = pb::planner_server::PlannerServer::new(handler::Planner::new(pool.clone()))
-        .max_decoding_message_size(cfg.max_message);
+    let planner =
+        pb::planner_server::PlannerServer::new(handler::PlannerService::new(pool.clone()))
+            .max_decoding_message_size(cfg.max_message);
 
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let listener = tokio::net::TcpListener::bind(cfg.listen).await?;
@@ -109,7 +86,7 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
         s = signal => { tracing::info!("{}: draining", s?); }
     }
     health_reporter
-        .set_not_serving::<pb::planner_server::PlannerServer<handler::Planner>>()
+        .set_not_serving::<pb::planner_server::PlannerServer<handler::PlannerService>>()
         .await;
     let _ = stop_tx.send(());
     match tokio::time::timeout(cfg.grace, server).await {

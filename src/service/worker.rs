@@ -4,8 +4,8 @@
 //! answers jobs; a reader thread turns Cancel frames into the solver's stop
 //! flag. When the server goes away (EOF) the worker exits.
 use super::frame::{read_sync, write_sync};
-use super::{convert, wpb};
 use crate::model::SolveOptions;
+use crate::wire::{pb, planner, wpb};
 use ipopt_ffi::LinearSolver;
 use std::os::unix::net::UnixStream;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -69,8 +69,8 @@ fn execute(job: wpb::Job, cancel: Arc<AtomicBool>, linear_solver: LinearSolver) 
     };
     let id = job.id;
     let result = catch_unwind(AssertUnwindSafe(|| match job.request {
-        Some(wpb::job::Request::Plan(r)) => convert::plan(&r, opts).map(wpb::reply::Result::Plan),
-        Some(wpb::job::Request::Mpc(r)) => convert::mpc(&r, opts).map(wpb::reply::Result::Mpc),
+        Some(wpb::job::Request::Plan(r)) => plan(&r, opts).map(wpb::reply::Result::Plan),
+        Some(wpb::job::Request::Mpc(r)) => mpc(&r, opts).map(wpb::reply::Result::Mpc),
         None => Err(tonic::Status::internal("empty job")),
     }));
     let result = match result {
@@ -88,4 +88,20 @@ fn execute(job: wpb::Job, cancel: Arc<AtomicBool>, linear_solver: LinearSolver) 
         id,
         result: Some(result),
     }
+}
+
+/// Checks a plan request (the one conversion of it) and solves it.
+fn plan(r: &pb::PlanRequest, base: SolveOptions) -> Result<pb::PlanResponse, tonic::Status> {
+    let input = planner::plan_input(r, base)?;
+    let p =
+        crate::model::plan::plan(&input.scenario, &input.options).map_err(planner::model_error)?;
+    Ok(planner::plan_response(&input.scenario, &p))
+}
+
+/// Checks an MPC request (the one conversion of it) and solves it.
+fn mpc(r: &pb::MpcRequest, base: SolveOptions) -> Result<pb::MpcResponse, tonic::Status> {
+    let input = planner::mpc_input(r, base)?;
+    let rep = crate::model::mpc::solve_step(&input.step(), &input.options)
+        .map_err(planner::model_error)?;
+    Ok(planner::mpc_response(&input.scenario, &rep))
 }

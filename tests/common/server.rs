@@ -104,6 +104,6 @@ impl Drop for Server {
 
 /// grpcurl from PATH or Go's bin directory (`scripts/setup.sh` installs it).
 pub fn grpcurl() -> std::path::PathBuf {
-    tactool::cli::bench_grpc::which("grpcurl")
+    tactool::tools::which("grpcurl")
         .expect("grpcurl not found: run scripts/setup.sh (go install github.com/fullstorydev/grpcurl/cmd/grpcurl@v1.9.3)")
 }

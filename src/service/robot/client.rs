@@ -1,9 +1,9 @@
 //! A robot served over gRPC (`tactool.robot.v1.Robot`) by another process.
-use super::wire;
-use super::{Command, Reading, Robot, RobotError};
-use crate::service::proto::tactool::robot::v1 as rpb;
+use crate::robot::{Command, Reading, Robot, RobotError};
 use crate::sim::Truth;
 use crate::tactile::TactileFrame;
+use crate::wire::robot as wire;
+use crate::wire::rpb;
 use rpb::robot_client::RobotClient;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};

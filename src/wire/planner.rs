@@ -1,16 +1,17 @@
-//! Between the wire (tactool.v1) and the model: requests are checked here,
-//! every error names the request field, and solves are answered here. The
-//! worker processes call [`plan`] and [`mpc`]; the server calls the same
-//! checks before it queues a request.
+//! `tactool.v1` ↔ the model: requests are checked here (every error names
+//! the request field) and answers built from solve reports. The worker
+//! processes convert each request once ([`plan_input`], [`mpc_input`]),
+//! solve, and answer with [`plan_response`], [`mpc_response`].
 use super::pb;
+use crate::daemon::Step;
 use crate::model::blocks::NZ;
-use crate::model::mpc::{reference_from_plan, solve_step, MpcStep};
+use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::plan;
 use crate::model::scenario::{Friction, ObjectSpec, Range, ToolSpec, MAX_HORIZON};
 use crate::model::solve::{ModelError, Outcome, Report, SolveOptions};
 use crate::model::transcription::{kinematics, Layout};
-use crate::model::Scenario;
-use ipopt_ffi::{LinearSolver, Multipliers, StopReason};
+use crate::model::{Scenario, Trajectory};
+use ipopt_ffi::{LinearSolver, Multipliers, StartingPoint, StopReason};
 use tonic::{Code, Status};
 
 /// Largest polygon accepted (vertices).
@@ -219,10 +220,15 @@ pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
     }
 }
 
-/// Ipopt settings a request may set.
-pub fn solver_options(s: &Option<pb::SolverOptions>) -> Result<SolveOptions, Status> {
-    let mut o = SolveOptions::default();
-    requested_linear_solver(s)?;
+/// `base` with the solver settings a request may set.
+fn solver_options(
+    s: &Option<pb::SolverOptions>,
+    base: SolveOptions,
+) -> Result<SolveOptions, Status> {
+    let mut o = base;
+    if let Some(ls) = requested_linear_solver(s)? {
+        o.linear_solver = ls;
+    }
     if let Some(s) = s {
         if let Some(t) = s.tol {
             if !(t.is_finite() && t > 0.0 && t < 1.0) {
@@ -241,9 +247,7 @@ pub fn solver_options(s: &Option<pb::SolverOptions>) -> Result<SolveOptions, Sta
 }
 
 /// The KKT solver a request asks for (`None`: the server's default).
-pub fn requested_linear_solver(
-    s: &Option<pb::SolverOptions>,
-) -> Result<Option<LinearSolver>, Status> {
+fn requested_linear_solver(s: &Option<pb::SolverOptions>) -> Result<Option<LinearSolver>, Status> {
     let raw = s.as_ref().map_or(0, |s| s.linear_solver);
     match pb::LinearSolver::try_from(raw) {
         Ok(pb::LinearSolver::Unspecified) => Ok(None),
@@ -266,17 +270,29 @@ fn finite_all(v: &[f64], field: &str) -> Result<(), Status> {
     }
 }
 
-/// A checked MPC request: everything [`solve_step`] needs.
+/// A checked MPC request: everything `model::mpc::solve_step` needs.
 pub struct MpcInput {
     pub scenario: Scenario,
     pub x_hat: [f64; 3],
     pub reference: Vec<f64>,
-    pub warm: Option<(Vec<f64>, Option<Multipliers>)>,
+    pub warm: Option<WarmStart>,
     pub options: SolveOptions,
 }
 
-/// Checks an MPC request; the error names the field.
-pub fn mpc_input(r: &pb::MpcRequest) -> Result<MpcInput, Status> {
+impl MpcInput {
+    pub fn step(&self) -> MpcStep<'_> {
+        MpcStep {
+            scenario: &self.scenario,
+            x_hat: self.x_hat,
+            reference: &self.reference,
+            warm: self.warm.clone(),
+        }
+    }
+}
+
+/// Checks an MPC request (the error names the field); `base` as in
+/// [`plan_input`].
+pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Status> {
     let scenario = scenario(&r.scenario)?;
     let x_hat = state(&r.x_hat, "x_hat")?;
     finite_all(&x_hat, "x_hat")?;
@@ -349,20 +365,15 @@ pub fn mpc_input(r: &pb::MpcRequest) -> Result<MpcInput, Status> {
                     }
                     finite_all(v, f)?;
                 }
-                Multipliers {
+                Some(Multipliers {
                     z_l: w.z_l.clone(),
                     z_u: w.z_u.clone(),
                     lambda: w.lambda.clone(),
-                }
+                })
             } else {
-                Multipliers {
-                    z_l: vec![0.0; prev.num_variables()],
-                    z_u: vec![0.0; prev.num_variables()],
-                    lambda: vec![0.0; prev.num_constraints()],
-                }
+                None
             };
-            let (x, m) = layout.shift(&w.x, &mult, shift);
-            Some((x, has_duals.then_some(m)))
+            Some(WarmStart::shifted(layout, &w.x, mult.as_ref(), shift))
         }
     };
     Ok(MpcInput {
@@ -370,13 +381,23 @@ pub fn mpc_input(r: &pb::MpcRequest) -> Result<MpcInput, Status> {
         x_hat,
         reference,
         warm,
-        options: solver_options(&r.solver)?,
+        options: solver_options(&r.solver, base)?,
     })
 }
 
-/// Checks a plan request.
-pub fn plan_input(r: &pb::PlanRequest) -> Result<(Scenario, SolveOptions), Status> {
-    Ok((scenario(&r.scenario)?, solver_options(&r.solver)?))
+/// A checked plan request.
+pub struct PlanInput {
+    pub scenario: Scenario,
+    pub options: SolveOptions,
+}
+
+/// Checks a plan request; `base` holds what the server sets (deadline,
+/// cancel flag, default linear solver).
+pub fn plan_input(r: &pb::PlanRequest, base: SolveOptions) -> Result<PlanInput, Status> {
+    Ok(PlanInput {
+        scenario: scenario(&r.scenario)?,
+        options: solver_options(&r.solver, base)?,
+    })
 }
 
 fn knots(sc: &Scenario, rep: &Report) -> Vec<pb::Knot> {
@@ -435,7 +456,8 @@ fn solution(rep: &Report) -> pb::Solution {
     }
 }
 
-fn model_error(e: ModelError) -> Status {
+/// A model error as a gRPC status.
+pub fn model_error(e: ModelError) -> Status {
     match e {
         ModelError::Scenario(e) => Status::invalid_argument(e.to_string()),
         ModelError::Input(m) => Status::invalid_argument(m),
@@ -443,44 +465,23 @@ fn model_error(e: ModelError) -> Status {
     }
 }
 
-/// Solves a plan request (in a worker).
-pub fn plan(r: &pb::PlanRequest, opts: SolveOptions) -> Result<pb::PlanResponse, Status> {
-    let (sc, o) = plan_input(r)?;
-    let opts = SolveOptions {
-        tol: o.tol,
-        max_iter: o.max_iter,
-        linear_solver: requested_linear_solver(&r.solver)?.unwrap_or(opts.linear_solver),
-        ..opts
-    };
-    let p = plan::plan(&sc, &opts).map_err(model_error)?;
-    Ok(pb::PlanResponse {
+/// The answer to a plan request.
+pub fn plan_response(sc: &Scenario, p: &plan::Plan) -> pb::PlanResponse {
+    pb::PlanResponse {
         summary: Some(summary(&p.report, p.reason.clone())),
-        knots: knots(&sc, &p.report),
+        knots: knots(sc, &p.report),
         solution: Some(solution(&p.report)),
-    })
+    }
 }
 
-/// Solves an MPC request (in a worker).
-pub fn mpc(r: &pb::MpcRequest, opts: SolveOptions) -> Result<pb::MpcResponse, Status> {
-    let input = mpc_input(r)?;
-    let opts = SolveOptions {
-        tol: input.options.tol,
-        max_iter: input.options.max_iter,
-        linear_solver: requested_linear_solver(&r.solver)?.unwrap_or(opts.linear_solver),
-        ..opts
-    };
-    let step = MpcStep {
-        scenario: &input.scenario,
-        x_hat: input.x_hat,
-        reference: &input.reference,
-        warm: input.warm,
-    };
-    let rep = solve_step(&step, &opts).map_err(model_error)?;
+/// The answer to an MPC request: the step's command (x_1 and u_0) and its
+/// horizon.
+pub fn mpc_response(sc: &Scenario, rep: &Report) -> pb::MpcResponse {
     let t = &rep.trajectory;
     let x1 = t.state(1.min(t.knots() - 1));
     let command = pb::Command {
         p_s: Some({
-            let p = kinematics(&input.scenario, x1).p_s;
+            let p = kinematics(sc, x1).p_s;
             pb::Vec2 { x: p[0], y: p[1] }
         }),
         theta_g: x1[2],
@@ -494,12 +495,12 @@ pub fn mpc(r: &pb::MpcRequest, opts: SolveOptions) -> Result<pb::MpcResponse, St
             theta_g: x1[2],
         }),
     };
-    Ok(pb::MpcResponse {
-        summary: Some(summary(&rep, None)),
+    pb::MpcResponse {
+        summary: Some(summary(rep, None)),
         command: Some(command),
-        knots: knots(&input.scenario, &rep),
-        solution: Some(solution(&rep)),
-    })
+        knots: knots(sc, rep),
+        solution: Some(solution(rep)),
+    }
 }
 
 /// The gRPC status for a finished solve: OK only when solved.
@@ -514,5 +515,82 @@ pub fn status_of(s: &pb::SolveSummary) -> Result<(), Status> {
         Ok(pb::SolveStatus::DeadlineExceeded) => Err(Status::deadline_exceeded(msg)),
         Ok(pb::SolveStatus::Stopped) => Err(Status::cancelled(msg)),
         _ => Err(Status::new(Code::Aborted, format!("solver failed: {msg}"))),
+    }
+}
+
+/// A scenario sent whole (for a client that holds its own scenario).
+pub fn spec_ref(sc: &Scenario) -> pb::ScenarioRef {
+    pb::ScenarioRef {
+        source: Some(pb::scenario_ref::Source::Spec(spec_of(sc))),
+        ..Default::default()
+    }
+}
+
+/// Knots 0..=N as a trajectory.
+pub fn trajectory(knots: &[pb::Knot]) -> Trajectory {
+    let v = |p: &Option<pb::Vec2>| p.as_ref().map_or([0.0; 2], |p| [p.x, p.y]);
+    Trajectory {
+        theta_o: knots.iter().map(|k| k.theta_o).collect(),
+        theta_t: knots.iter().map(|k| k.theta_t).collect(),
+        theta_g: knots.iter().map(|k| k.theta_g).collect(),
+        w_g: knots.iter().map(|k| v(&k.w_g)).collect(),
+        w_e: knots.iter().map(|k| v(&k.w_e)).collect(),
+        w_to: knots.iter().map(|k| v(&k.w_to)).collect(),
+    }
+}
+
+/// A warm start already at this step's knot, as a request's solution.
+pub fn warm_solution(horizon: usize, w: WarmStart) -> pb::Solution {
+    let StartingPoint { x, multipliers } = w.0;
+    let m = multipliers.unwrap_or_default();
+    pb::Solution {
+        horizon: horizon as u32,
+        x,
+        z_l: m.z_l,
+        z_u: m.z_u,
+        lambda: m.lambda,
+    }
+}
+
+/// The controller's MPC request: x̂, θ̄_O over the horizon, a warm start it
+/// has moved to this step itself.
+pub fn mpc_request(
+    sc: &Scenario,
+    x_hat: [f64; 3],
+    reference: &[f64],
+    warm: Option<WarmStart>,
+) -> pb::MpcRequest {
+    pb::MpcRequest {
+        scenario: Some(spec_ref(sc)),
+        x_hat: Some(pb::State {
+            theta_o: x_hat[0],
+            theta_t: x_hat[1],
+            theta_g: x_hat[2],
+        }),
+        reference_source: Some(pb::mpc_request::ReferenceSource::Reference(pb::Reference {
+            theta_o: reference.to_vec(),
+        })),
+        warm_start: warm.map(|w| warm_solution(reference.len(), w)),
+        // The controller shifts its warm start itself.
+        warm_start_shift: Some(0),
+        solver: None,
+    }
+}
+
+/// An MPC answer as the controller's step.
+pub fn step(r: pb::MpcResponse) -> Step {
+    let s = r.summary.unwrap_or_default();
+    let sol = r.solution.unwrap_or_default();
+    Step {
+        trajectory: trajectory(&r.knots),
+        x: sol.x,
+        multipliers: Multipliers {
+            z_l: sol.z_l,
+            z_u: sol.z_u,
+            lambda: sol.lambda,
+        },
+        solve_ms: s.solve_ms,
+        iterations: s.iterations,
+        solved: s.status == pb::SolveStatus::Solved as i32,
     }
 }

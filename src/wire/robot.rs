@@ -1,6 +1,6 @@
 //! Conversions between the robot types and `tactool.robot.v1` messages.
-use super::{Command, RobotError};
-use crate::service::proto::tactool::robot::v1 as rpb;
+use super::rpb;
+use crate::robot::{Command, RobotError};
 use crate::sim::{Grip, Truth};
 use crate::tactile::TactileFrame;
 

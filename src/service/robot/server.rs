@@ -1,9 +1,9 @@
 //! `tactool mock-robot`: the simulator served as `tactool.robot.v1.Robot`.
 //! On a real-time clock the physics follows the wall clock, as hardware
 //! does; on a lockstep clock time moves only on `Advance` (reproducible runs).
-use super::wire;
-use super::{Robot, RobotError, SimRobot};
-use crate::service::proto::tactool::robot::v1 as rpb;
+use crate::robot::{Robot, RobotError, SimRobot};
+use crate::wire::robot as wire;
+use crate::wire::rpb;
 use rpb::robot_server::{Robot as RobotService, RobotServer};
 use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,7 +14,7 @@ use tokio_stream::StreamExt;
 use tonic::{Request, Response, Status};
 
 /// How the mock robot's time runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ClockMode {
     /// Only when the client calls Advance.
     Lockstep,
@@ -23,7 +23,7 @@ pub enum ClockMode {
 }
 
 /// The real-time driver's period (s).
-const TICK: f64 = 0.01;
+const REALTIME_PERIOD: f64 = 0.01;
 /// The longest Advance accepted (s).
 const MAX_ADVANCE: f64 = 60.0;
 
@@ -164,14 +164,14 @@ impl RobotService for Service {
 
 /// Steps the physics with the wall clock until `stop`.
 fn run_realtime(shared: Arc<Shared>, stop: Arc<AtomicBool>) {
-    let tick = Duration::from_secs_f64(TICK);
+    let tick = Duration::from_secs_f64(REALTIME_PERIOD);
     let mut next = Instant::now();
     while !stop.load(Ordering::Relaxed) {
         next += tick;
         match shared.robot.lock() {
             Ok(mut r) => {
                 // A SimRobot's wait cannot fail.
-                let _ = r.wait(TICK);
+                let _ = r.wait(REALTIME_PERIOD);
                 shared.publish(&r);
             }
             Err(_) => return,

@@ -1,0 +1,217 @@
+//! `tactool bench-grpc`: SolveMpcStep over gRPC against the in-process
+//! solve (M2), and throughput with ghz at 1, 2 and 4 concurrent clients.
+//! The server is this binary's `serve`, started for the run.
+use super::client;
+use crate::model::mpc::run_cases;
+use crate::model::plan::plan;
+use crate::model::{Scenario, SolveOptions};
+use crate::stats::{median, percentile as pct};
+use crate::tools::which;
+use crate::wire::pb;
+use prost::Message;
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+/// What `tactool bench-grpc` runs (its flags: `cli::BenchGrpcArgs`).
+#[derive(Debug, Clone)]
+pub struct GrpcBench {
+    /// Worker processes of the server started for the benchmark.
+    pub workers: usize,
+    /// M2 steps per run.
+    pub steps: usize,
+    /// Runs of M2 (over gRPC and in process, alternating).
+    pub runs: usize,
+    /// Requests per ghz concurrency level (per client).
+    pub ghz_requests: usize,
+}
+
+pub fn run(a: &GrpcBench) -> anyhow::Result<i32> {
+    if cfg!(debug_assertions) {
+        eprintln!("tactool bench-grpc: debug build; use --release for meaningful times");
+    }
+    let mut server = Command::new(std::env::current_exe()?)
+        .args([
+            "serve",
+            "--listen",
+            "127.0.0.1:0",
+            "--workers",
+            &a.workers.to_string(),
+            "--queue",
+            "64",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()?;
+    let mut line = String::new();
+    if let Some(out) = server.stdout.take() {
+        BufReader::new(out).read_line(&mut line)?;
+    }
+    let addr = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap_or_default()
+        .to_owned();
+    let result = bench(a, &addr);
+    let _ = server.kill();
+    let _ = server.wait();
+    result
+}
+
+fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
+    anyhow::ensure!(!addr.is_empty(), "the benchmark server did not start");
+    let sc = Scenario::r1()?;
+    let opts = SolveOptions::default();
+    let p = plan(&sc, &opts)?.report;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()?;
+    let mut c = rt.block_on(client::connect(&format!("http://{addr}")))?;
+    let (mut rtt, mut remote, mut local) = (Vec::new(), Vec::new(), Vec::new());
+    let mut first_step = None;
+    for _ in 0..a.runs {
+        let cases = run_cases(
+            &sc,
+            &p.trajectory,
+            &p.x,
+            crate::model::mpc::M1_KNOT,
+            crate::model::mpc::M1_SLIP_DEG.to_radians(),
+            a.steps,
+            &opts,
+        )?;
+        local.extend(cases.m2.iter().map(|r| r.solve_ms));
+        rt.block_on(async {
+            let gplan = c
+                .plan_trajectory(client::plan_request(client::r1()))
+                .await?
+                .into_inner();
+            let theta: Vec<f64> = gplan.knots.iter().map(|k| k.theta_o).collect();
+            let k = &gplan.knots[20];
+            let mut x_hat = [k.theta_o, k.theta_t + 10f64.to_radians(), k.theta_g];
+            let mut warm = gplan.solution.map(|s| pb::Solution {
+                z_l: vec![],
+                z_u: vec![],
+                lambda: vec![],
+                ..s
+            });
+            let mut shift = 20;
+            for j in 0..=a.steps {
+                let req = client::mpc_request(
+                    client::r1(),
+                    x_hat,
+                    theta.clone(),
+                    20 + j as u32,
+                    warm.take(),
+                    shift,
+                );
+                if j == 1 && first_step.is_none() {
+                    first_step = Some(req.clone());
+                }
+                let t0 = Instant::now();
+                let r = c.solve_mpc_step(req).await?.into_inner();
+                let ms = t0.elapsed().as_secs_f64() * 1e3;
+                let s = r.summary.unwrap_or_default();
+                if j > 0 {
+                    rtt.push(ms);
+                    remote.push(s.solve_ms);
+                }
+                let x1 = r.command.and_then(|c| c.x_1).unwrap_or_default();
+                x_hat = [x1.theta_o, x1.theta_t, x1.theta_g];
+                warm = r.solution;
+                shift = 1;
+            }
+            anyhow::Ok(())
+        })?;
+    }
+    let overhead: Vec<f64> = rtt.iter().zip(&remote).map(|(a, b)| a - b).collect();
+    println!("SolveMpcStep, M2 ({} steps x {} runs):", a.steps, a.runs);
+    println!("  {:<28} {:>9} {:>9}", "", "p50 ms", "p99 ms");
+    println!(
+        "  {:<28} {:>9.2} {:>9.2}",
+        "in-process solve",
+        median(&local),
+        pct(&local, 0.99)
+    );
+    println!(
+        "  {:<28} {:>9.2} {:>9.2}",
+        "gRPC round trip",
+        median(&rtt),
+        pct(&rtt, 0.99)
+    );
+    println!(
+        "  {:<28} {:>9.2} {:>9.2}",
+        "solve inside the worker",
+        median(&remote),
+        pct(&remote, 0.99)
+    );
+    println!(
+        "  {:<28} {:>9.2} {:>9.2}",
+        "overhead (trip - solve)",
+        median(&overhead),
+        pct(&overhead, 0.99)
+    );
+    println!(
+        "  round trip / in-process median: {:.3}",
+        median(&rtt) / median(&local)
+    );
+
+    let Some(req) = first_step else { return Ok(0) };
+    let ghz = which("ghz");
+    let Some(ghz) = ghz else {
+        println!("ghz not found (scripts/setup.sh installs it): throughput skipped");
+        return Ok(0);
+    };
+    let data = std::env::temp_dir().join(format!("tactool-ghz-{}.bin", std::process::id()));
+    std::fs::write(&data, req.encode_to_vec())?;
+    println!(
+        "\nThroughput (ghz, one warm-started M2 step, {} workers):",
+        a.workers
+    );
+    println!(
+        "  {:>7} {:>9} {:>9} {:>9} {:>9}",
+        "clients", "req/s", "mean ms", "p50 ms", "p99 ms"
+    );
+    for conc in [1usize, 2, 4] {
+        let out = Command::new(&ghz)
+            // Descriptors from server reflection (ghz's own proto parser
+            // predates proto3 `optional`).
+            .arg("--insecure")
+            .args(["--call", "tactool.v1.Planner/SolveMpcStep", "--binary-file"])
+            .arg(&data)
+            .args([
+                "-c",
+                &conc.to_string(),
+                "-n",
+                &(a.ghz_requests * conc).to_string(),
+                "--format",
+                "json",
+                addr,
+            ])
+            .output()?;
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+        let lat = |p: u64| {
+            v["latencyDistribution"]
+                .as_array()
+                .and_then(|a| a.iter().find(|d| d["percentage"].as_u64() == Some(p)))
+                .and_then(|d| d["latency"].as_f64())
+                .map_or(f64::NAN, |ns| ns / 1e6)
+        };
+        println!(
+            "  {:>7} {:>9.1} {:>9.2} {:>9.2} {:>9.2}",
+            conc,
+            v["rps"].as_f64().unwrap_or(f64::NAN),
+            v["average"].as_f64().map_or(f64::NAN, |ns| ns / 1e6),
+            lat(50),
+            lat(99)
+        );
+        let errors = v["statusCodeDistribution"]
+            .as_object()
+            .map(|m| m.keys().filter(|k| *k != "OK").count())
+            .unwrap_or(0);
+        if errors > 0 {
+            println!("          status codes: {}", v["statusCodeDistribution"]);
+        }
+    }
+    let _ = std::fs::remove_file(&data);
+    Ok(0)
+}
