@@ -2,9 +2,10 @@
 //! service, then replays the plan or runs the tactile closed loop on a
 //! robot: the simulator in this process (`--robot sim`) or one served over
 //! gRPC (`--robot ADDR`, e.g. `tactool mock-robot`).
+use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
-use crate::daemon::{run_with, Controller, EpisodeConfig, StepLog};
+use crate::daemon::{run_with, EpisodeConfig, StepLog};
 use crate::robot::Robot;
 use crate::service::client::GrpcPlanner;
 use crate::service::robot::RemoteRobot;
@@ -24,8 +25,8 @@ pub struct DaemonArgs {
     #[command(flatten)]
     pub scenario: ScenarioArg,
     /// open: replay the plan; closed: tactile estimator + MPC every step.
-    #[arg(long, value_enum, default_value_t = Controller::Closed)]
-    pub controller: Controller,
+    #[arg(long, value_enum, default_value_t = ControllerArg::Closed)]
+    pub controller: ControllerArg,
     /// Control steps per second (default: one per knot, 1/dt).
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
@@ -83,7 +84,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         None => None,
     };
     let cfg = EpisodeConfig {
-        controller: a.controller,
+        controller: a.controller.into(),
         rate_hz: a.rate,
         tactile_model,
         seed: a.sim.seed,

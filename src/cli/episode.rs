@@ -1,6 +1,6 @@
 //! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
 //! settings, and an episode's summary, logs and plots.
-use crate::daemon::{EpisodeResult, StepLog};
+use crate::daemon::{ControllerKind, EpisodeResult, StepLog};
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
@@ -83,6 +83,22 @@ impl SimRobotArgs {
     }
 }
 
+/// `--controller`: open replays the plan; closed runs the tactile MPC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    Open,
+    Closed,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Open => Self::Open,
+            ControllerArg::Closed => Self::Closed,
+        }
+    }
+}
+
 /// How an episode's result is shown.
 #[derive(Debug, clap::Args)]
 pub struct OutputArgs {
@@ -96,7 +112,7 @@ pub struct OutputArgs {
 
 #[derive(Serialize)]
 struct Summary<'a> {
-    controller: crate::daemon::Controller,
+    controller: ControllerKind,
     success: bool,
     failure: &'a Option<String>,
     final_theta_o: f64,

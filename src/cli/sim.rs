@@ -1,8 +1,9 @@
 //! `tactool sim`: one episode on the simulated robot, in one process
 //! (planning in process, or via `--server`).
+use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
-use crate::daemon::{run, Controller, EpisodeConfig, InProcess};
+use crate::daemon::{run, EpisodeConfig, InProcess};
 use crate::service::client::GrpcPlanner;
 use ipopt_ffi::LinearSolver;
 
@@ -11,8 +12,8 @@ pub struct SimArgs {
     #[command(flatten)]
     pub scenario: ScenarioArg,
     /// open: replay the plan; closed: tactile estimator + MPC every knot.
-    #[arg(long, value_enum, default_value_t = Controller::Closed)]
-    pub controller: Controller,
+    #[arg(long, value_enum, default_value_t = ControllerArg::Closed)]
+    pub controller: ControllerArg,
     #[command(flatten)]
     pub robot: SimRobotArgs,
     /// The object mass the planner believes (the plant keeps the scenario's).
@@ -43,7 +44,7 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
         .robot
         .robot(&plant, a.planner_mass_kg.map(|_| plant.object.mass))?;
     let cfg = EpisodeConfig {
-        controller: a.controller,
+        controller: a.controller.into(),
         seed: a.robot.seed,
         ..EpisodeConfig::default()
     };

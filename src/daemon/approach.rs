@@ -65,3 +65,61 @@ fn toward(from: [f64; 2], to: [f64; 2], step: f64) -> [f64; 2] {
         from[1] + s * (to[1] - from[1]),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pivot at the origin, B at 10 cm on the x axis (β = 0, θ_O = 0), a
+    /// tool whose tip is 10 cm along its y axis, held at θ_T = 90° (δ = 90°,
+    /// θ_G = θ_S = 0): the tool's axis is −x, so touching B puts S at
+    /// (0.2, 0) and the stand-off 1 cm further out, at (0.21, 0).
+    fn config() -> EstimatorConfig {
+        EstimatorConfig {
+            tool_tip: [0.0, 0.1],
+            delta: std::f64::consts::FRAC_PI_2,
+            beta: 0.0,
+            p_a: [0.0, 0.0],
+            r_o: 0.1,
+            theta_o0: 0.0,
+            prior_weight: 1.0,
+            max_residual: 1e-3,
+            max_pivot_shift: 1e-2,
+        }
+    }
+
+    const NOW: Observation = Observation {
+        p_s: [0.0, 0.0],
+        theta_g: 0.0,
+        theta_s: 0.0,
+    };
+
+    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+        dist(a, b) < 1e-12
+    }
+
+    #[test]
+    fn far_from_the_standoff_it_moves_one_centimetre_towards_it() {
+        let mut a = Approach::default();
+        // From (0.21, 0.05): 5 cm above the stand-off, straight down.
+        let p = a.next(&config(), 0.0, [0.21, 0.05], &NOW);
+        assert!(close(p, [0.21, 0.04]), "{p:?}");
+        assert!(!a.at_standoff);
+    }
+
+    #[test]
+    fn at_the_standoff_it_advances_a_millimetre_along_the_axis_to_press_on_b() {
+        let mut a = Approach::default();
+        let p = a.next(&config(), 0.0, [0.2104, 0.0], &NOW);
+        assert!(close(p, [0.21, 0.0]), "{p:?}");
+        assert!(a.at_standoff);
+        // Now towards B and 1 mm past it (S at 0.199), 1 mm per step.
+        let p = a.next(&config(), 0.0, p, &NOW);
+        assert!(close(p, [0.209, 0.0]), "{p:?}");
+        let mut s = p;
+        for _ in 0..20 {
+            s = a.next(&config(), 0.0, s, &NOW);
+        }
+        assert!(close(s, [0.199, 0.0]), "{s:?}");
+    }
+}

@@ -1,9 +1,14 @@
-//! The control daemon's logic: who answers the controller ([`planner`]),
-//! contact re-acquisition ([`approach`]) and the episode loop
-//! ([`episode`]) over any [`crate::robot::Robot`].
+//! The control daemon's logic: who answers the controller ([`planner`]), the
+//! control laws ([`controller`]) with contact re-acquisition
+//! ([`approach`]), the episode loop ([`episode`]) over any
+//! [`crate::robot::Robot`], and its judge ([`verdict`]).
 pub mod approach;
+pub mod controller;
 pub mod episode;
 pub mod planner;
+pub mod verdict;
 
-pub use episode::{run, run_with, Controller, EpisodeConfig, EpisodeResult, StepLog};
+pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};
+pub use episode::{run, run_with, EpisodeConfig, EpisodeResult, StepLog};
 pub use planner::{InProcess, Planner, Step, Warm};
+pub use verdict::Verdict;

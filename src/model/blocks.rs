@@ -12,6 +12,20 @@ use crate::nlp::{Block, Scalar};
 
 /// Variables per knot.
 pub const NZ: usize = 9;
+
+/// Where each quantity sits in a knot's variables z (shared by the blocks,
+/// the trajectory and the transcription).
+pub mod z {
+    pub const THETA_O: usize = 0;
+    pub const THETA_T: usize = 1;
+    pub const THETA_G: usize = 2;
+    /// w_G = (g_x, g_y).
+    pub const W_G: usize = 3;
+    /// w_E = (e_x, e_y).
+    pub const W_E: usize = 5;
+    /// w_TO = (t_x, t_y).
+    pub const W_TO: usize = 7;
+}
 /// Statics equalities (E1-E6) per knot.
 pub const N_EQ: usize = 6;
 /// Cone inequalities (A, B, C, V; two each) per knot.

@@ -200,3 +200,73 @@ pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Pose {
     let p_t = add(p_s, rot_c(x[1], sc.tool.com));
     Pose { p_b, p_o, p_s, p_t }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A vector whose entry i is i: a shift shows where every value went.
+    fn iota(n: usize) -> Vec<f64> {
+        (0..n).map(|i| i as f64).collect()
+    }
+
+    #[test]
+    fn shift_moves_knots_and_their_rows_earlier_repeating_the_last() {
+        let l = Layout::new(3); // knots 0..=3, intervals 0..3
+        let (n, m) = (l.num_variables(), l.num_constraints());
+        assert_eq!((n, m), (4 * NZ, 4 * ROWS_PER_KNOT + 3 * 3));
+        let mult = Multipliers {
+            z_l: iota(n),
+            z_u: iota(n).iter().map(|v| -v).collect(),
+            lambda: iota(m),
+        };
+        let (x, s) = l.shift(&iota(n), &mult, 1);
+        // Variables: knots 1, 2, 3, 3.
+        let want_x: Vec<f64> = [1, 2, 3, 3]
+            .iter()
+            .flat_map(|&k| (NZ * k..NZ * (k + 1)).map(|i| i as f64))
+            .collect();
+        assert_eq!(x, want_x);
+        assert_eq!(s.z_l, want_x);
+        assert_eq!(s.z_u, want_x.iter().map(|v| -v).collect::<Vec<_>>());
+        // Rows: each knot's statics and cones as its variables; then the
+        // rate rows of intervals 1, 2, 2 (the last interval repeated).
+        let r = ROWS_PER_KNOT;
+        let mut want_l: Vec<f64> = [1, 2, 3, 3]
+            .iter()
+            .flat_map(|&k| (r * k..r * (k + 1)).map(|i| i as f64))
+            .collect();
+        for k in [1, 2, 2] {
+            let row = 4 * r + 3 * k;
+            want_l.extend((row..row + 3).map(|i| i as f64));
+        }
+        assert_eq!(s.lambda, want_l);
+        assert!(l.fits(&x, &s));
+    }
+
+    #[test]
+    fn shift_by_zero_is_the_identity_and_past_the_end_holds_the_last_knot() {
+        let l = Layout::new(2);
+        let x = iota(l.num_variables());
+        assert_eq!(l.shift_x(&x, 0), x);
+        let last: Vec<f64> = (0..3).flat_map(|_| x[2 * NZ..].to_vec()).collect();
+        assert_eq!(l.shift_x(&x, 5), last);
+    }
+
+    #[test]
+    fn fits_checks_every_size() {
+        let l = Layout::new(2);
+        let ok = Multipliers {
+            z_l: vec![0.0; l.num_variables()],
+            z_u: vec![0.0; l.num_variables()],
+            lambda: vec![0.0; l.num_constraints()],
+        };
+        assert!(l.fits(&vec![0.0; l.num_variables()], &ok));
+        assert!(!l.fits(&vec![0.0; l.num_variables() - 1], &ok));
+        let short = Multipliers {
+            lambda: vec![0.0; 3],
+            ..ok.clone()
+        };
+        assert!(!l.fits(&vec![0.0; l.num_variables()], &short));
+    }
+}

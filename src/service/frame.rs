@@ -57,3 +57,57 @@ pub async fn read<M: Message + Default>(r: &mut (impl AsyncReadExt + Unpin)) -> 
     r.read_exact(&mut buf).await?;
     decode(&buf)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::wpb;
+
+    fn hello() -> wpb::Hello {
+        wpb::Hello {
+            worker: 3,
+            pid: 4242,
+        }
+    }
+
+    #[test]
+    fn a_frame_is_its_little_endian_length_then_the_message() {
+        let mut buf = Vec::new();
+        write_sync(&mut buf, &hello()).unwrap();
+        let body = hello().encode_to_vec();
+        assert_eq!(&buf[..4], &(body.len() as u32).to_le_bytes());
+        assert_eq!(&buf[4..], &body[..]);
+        let back: wpb::Hello = read_sync(&mut &buf[..]).unwrap();
+        assert_eq!(back, hello());
+    }
+
+    #[test]
+    fn async_and_sync_frames_are_the_same_bytes() {
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .unwrap();
+        let mut a = Vec::new();
+        rt.block_on(write(&mut a, &hello())).unwrap();
+        let mut s = Vec::new();
+        write_sync(&mut s, &hello()).unwrap();
+        assert_eq!(a, s);
+        let back: wpb::Hello = rt.block_on(read(&mut &a[..])).unwrap();
+        assert_eq!(back, hello());
+    }
+
+    #[test]
+    fn truncated_oversized_and_corrupt_frames_are_errors() {
+        let mut buf = Vec::new();
+        write_sync(&mut buf, &hello()).unwrap();
+        let cut = &buf[..buf.len() - 1];
+        let e = read_sync::<wpb::Hello>(&mut &cut[..]).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::UnexpectedEof);
+        let huge = ((MAX_FRAME + 1) as u32).to_le_bytes();
+        let e = read_sync::<wpb::Hello>(&mut &huge[..]).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+        // A length of 2 with the bytes of an unterminated varint field.
+        let bad = [2u8, 0, 0, 0, 0x08, 0xff];
+        let e = read_sync::<wpb::Hello>(&mut &bad[..]).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidData);
+    }
+}

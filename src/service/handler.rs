@@ -175,3 +175,51 @@ fn finish<T>(
     );
     result.map(Response::new)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with_timeout(v: &str) -> Request<()> {
+        let mut r = Request::new(());
+        r.metadata_mut().insert("grpc-timeout", v.parse().unwrap());
+        r
+    }
+
+    #[test]
+    fn grpc_timeout_reads_every_unit_of_the_header() {
+        let cases = [
+            ("2H", Duration::from_secs(7200)),
+            ("3M", Duration::from_secs(180)),
+            ("10S", Duration::from_secs(10)),
+            ("250m", Duration::from_millis(250)),
+            ("5u", Duration::from_micros(5)),
+            ("7n", Duration::from_nanos(7)),
+        ];
+        for (v, want) in cases {
+            assert_eq!(grpc_timeout(&with_timeout(v)), Some(want), "{v}");
+        }
+    }
+
+    #[test]
+    fn a_missing_or_malformed_timeout_is_none() {
+        assert_eq!(grpc_timeout(&Request::new(())), None);
+        for v in ["", "S", "10", "10x", "-1S", "1.5S"] {
+            assert_eq!(grpc_timeout(&with_timeout(v)), None, "{v:?}");
+        }
+    }
+
+    #[test]
+    fn answers_come_before_the_clients_own_timer() {
+        assert_eq!(
+            answer_by(Duration::from_secs(1)),
+            Duration::from_millis(900)
+        );
+        // At least 5 ms earlier, and never below zero.
+        assert_eq!(
+            answer_by(Duration::from_millis(20)),
+            Duration::from_millis(15)
+        );
+        assert_eq!(answer_by(Duration::from_millis(3)), Duration::ZERO);
+    }
+}

@@ -61,7 +61,7 @@ impl Default for SimConfig {
 }
 
 /// Ground truth at one instant.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Truth {
     pub t: f64,
     pub theta_o: f64,

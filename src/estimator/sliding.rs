@@ -1,0 +1,75 @@
+//! The estimator as a controller runs it: a sliding history of observations,
+//! restarted when the estimate turns invalid.
+use super::{estimate, Estimate, EstimatorConfig, Observation};
+
+/// The estimator over a sliding window of control steps.
+///
+/// Each step adds one observation and refits. While the fit is valid the
+/// oldest sample leaves once the window is full, and the fit's angle at the
+/// new oldest sample becomes the prior θ_O,0. An invalid fit (a contact
+/// slipped, or B is not yet touched) is not used: the last valid angle is
+/// held and the history restarts from this observation, so that the fit
+/// recovers once the contacts stick again.
+#[derive(Debug, Clone)]
+pub struct SlidingEstimator {
+    config: EstimatorConfig,
+    history: Vec<Observation>,
+    window: usize,
+    last_valid: f64,
+}
+
+/// One step's result.
+#[derive(Debug, Clone)]
+pub struct Update {
+    /// The fit (`None` when it failed).
+    pub estimate: Option<Estimate>,
+    /// θ_O the controller uses: the fit's current angle when valid, else the
+    /// last valid one.
+    pub theta_o: f64,
+}
+
+impl Update {
+    pub fn valid(&self) -> bool {
+        self.estimate.as_ref().is_some_and(|e| e.valid)
+    }
+}
+
+impl SlidingEstimator {
+    /// `window` samples at most; `theta_o0` is believed before any fit.
+    pub fn new(config: EstimatorConfig, window: usize, theta_o0: f64) -> Self {
+        Self {
+            config,
+            history: Vec::new(),
+            window,
+            last_valid: theta_o0,
+        }
+    }
+
+    /// The configuration (its prior θ_O,0 moves with the window).
+    pub fn config(&self) -> &EstimatorConfig {
+        &self.config
+    }
+
+    /// Adds `obs` and refits.
+    pub fn update(&mut self, obs: Observation) -> Update {
+        self.history.push(obs);
+        let est = estimate(&self.config, &self.history).ok();
+        match &est {
+            Some(e) if e.valid => {
+                self.last_valid = e.current();
+                if self.history.len() >= self.window && e.theta_o.len() > 1 {
+                    self.history.remove(0);
+                    self.config.theta_o0 = e.theta_o[1];
+                }
+            }
+            _ => {
+                self.history = vec![obs];
+                self.config.theta_o0 = self.last_valid;
+            }
+        }
+        Update {
+            estimate: est,
+            theta_o: self.last_valid,
+        }
+    }
+}
