@@ -4,6 +4,7 @@ use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
 use crate::daemon::{run, EpisodeConfig, InProcess};
+use crate::model::Scenario;
 use crate::service::client::GrpcPlanner;
 use ipopt_ffi::LinearSolver;
 
@@ -32,14 +33,15 @@ pub struct SimArgs {
 
 pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
     let plant = a.scenario.load()?;
-    let mut planner_sc = plant.clone();
-    if let Some(m) = a.planner_mass_kg {
-        anyhow::ensure!(
-            m.is_finite() && m > 0.0,
-            "--planner-mass-kg = {m}: must be > 0"
-        );
-        planner_sc.object.mass = m;
-    }
+    let planner_sc = match a.planner_mass_kg {
+        // What the planner believes, checked like any scenario.
+        Some(m) => {
+            let mut spec = plant.spec().clone();
+            spec.object.mass = m;
+            Scenario::try_from(spec).map_err(|e| anyhow::anyhow!("--planner-mass-kg = {m}: {e}"))?
+        }
+        None => plant.clone(),
+    };
     let mut robot = a
         .robot
         .robot(&plant, a.planner_mass_kg.map(|_| plant.object.mass))?;

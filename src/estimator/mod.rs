@@ -57,9 +57,9 @@ impl EstimatorConfig {
         Self {
             tool_tip: sc.tool.tip,
             delta: sc.start[1] - sc.start[2],
-            beta: sc.r_b_o[1].atan2(sc.r_b_o[0]),
+            beta: sc.r_b_o()[1].atan2(sc.r_b_o()[0]),
             p_a: sc.object.p_a,
-            r_o: sc.r_b_o[0].hypot(sc.r_b_o[1]),
+            r_o: sc.r_b_o()[0].hypot(sc.r_b_o()[1]),
             theta_o0: sc.start[0],
             prior_weight: 1.0,
             max_residual: 1.5e-3,

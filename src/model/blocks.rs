@@ -50,13 +50,13 @@ impl KnotStatics {
         Self {
             m_o_g: sc.object.mass * sc.g,
             m_t_g: sc.tool.mass * sc.g,
-            r_b_o: sc.r_b_o,
-            r_o_o: sc.r_o_o,
+            r_b_o: sc.r_b_o(),
+            r_o_o: sc.r_o_o(),
             r_b_t: sc.tool.tip,
             r_t_t: sc.tool.com,
             mu: [sc.friction.mu_a, sc.friction.mu_b, sc.friction.mu_c],
-            phi_v: sc.phi_v,
-            rho: sc.rho,
+            phi_v: sc.phi_v(),
+            rho: sc.rho(),
         }
     }
 }

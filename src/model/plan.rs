@@ -48,7 +48,6 @@ pub struct Plan {
 /// Solves PlanTrajectory for `sc`.
 pub fn plan(sc: &Scenario, opts: &SolveOptions) -> Result<Plan, ModelError> {
     let started = std::time::Instant::now();
-    sc.validate()?;
     let layout = Layout::new(sc.horizon);
     let ends = Ends {
         x0: sc.start,

@@ -5,7 +5,7 @@
 //! as in the gRPC API) and give angles in both units.
 //! `object`, `tool` and `friction` may be inline tables or the name of an
 //! entry of the embedded library (`scenarios/library.toml`).
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The reference scenario R1 "box-stick", embedded in the binary.
@@ -57,7 +57,7 @@ fn invalid(field: &str, value: impl std::fmt::Display, reason: &str) -> Scenario
 }
 
 /// The object O: a polygon pivoting about vertex A, pushed at vertex B.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     /// Vertices (counter-clockwise) as the object rests at θ_O = 0, in W axes.
@@ -79,7 +79,7 @@ pub struct ObjectSpec {
 }
 
 /// The tool T in its frame (origin S, y-axis the contact face's normal).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ToolSpec {
     /// ^T r_B: the contact point on the tool face.
@@ -90,7 +90,7 @@ pub struct ToolSpec {
 }
 
 /// Friction coefficients of contacts A (table), B (tool-object), C (pads).
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Friction {
     pub mu_a: f64,
@@ -130,7 +130,7 @@ struct TaskFile {
 }
 
 fn default_dt() -> f64 {
-    0.1
+    ScenarioSpec::DEFAULT_DT
 }
 
 #[derive(Debug, Deserialize)]
@@ -164,7 +164,36 @@ struct ScenarioFile {
 }
 
 fn default_g() -> f64 {
-    9.81
+    ScenarioSpec::DEFAULT_G
+}
+
+impl ScenarioFile {
+    /// The file's values in SI units and radians, its library names resolved.
+    fn into_spec(self, lib: &Library) -> Result<ScenarioSpec, ScenarioError> {
+        let rad = f64::to_radians;
+        let (task, bounds) = (self.task, self.bounds);
+        Ok(ScenarioSpec {
+            name: self.name,
+            g: self.g,
+            object: resolve(self.object, "object", &lib.objects)?,
+            tool: resolve(self.tool, "tool", &lib.tools)?,
+            friction: resolve(self.friction, "friction (surface)", &lib.surfaces)?,
+            start: task.start_deg.map(rad),
+            goal: rad(task.goal_deg),
+            horizon: task.horizon,
+            rate: task.rate_deg.map(rad),
+            dt: task.dt,
+            bounds: [bounds.theta_o_deg, bounds.theta_t_deg, bounds.theta_g_deg].map(|[lo, hi]| {
+                Range {
+                    lo: rad(lo),
+                    hi: rad(hi),
+                }
+            }),
+            f_max: bounds.f_max,
+            q: self.weights.q,
+            r: self.weights.r,
+        })
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -215,35 +244,34 @@ fn resolve<T: Clone>(
 }
 
 /// Lower and upper bounds of one quantity.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Range {
     pub lo: f64,
     pub hi: f64,
 }
 
-/// A validated scenario: every quantity of MODEL.md, SI units, radians.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Scenario {
+/// Every quantity of MODEL.md in SI units and radians: what a scenario file
+/// (after its degrees and library names are resolved) and the gRPC API give.
+/// Plain data; [`Scenario::try_from`] checks it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
     pub name: String,
+    /// Gravity (m/s²; files and requests default to [`Self::DEFAULT_G`]).
     pub g: f64,
     pub object: ObjectSpec,
     pub tool: ToolSpec,
     pub friction: Friction,
-    /// ^O r_B and ^O r_O (object frame, origin A).
-    pub r_b_o: [f64; 2],
-    pub r_o_o: [f64; 2],
-    /// Vertex cone: frame angle φ_V and ρ.
-    pub phi_v: f64,
-    pub rho: f64,
     /// x_s = (θ_O, θ_T, θ_G) at the start.
     pub start: [f64; 3],
     /// θ_{O,g}.
     pub goal: f64,
-    /// N: knots after the start.
+    /// N: knots after the start (1..=[`MAX_HORIZON`]).
     pub horizon: usize,
     /// Δ per knot for (θ_O, θ_T, θ_G).
     pub rate: [f64; 3],
-    /// Seconds per knot (the robot's pace; the model is quasi-static).
+    /// Seconds per knot (the robot's pace; the model is quasi-static;
+    /// default [`Self::DEFAULT_DT`]).
     pub dt: f64,
     /// Bounds for θ_O, θ_T, θ_G.
     pub bounds: [Range; 3],
@@ -251,6 +279,53 @@ pub struct Scenario {
     /// Q = diag(q), R = diag(r).
     pub q: [f64; 3],
     pub r: [f64; 2],
+}
+
+impl ScenarioSpec {
+    pub const DEFAULT_G: f64 = 9.81;
+    pub const DEFAULT_DT: f64 = 0.1;
+}
+
+/// A checked scenario: a [`ScenarioSpec`] that passed [`Scenario::try_from`]
+/// (its only constructor), with the object's frame derived from the polygon.
+/// Reads as its spec (`Deref`); changing it means a new spec and a new check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    spec: ScenarioSpec,
+    r_b_o: [f64; 2],
+    r_o_o: [f64; 2],
+    phi_v: f64,
+    rho: f64,
+}
+
+impl std::ops::Deref for Scenario {
+    type Target = ScenarioSpec;
+    fn deref(&self) -> &ScenarioSpec {
+        &self.spec
+    }
+}
+
+impl TryFrom<ScenarioSpec> for Scenario {
+    type Error = ScenarioError;
+
+    /// Checks every value (the error names the field and the value) and
+    /// derives ^O r_B, ^O r_O and the vertex cone from the polygon.
+    fn try_from(spec: ScenarioSpec) -> Result<Self, ScenarioError> {
+        validate_object(&spec.object)?;
+        let o = &spec.object;
+        let a = o.polygon[o.pivot];
+        let b = o.polygon[o.contact];
+        let (phi, rho) = vertex_cone(&o.polygon, o.contact);
+        let sc = Self {
+            r_b_o: [b[0] - a[0], b[1] - a[1]],
+            r_o_o: [o.com[0] - a[0], o.com[1] - a[1]],
+            phi_v: o.phi_v_deg.map(f64::to_radians).unwrap_or(phi),
+            rho: o.rho.unwrap_or(rho),
+            spec,
+        };
+        sc.validate()?;
+        Ok(sc)
+    }
 }
 
 impl Scenario {
@@ -272,99 +347,57 @@ impl Scenario {
             origin: origin.to_owned(),
             message: e.to_string(),
         })?;
-        let lib = Library::embedded()?;
-        let object = resolve(f.object, "object", &lib.objects)?;
-        let tool = resolve(f.tool, "tool", &lib.tools)?;
-        let friction = resolve(f.friction, "friction (surface)", &lib.surfaces)?;
-        Self::assemble(
-            f.name, f.g, object, tool, friction, f.task, f.bounds, f.weights,
-        )
+        Self::try_from(f.into_spec(&Library::embedded()?)?)
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn assemble(
-        name: String,
-        g: f64,
-        object: ObjectSpec,
-        tool: ToolSpec,
-        friction: Friction,
-        task: TaskFile,
-        bounds: BoundsFile,
-        weights: WeightsFile,
-    ) -> Result<Self, ScenarioError> {
-        validate_object(&object)?;
-        let rad = f64::to_radians;
-        let mut sc = Scenario {
-            name,
-            g,
-            r_b_o: [0.0; 2],
-            r_o_o: [0.0; 2],
-            phi_v: 0.0,
-            rho: 1.0,
-            object,
-            tool,
-            friction,
-            start: task.start_deg.map(rad),
-            goal: rad(task.goal_deg),
-            horizon: task.horizon,
-            rate: task.rate_deg.map(rad),
-            dt: task.dt,
-            bounds: [bounds.theta_o_deg, bounds.theta_t_deg, bounds.theta_g_deg].map(|[lo, hi]| {
-                Range {
-                    lo: rad(lo),
-                    hi: rad(hi),
-                }
-            }),
-            f_max: bounds.f_max,
-            q: weights.q,
-            r: weights.r,
-        };
-        sc.derive_object_frame();
-        sc.validate()?;
-        Ok(sc)
+    pub fn spec(&self) -> &ScenarioSpec {
+        &self.spec
     }
 
-    /// ^O r_B, ^O r_O and the vertex cone from the object's polygon.
-    pub fn derive_object_frame(&mut self) {
-        let o = &self.object;
-        let a = o.polygon[o.pivot];
-        let b = o.polygon[o.contact];
-        let (phi, rho) = vertex_cone(&o.polygon, o.contact);
-        self.r_b_o = [b[0] - a[0], b[1] - a[1]];
-        self.r_o_o = [o.com[0] - a[0], o.com[1] - a[1]];
-        self.phi_v = o.phi_v_deg.map(f64::to_radians).unwrap_or(phi);
-        self.rho = o.rho.unwrap_or(rho);
+    /// ^O r_B: B in the object frame (origin A).
+    pub fn r_b_o(&self) -> [f64; 2] {
+        self.r_b_o
+    }
+    /// ^O r_O: the object's centre of mass in its frame.
+    pub fn r_o_o(&self) -> [f64; 2] {
+        self.r_o_o
+    }
+    /// The vertex cone's frame angle φ_V.
+    pub fn phi_v(&self) -> f64 {
+        self.phi_v
+    }
+    /// The vertex cone's ρ (tan of its half-angle).
+    pub fn rho(&self) -> f64 {
+        self.rho
     }
 
-    /// The same scenario with parts swapped for library entries, validated.
+    /// The same scenario with parts swapped for library entries, checked.
     pub fn with_parts(
-        mut self,
+        self,
         object: Option<&str>,
         tool: Option<&str>,
         surface: Option<&str>,
     ) -> Result<Self, ScenarioError> {
         let lib = Library::embedded()?;
+        let mut spec = self.spec;
         if let Some(o) = object {
-            self.object = resolve(Named::Name(o.to_owned()), "object", &lib.objects)?;
-            validate_object(&self.object)?;
-            self.derive_object_frame();
+            spec.object = resolve(Named::Name(o.to_owned()), "object", &lib.objects)?;
         }
         if let Some(t) = tool {
-            self.tool = resolve(Named::Name(t.to_owned()), "tool", &lib.tools)?;
+            spec.tool = resolve(Named::Name(t.to_owned()), "tool", &lib.tools)?;
         }
         if let Some(s) = surface {
-            self.friction = resolve(Named::Name(s.to_owned()), "surface", &lib.surfaces)?;
+            spec.friction = resolve(Named::Name(s.to_owned()), "surface", &lib.surfaces)?;
         }
         let parts: Vec<&str> = [object, tool, surface].into_iter().flatten().collect();
         if !parts.is_empty() {
-            self.name = format!("{} [{}]", self.name, parts.join(", "));
+            spec.name = format!("{} [{}]", spec.name, parts.join(", "));
         }
-        self.validate()?;
-        Ok(self)
+        Self::try_from(spec)
     }
 
     /// Checks every value; the error names the field and the value.
-    pub fn validate(&self) -> Result<(), ScenarioError> {
+    fn validate(&self) -> Result<(), ScenarioError> {
         let finite = |field: &str, v: f64| {
             if v.is_finite() {
                 Ok(())
@@ -458,23 +491,22 @@ impl Scenario {
         Ok(())
     }
 
-    /// The same scenario with another horizon, validated.
-    pub fn with_horizon(mut self, horizon: usize) -> Result<Self, ScenarioError> {
-        self.horizon = horizon;
-        self.validate()?;
-        Ok(self)
+    /// The same scenario with another horizon, checked.
+    pub fn with_horizon(self, horizon: usize) -> Result<Self, ScenarioError> {
+        Self::try_from(ScenarioSpec {
+            horizon,
+            ..self.spec
+        })
     }
 
-    /// The same scenario with another goal θ_{O,g} (degrees), validated.
+    /// The same scenario with another goal θ_{O,g} (degrees), checked.
     pub fn with_goal_deg(self, goal_deg: f64) -> Result<Self, ScenarioError> {
         self.with_goal(goal_deg.to_radians())
     }
 
-    /// The same scenario with another goal θ_{O,g} (radians), validated.
-    pub fn with_goal(mut self, goal: f64) -> Result<Self, ScenarioError> {
-        self.goal = goal;
-        self.validate()?;
-        Ok(self)
+    /// The same scenario with another goal θ_{O,g} (radians), checked.
+    pub fn with_goal(self, goal: f64) -> Result<Self, ScenarioError> {
+        Self::try_from(ScenarioSpec { goal, ..self.spec })
     }
 }
 

@@ -94,8 +94,8 @@ pub fn statics_forces(sc: &Scenario, x: [f64; 3]) -> Option<[[f64; 2]; 3]> {
     let [th_o, th_t, th_g] = x;
     let (m_o_g, m_t_g) = (sc.object.mass * sc.g, sc.tool.mass * sc.g);
     // E3: (R(θ_O) r_B) × (R(θ_T) t) = (R(θ_O - θ_T) r_B) × t = m_O g (R(θ_O) r_O)_x
-    let a = rot_c(th_o - th_t, sc.r_b_o);
-    let b3 = m_o_g * rot_c(th_o, sc.r_o_o)[0];
+    let a = rot_c(th_o - th_t, sc.r_b_o());
+    let b3 = m_o_g * rot_c(th_o, sc.r_o_o())[0];
     // E6: -(r_B^T × t) = m_T g (R(θ_T) r_T)_x   (rotation leaves × unchanged)
     let c = sc.tool.tip;
     let b6 = m_t_g * rot_c(th_t, sc.tool.com)[0];
@@ -194,8 +194,8 @@ pub struct Pose {
 /// MODEL.md kinematics for the angles `x`.
 pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Pose {
     let p_a = sc.object.p_a;
-    let p_b = add(p_a, rot_c(x[0], sc.r_b_o));
-    let p_o = add(p_a, rot_c(x[0], sc.r_o_o));
+    let p_b = add(p_a, rot_c(x[0], sc.r_b_o()));
+    let p_o = add(p_a, rot_c(x[0], sc.r_o_o()));
     let p_s = sub(p_b, rot_c(x[1], sc.tool.tip));
     let p_t = add(p_s, rot_c(x[1], sc.tool.com));
     Pose { p_b, p_o, p_s, p_t }

@@ -172,7 +172,7 @@ impl Sim {
             RigidBodyBuilder::dynamic()
                 .translation(v(p_a))
                 .additional_mass_properties(MassProperties::new(
-                    v(sc.r_o_o),
+                    v(sc.r_o_o()),
                     mass,
                     mass * (w * w + h * h) / 12.0,
                 ))
@@ -188,7 +188,7 @@ impl Sim {
         // face 0.2 mm into B, so that the contact exists from the start);
         // a slip turns the tool about S, moving its tip off B.
         let theta_t = sc.start[1] + slip;
-        let p_b = add(p_a, sc.r_b_o);
+        let p_b = add(p_a, sc.r_b_o());
         let planned = sc.start[1];
         let p_s = sub(
             sub(p_b, rot_c(planned, sc.tool.tip)),
@@ -249,7 +249,7 @@ impl Sim {
             grasp_rest: theta_t - sc.start[2],
             delta0: sc.start[1] - sc.start[2],
             pushes: Vec::new(),
-            r_b_o: sc.r_b_o,
+            r_b_o: sc.r_b_o(),
             tool_tip: sc.tool.tip,
             t: 0.0,
             last_theta_t: theta_t,

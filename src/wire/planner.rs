@@ -7,7 +7,7 @@ use crate::daemon::Step;
 use crate::model::blocks::NZ;
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::plan;
-use crate::model::scenario::{Friction, ObjectSpec, Range, ToolSpec, MAX_HORIZON};
+use crate::model::scenario::{Friction, ObjectSpec, Range, ScenarioSpec, ToolSpec, MAX_HORIZON};
 use crate::model::solve::{ModelError, Outcome, Report, SolveOptions};
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::{Scenario, Trajectory};
@@ -121,13 +121,17 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
     let task = need(&s.task, "scenario.spec.task")?;
     let b = need(&s.bounds, "scenario.spec.bounds")?;
     let w = need(&s.weights, "scenario.spec.weights")?;
-    let mut sc = Scenario {
+    let spec = ScenarioSpec {
         name: if s.name.is_empty() {
             "request".into()
         } else {
             s.name.clone()
         },
-        g: if s.g == 0.0 { 9.81 } else { s.g },
+        g: if s.g == 0.0 {
+            ScenarioSpec::DEFAULT_G
+        } else {
+            s.g
+        },
         object,
         tool,
         friction: Friction {
@@ -135,15 +139,15 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
             mu_b: f.mu_b,
             mu_c: f.mu_c,
         },
-        r_b_o: [0.0; 2],
-        r_o_o: [0.0; 2],
-        phi_v: 0.0,
-        rho: 1.0,
         start: state(&task.start, "scenario.spec.task.start")?,
         goal: task.goal,
         horizon: task.horizon as usize,
         rate: state(&task.rate, "scenario.spec.task.rate")?,
-        dt: if task.dt == 0.0 { 0.1 } else { task.dt },
+        dt: if task.dt == 0.0 {
+            ScenarioSpec::DEFAULT_DT
+        } else {
+            task.dt
+        },
         bounds: [
             range(&b.theta_o, "scenario.spec.bounds.theta_o")?,
             range(&b.theta_t, "scenario.spec.bounds.theta_t")?,
@@ -153,11 +157,7 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
         q: state(&w.q, "scenario.spec.weights.q")?,
         r: vec2(&w.r, "scenario.spec.weights.r")?,
     };
-    let prefixed = |e| scenario_error("scenario.spec", e);
-    crate::model::scenario::validate_object(&sc.object).map_err(prefixed)?;
-    sc.derive_object_frame();
-    sc.validate().map_err(prefixed)?;
-    Ok(sc)
+    Scenario::try_from(spec).map_err(|e| scenario_error("scenario.spec", e))
 }
 
 /// A scenario as the wire's full specification (for a client that holds
@@ -187,8 +187,8 @@ pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
             com: v(o.com),
             mass: o.mass,
             p_a: v(o.p_a),
-            phi_v: Some(sc.phi_v),
-            rho: Some(sc.rho),
+            phi_v: Some(sc.phi_v()),
+            rho: Some(sc.rho()),
         }),
         tool: Some(pb::Tool {
             tip: v(sc.tool.tip),

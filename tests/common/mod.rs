@@ -66,7 +66,7 @@ pub fn cones(
     w_to: [f64; 2],
 ) -> [f64; 8] {
     let f = sc.friction;
-    let v = r(th[1] - th[0] - sc.phi_v, w_to);
+    let v = r(th[1] - th[0] - sc.phi_v(), w_to);
     [
         f.mu_a * w_e[1] - w_e[0],
         f.mu_a * w_e[1] + w_e[0],
@@ -74,8 +74,8 @@ pub fn cones(
         f.mu_b * w_to[1] + w_to[0],
         f.mu_c * w_g[1] - w_g[0],
         f.mu_c * w_g[1] + w_g[0],
-        sc.rho * v[1] - v[0],
-        sc.rho * v[1] + v[0],
+        sc.rho() * v[1] - v[0],
+        sc.rho() * v[1] + v[0],
     ]
 }
 
