@@ -1,7 +1,9 @@
 //! Episodes on the simulated robot (rapier2d), judged by its ground truth.
 mod common;
 use common::server::Server;
-use tactool::daemon::{run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess};
+use tactool::daemon::{
+    run_episode as run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess,
+};
 use tactool::model::Scenario;
 use tactool::robot::{Disturbances, SimRobot};
 use tactool::service::client::GrpcPlanner;

@@ -5,7 +5,7 @@
 use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
-use crate::daemon::{run_with, EpisodeConfig, StepLog};
+use crate::daemon::{run_episode_with, EpisodeConfig, StepLog};
 use crate::robot::Robot;
 use crate::service::client::GrpcPlanner;
 use crate::service::robot::RemoteRobot;
@@ -110,6 +110,6 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
             );
         }
     };
-    let r = run_with(&sc, &cfg, &mut planner, robot.as_mut(), &mut progress)?;
+    let r = run_episode_with(&sc, &cfg, &mut planner, robot.as_mut(), &mut progress)?;
     report(&sc, &r, &a.output)
 }

@@ -24,11 +24,11 @@ use std::path::PathBuf;
 )]
 pub struct Cli {
     #[command(subcommand)]
-    pub command: Command,
+    pub command: CliCommand,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub enum CliCommand {
     /// Solve PlanTrajectory: pivot the object from the start to the goal angle.
     Plan(plan::PlanArgs),
     /// Solve the MPC cases M1 (one step after a grasp slip) and M2 (receding horizon).
@@ -130,17 +130,17 @@ fn parse_ipopt_option(s: &str) -> Result<(String, OptionValue), String> {
 /// Runs the command; returns the process exit code.
 pub fn run(cli: Cli) -> anyhow::Result<i32> {
     match cli.command {
-        Command::Plan(a) => plan::run(&a),
-        Command::MpcStep(a) => mpc_step::run(&a),
-        Command::Library => library(),
-        Command::Bench(a) => bench::run(&a),
-        Command::Serve(a) => serve::run(&a),
-        Command::BenchGrpc(a) => bench_grpc::run(&a),
-        Command::Calibrate(a) => calibrate::run(&a),
-        Command::Sim(a) => sim::run_cli(&a),
-        Command::Daemon(a) => daemon::run(&a),
-        Command::MockRobot(a) => mock_robot::run(&a),
-        Command::Worker(a) => serve::worker(&a),
+        CliCommand::Plan(a) => plan::run(&a),
+        CliCommand::MpcStep(a) => mpc_step::run(&a),
+        CliCommand::Library => library(),
+        CliCommand::Bench(a) => bench::run(&a),
+        CliCommand::Serve(a) => serve::run(&a),
+        CliCommand::BenchGrpc(a) => bench_grpc::run(&a),
+        CliCommand::Calibrate(a) => calibrate::run(&a),
+        CliCommand::Sim(a) => sim::run_cli(&a),
+        CliCommand::Daemon(a) => daemon::run(&a),
+        CliCommand::MockRobot(a) => mock_robot::run(&a),
+        CliCommand::Worker(a) => serve::worker(&a),
     }
 }
 

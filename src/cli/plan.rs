@@ -61,17 +61,11 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<i32> {
             println!("wrote {}", dir.display());
         }
     }
-    if r.outcome == Outcome::Solved {
-        Ok(0)
-    } else {
+    if r.outcome != Outcome::Solved {
         eprintln!(
             "tactool plan: {}",
             p.reason.as_deref().unwrap_or(r.outcome.name())
         );
-        Ok(if r.outcome == Outcome::Infeasible {
-            2
-        } else {
-            1
-        })
     }
+    Ok(r.outcome.exit_code())
 }

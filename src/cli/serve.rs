@@ -75,6 +75,6 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
 }
 
 pub fn worker(a: &WorkerArgs) -> anyhow::Result<i32> {
-    worker::run(&a.socket, a.id, a.linear_solver)?;
+    worker::serve_jobs(&a.socket, a.id, a.linear_solver)?;
     Ok(0)
 }

@@ -3,7 +3,7 @@
 use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::ScenarioArg;
-use crate::daemon::{run, EpisodeConfig, InProcess};
+use crate::daemon::{run_episode, EpisodeConfig, InProcess};
 use crate::model::Scenario;
 use crate::service::client::GrpcPlanner;
 use ipopt_ffi::LinearSolver;
@@ -51,7 +51,7 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
         ..EpisodeConfig::default()
     };
     let r = match &a.server {
-        Some(url) => run(
+        Some(url) => run_episode(
             &planner_sc,
             &cfg,
             &mut GrpcPlanner::connect(url)?,
@@ -61,7 +61,7 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
             let mut planner = InProcess {
                 linear_solver: a.linear_solver,
             };
-            run(&planner_sc, &cfg, &mut planner, &mut robot)?
+            run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
         }
     };
     report(&plant, &r, &a.output)

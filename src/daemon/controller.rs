@@ -6,7 +6,7 @@ use super::planner::{Planner, Warm};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c};
-use crate::model::mpc::{reference_from_plan, WarmStart};
+use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::{Scenario, Trajectory};
 use crate::robot::Reading;
@@ -197,7 +197,13 @@ impl ClosedLoop {
         }
         self.warm_knot = k;
         self.stats.since.get_or_insert_with(Instant::now);
-        let answer = planner.step(s.sc, x_hat, &reference, self.warm.clone(), s.budget);
+        let step = MpcStep {
+            scenario: s.sc,
+            x_hat,
+            reference: &reference,
+            warm: self.warm.clone(),
+        };
+        let answer = planner.step(step, s.budget);
         let (x, w_g, solve_ms, iterations) = match answer {
             Ok(step) if step.solved && s.layout.fits(&step.x, &step.multipliers) => {
                 self.stats.solve_ms.push(step.solve_ms);

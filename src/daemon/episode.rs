@@ -8,7 +8,7 @@ use super::verdict::Verdict;
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
 use crate::model::transcription::Layout;
 use crate::model::Scenario;
-use crate::robot::{Command, Robot};
+use crate::robot::{GripperCommand, Robot};
 use crate::sim::Truth;
 use crate::tactile::{calibration_run, GelModel, SlipRegression};
 use serde::Serialize;
@@ -116,17 +116,17 @@ fn tactile_model(cfg: &EpisodeConfig) -> anyhow::Result<SlipRegression> {
 }
 
 /// Runs an episode of scenario `sc` (what the planner believes) on `robot`.
-pub fn run(
+pub fn run_episode(
     sc: &Scenario,
     cfg: &EpisodeConfig,
     planner: &mut dyn Planner,
     robot: &mut dyn Robot,
 ) -> anyhow::Result<EpisodeResult> {
-    run_with(sc, cfg, planner, robot, &mut |_| {})
+    run_episode_with(sc, cfg, planner, robot, &mut |_| {})
 }
 
-/// [`run`], calling `on_step` after every control step.
-pub fn run_with(
+/// [`run_episode`], calling `on_step` after every control step.
+pub fn run_episode_with(
     sc: &Scenario,
     cfg: &EpisodeConfig,
     planner: &mut dyn Planner,
@@ -221,7 +221,7 @@ pub fn run_with(
             on_step(l);
         }
         command = (a.p_g, a.theta_g);
-        robot.command(&Command {
+        robot.command(&GripperCommand {
             p_g: a.p_g,
             theta_g: a.theta_g,
             grip: a.grip,

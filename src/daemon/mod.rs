@@ -9,6 +9,6 @@ pub mod planner;
 pub mod verdict;
 
 pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};
-pub use episode::{run, run_with, EpisodeConfig, EpisodeResult, StepLog};
+pub use episode::{run_episode, run_episode_with, EpisodeConfig, EpisodeResult, StepLog};
 pub use planner::{InProcess, Planner, Step, Warm};
 pub use verdict::Verdict;

@@ -1,7 +1,7 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::mpc::WarmStart;
+use crate::model::mpc::{MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
 use std::time::Duration;
@@ -10,16 +10,9 @@ use std::time::Duration;
 pub trait Planner {
     /// PlanTrajectory: the trajectory and its primal solution.
     fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)>;
-    /// SolveMpcStep from x̂ with θ̄_O,1..=N and a warm start (already
-    /// shifted), stopped after `budget` if given.
-    fn step(
-        &mut self,
-        sc: &Scenario,
-        x_hat: [f64; 3],
-        reference: &[f64],
-        warm: Warm,
-        budget: Option<Duration>,
-    ) -> anyhow::Result<Step>;
+    /// SolveMpcStep (from x̂ with θ̄_O,1..=N and a warm start already moved
+    /// to this step), stopped after `budget` if given.
+    fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step>;
 }
 
 /// A warm start (primal values and, after the first step, the duals), if any.
@@ -60,21 +53,9 @@ impl Planner for InProcess {
         );
         Ok((p.report.trajectory, p.report.x))
     }
-    fn step(
-        &mut self,
-        sc: &Scenario,
-        x_hat: [f64; 3],
-        reference: &[f64],
-        warm: Warm,
-        budget: Option<Duration>,
-    ) -> anyhow::Result<Step> {
+    fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
         let r = crate::model::mpc::solve_step(
-            &crate::model::mpc::MpcStep {
-                scenario: sc,
-                x_hat,
-                reference,
-                warm,
-            },
+            &step,
             &crate::model::SolveOptions {
                 deadline: budget.map(|b| std::time::Instant::now() + b),
                 ..self.options()

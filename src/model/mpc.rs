@@ -1,7 +1,7 @@
 //! SolveMpcStep and the reference cases M1 and M2 (MODEL.md).
 use super::blocks::{KnotCost, NZ};
 use super::scenario::Scenario;
-use super::solve::{run, ModelError, Report, SolveOptions};
+use super::solve::{solve, ModelError, Report, SolveOptions};
 use super::trajectory::Trajectory;
 use super::transcription::{build, knot_guess, Ends, Layout};
 use ipopt_ffi::{Multipliers, StartingPoint};
@@ -131,7 +131,7 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     };
     x[..NZ].copy_from_slice(&knot_guess(sc, step.x_hat));
     let warm = multipliers.is_some();
-    run(started, &nlp, &StartingPoint { x, multipliers }, opts, warm)
+    solve(started, &nlp, &StartingPoint { x, multipliers }, opts, warm)
 }
 
 /// M1 and M2 of MODEL.md on a solved plan.

@@ -1,7 +1,7 @@
 //! PlanTrajectory: from x_s to θ_{O,g} over N knots (MODEL.md).
 use super::blocks::KnotCost;
 use super::scenario::Scenario;
-use super::solve::{run, ModelError, Outcome, Report, SolveOptions};
+use super::solve::{solve, ModelError, Outcome, Report, SolveOptions};
 use super::transcription::{build, knot_guess, Ends, Layout};
 use ipopt_ffi::StartingPoint;
 
@@ -54,7 +54,7 @@ pub fn plan(sc: &Scenario, opts: &SolveOptions) -> Result<Plan, ModelError> {
         theta_o_final: Some(sc.goal),
     };
     let nlp = build(sc, layout, ends, &plan_costs(sc));
-    let report = run(
+    let report = solve(
         started,
         &nlp,
         &StartingPoint::primal(initial_guess(sc)),

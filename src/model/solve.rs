@@ -49,6 +49,17 @@ pub enum Outcome {
 }
 
 impl Outcome {
+    /// The CLI's exit status for it (README, "Commands"): 0 solved, 2
+    /// infeasible, 1 otherwise. The gRPC codes follow from the same outcome
+    /// in `wire::planner` (its `SolveStatus`).
+    pub fn exit_code(self) -> i32 {
+        match self {
+            Self::Solved => 0,
+            Self::Infeasible => 2,
+            Self::Failed | Self::Stopped => 1,
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Solved => "solved",
@@ -92,7 +103,7 @@ pub enum ModelError {
 
 /// Solves `nlp` from `start` with `opts`; `started` is when the caller
 /// began building it (for [`Report::wall_ms`]).
-pub fn run(
+pub fn solve(
     started: Instant,
     nlp: &Nlp,
     start: &StartingPoint,

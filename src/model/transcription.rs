@@ -183,7 +183,7 @@ pub fn build(sc: &Scenario, layout: Layout, ends: Ends, costs: &[KnotCost]) -> N
 
 /// Positions of the bodies at one knot (frame W).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
+pub struct Positions {
     pub p_b: [f64; 2],
     pub p_o: [f64; 2],
     /// The grasp centre S: the gripper's commanded position.
@@ -192,13 +192,13 @@ pub struct Pose {
 }
 
 /// MODEL.md kinematics for the angles `x`.
-pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Pose {
+pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Positions {
     let p_a = sc.object.p_a;
     let p_b = add(p_a, rot_c(x[0], sc.r_b_o()));
     let p_o = add(p_a, rot_c(x[0], sc.r_o_o()));
     let p_s = sub(p_b, rot_c(x[1], sc.tool.tip));
     let p_t = add(p_s, rot_c(x[1], sc.tool.com));
-    Pose { p_b, p_o, p_s, p_t }
+    Positions { p_b, p_o, p_s, p_t }
 }
 
 #[cfg(test)]

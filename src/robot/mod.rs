@@ -39,7 +39,7 @@ pub struct Reading {
 
 /// A gripper command: reach (p_G, θ_G) linearly over `duration` seconds.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Command {
+pub struct GripperCommand {
     pub p_g: [f64; 2],
     pub theta_g: f64,
     pub grip: Grip,
@@ -55,7 +55,7 @@ pub trait Robot {
     /// The gripper's translational stiffness K (N/m).
     fn grasp_stiffness(&mut self) -> Result<f64, RobotError>;
     fn read(&mut self) -> Result<Reading, RobotError>;
-    fn command(&mut self, c: &Command) -> Result<(), RobotError>;
+    fn command(&mut self, c: &GripperCommand) -> Result<(), RobotError>;
     /// Lets `seconds` of the robot's time pass (a lockstep simulator steps
     /// its physics; a real-time robot is waited for).
     fn wait(&mut self, seconds: f64) -> Result<(), RobotError>;

@@ -1,7 +1,7 @@
 //! The simulator as a robot: the physics of [`crate::sim`], the pads of
 //! [`crate::tactile`], and a driver that moves the commanded pose linearly
 //! over each command's duration (as an arm driver follows a segment).
-use super::{Command, Reading, Robot, RobotError};
+use super::{GripperCommand, Reading, Robot, RobotError};
 use crate::model::Scenario;
 use crate::sim::{Push, Sim, SimConfig, Truth};
 use crate::tactile::{GelModel, Noise, TactileFrame};
@@ -139,7 +139,7 @@ impl Robot for SimRobot {
         })
     }
 
-    fn command(&mut self, c: &Command) -> Result<(), RobotError> {
+    fn command(&mut self, c: &GripperCommand) -> Result<(), RobotError> {
         let finite = c
             .p_g
             .iter()

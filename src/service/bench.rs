@@ -2,7 +2,7 @@
 //! solve (M2), and throughput with ghz at 1, 2 and 4 concurrent clients.
 //! The server is this binary's `serve`, started for the run.
 use super::client;
-use crate::model::mpc::run_cases;
+use crate::model::mpc::{run_cases, M1_KNOT, M1_SLIP_DEG};
 use crate::model::plan::plan;
 use crate::model::{Scenario, SolveOptions};
 use crate::stats::{median, percentile as pct};
@@ -74,8 +74,8 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
             &sc,
             &p.trajectory,
             &p.x,
-            crate::model::mpc::M1_KNOT,
-            crate::model::mpc::M1_SLIP_DEG.to_radians(),
+            M1_KNOT,
+            M1_SLIP_DEG.to_radians(),
             a.steps,
             &opts,
         )?;
@@ -86,21 +86,21 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
                 .await?
                 .into_inner();
             let theta: Vec<f64> = gplan.knots.iter().map(|k| k.theta_o).collect();
-            let k = &gplan.knots[20];
-            let mut x_hat = [k.theta_o, k.theta_t + 10f64.to_radians(), k.theta_g];
+            let k = &gplan.knots[M1_KNOT];
+            let mut x_hat = [k.theta_o, k.theta_t + M1_SLIP_DEG.to_radians(), k.theta_g];
             let mut warm = gplan.solution.map(|s| pb::Solution {
                 z_l: vec![],
                 z_u: vec![],
                 lambda: vec![],
                 ..s
             });
-            let mut shift = 20;
+            let mut shift = M1_KNOT as u32;
             for j in 0..=a.steps {
                 let req = client::mpc_request(
                     client::r1(),
                     x_hat,
                     theta.clone(),
-                    20 + j as u32,
+                    (M1_KNOT + j) as u32,
                     warm.take(),
                     shift,
                 );

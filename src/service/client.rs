@@ -1,6 +1,7 @@
 //! A small Rust client for the Planner service, and the daemon's planner
 //! over it ([`GrpcPlanner`]).
-use crate::daemon::{Planner, Step, Warm};
+use crate::daemon::{Planner, Step};
+use crate::model::mpc::MpcStep;
 use crate::model::{Scenario, Trajectory};
 use crate::wire::{pb, planner};
 use std::time::Duration;
@@ -88,15 +89,8 @@ impl Planner for GrpcPlanner {
         ))
     }
 
-    fn step(
-        &mut self,
-        sc: &Scenario,
-        x_hat: [f64; 3],
-        reference: &[f64],
-        warm: Warm,
-        budget: Option<Duration>,
-    ) -> anyhow::Result<Step> {
-        let mut req = tonic::Request::new(planner::mpc_request(sc, x_hat, reference, warm));
+    fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
+        let mut req = tonic::Request::new(planner::mpc_request(step));
         if let Some(b) = budget {
             req.set_timeout(b);
         }

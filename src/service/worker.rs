@@ -15,7 +15,7 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 /// Runs the worker loop until the server closes the socket.
-pub fn run(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow::Result<()> {
+pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow::Result<()> {
     let stream = UnixStream::connect(socket)?;
     let mut writer = stream.try_clone()?;
     let mut reader = stream;

@@ -554,12 +554,13 @@ pub fn warm_solution(horizon: usize, w: WarmStart) -> pb::Solution {
 
 /// The controller's MPC request: x̂, θ̄_O over the horizon, a warm start it
 /// has moved to this step itself.
-pub fn mpc_request(
-    sc: &Scenario,
-    x_hat: [f64; 3],
-    reference: &[f64],
-    warm: Option<WarmStart>,
-) -> pb::MpcRequest {
+pub fn mpc_request(step: MpcStep<'_>) -> pb::MpcRequest {
+    let MpcStep {
+        scenario: sc,
+        x_hat,
+        reference,
+        warm,
+    } = step;
     pb::MpcRequest {
         scenario: Some(spec_ref(sc)),
         x_hat: Some(pb::State {

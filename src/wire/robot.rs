@@ -1,6 +1,6 @@
 //! Conversions between the robot types and `tactool.robot.v1` messages.
 use super::rpb;
-use crate::robot::{Command, RobotError};
+use crate::robot::{GripperCommand, RobotError};
 use crate::sim::{Grip, Truth};
 use crate::tactile::TactileFrame;
 
@@ -72,7 +72,7 @@ pub fn grip_msg(g: Grip) -> rpb::Grip {
     }
 }
 
-pub fn command_msg(c: &Command) -> rpb::GripperCommand {
+pub fn command_msg(c: &GripperCommand) -> rpb::GripperCommand {
     rpb::GripperCommand {
         p_g: Some(vec2(c.p_g)),
         theta_g: c.theta_g,
@@ -81,7 +81,7 @@ pub fn command_msg(c: &Command) -> rpb::GripperCommand {
     }
 }
 
-pub fn command(m: &rpb::GripperCommand) -> Result<Command, RobotError> {
+pub fn command(m: &rpb::GripperCommand) -> Result<GripperCommand, RobotError> {
     let grip = match rpb::Grip::try_from(m.grip) {
         Ok(rpb::Grip::Firm) => Grip::Firm,
         Ok(rpb::Grip::Pivot) => Grip::Pivot,
@@ -97,7 +97,7 @@ pub fn command(m: &rpb::GripperCommand) -> Result<Command, RobotError> {
         .as_ref()
         .map(|v| [v.x, v.y])
         .ok_or_else(|| RobotError::Protocol("p_g is required".into()))?;
-    Ok(Command {
+    Ok(GripperCommand {
         p_g,
         theta_g: m.theta_g,
         grip,

@@ -1,5 +1,5 @@
 //! A robot served over gRPC (`tactool.robot.v1.Robot`) by another process.
-use crate::robot::{Command, Reading, Robot, RobotError};
+use crate::robot::{GripperCommand, Reading, Robot, RobotError};
 use crate::sim::Truth;
 use crate::tactile::TactileFrame;
 use crate::wire::robot as wire;
@@ -127,7 +127,7 @@ impl Robot for RemoteRobot {
         })
     }
 
-    fn command(&mut self, c: &Command) -> Result<(), RobotError> {
+    fn command(&mut self, c: &GripperCommand) -> Result<(), RobotError> {
         self.rt
             .block_on(self.client.command(wire::command_msg(c)))?;
         Ok(())
