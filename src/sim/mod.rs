@@ -101,8 +101,8 @@ pub struct Push {
     pub force: [f64; 2],
 }
 
-pub struct Sim {
-    cfg: SimConfig,
+/// rapier's sets and pipeline: the physics world, stepped as one.
+struct World {
     gravity: Vector,
     params: IntegrationParameters,
     pipeline: PhysicsPipeline,
@@ -115,6 +115,32 @@ pub struct Sim {
     multibody_joints: MultibodyJointSet,
     soft: SoftBodySet,
     ccd: CCDSolver,
+}
+
+impl World {
+    /// One step of `params.dt`.
+    fn step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+    }
+}
+
+pub struct Sim {
+    cfg: SimConfig,
+    world: World,
     object: RigidBodyHandle,
     tool: RigidBodyHandle,
     object_collider: ColliderHandle,
@@ -226,18 +252,20 @@ impl Sim {
         };
         Self {
             cfg,
-            gravity: Vector::new(0.0, -sc.g),
-            params,
-            pipeline: PhysicsPipeline::new(),
-            islands: IslandManager::new(),
-            broad: BroadPhaseBvh::new(),
-            narrow: NarrowPhase::new(),
-            bodies,
-            colliders,
-            impulse_joints: ImpulseJointSet::new(),
-            multibody_joints: MultibodyJointSet::new(),
-            soft: SoftBodySet::new(),
-            ccd: CCDSolver::new(),
+            world: World {
+                gravity: Vector::new(0.0, -sc.g),
+                params,
+                pipeline: PhysicsPipeline::new(),
+                islands: IslandManager::new(),
+                broad: BroadPhaseBvh::new(),
+                narrow: NarrowPhase::new(),
+                bodies,
+                colliders,
+                impulse_joints: ImpulseJointSet::new(),
+                multibody_joints: MultibodyJointSet::new(),
+                soft: SoftBodySet::new(),
+                ccd: CCDSolver::new(),
+            },
             object,
             tool,
             object_collider,
@@ -290,7 +318,7 @@ impl Sim {
 
     fn substep(&mut self) {
         let (p_s, theta_t, v_s, w_t) = {
-            let b = &self.bodies[self.tool];
+            let b = &self.world.bodies[self.tool];
             let p = b.translation();
             let theta_t = unwrap_near(b.rotation().angle(), self.last_theta_t);
             // Velocity of the point S (the body origin).
@@ -318,7 +346,7 @@ impl Sim {
         let torque = self.cfg.pad_stiffness * (self.theta_g + self.grasp_rest - theta_t)
             - self.cfg.pad_damping * w_t;
         {
-            let b = &mut self.bodies[self.tool];
+            let b = &mut self.world.bodies[self.tool];
             b.reset_forces(true);
             b.reset_torques(true);
             b.add_force_at_point(v(f), v(p_s), true);
@@ -330,36 +358,23 @@ impl Sim {
             .filter(|p| self.t >= p.at && self.t < p.at + p.duration)
             .fold([0.0; 2], |acc, p| add(acc, p.force));
         {
-            let b = &mut self.bodies[self.object];
+            let b = &mut self.world.bodies[self.object];
             b.reset_forces(true);
             b.add_force(v(push), true);
         }
-        self.pipeline.step(
-            self.gravity,
-            &self.params,
-            &mut self.islands,
-            &mut self.broad,
-            &mut self.narrow,
-            &mut self.bodies,
-            &mut self.colliders,
-            &mut self.impulse_joints,
-            &mut self.multibody_joints,
-            &mut self.soft,
-            &mut self.ccd,
-            &(),
-            &(),
-        );
+        self.world.step();
         self.t += self.cfg.step;
     }
 
     /// The ground truth now.
     pub fn truth(&self) -> Truth {
-        let o = &self.bodies[self.object];
-        let tb = &self.bodies[self.tool];
+        let o = &self.world.bodies[self.object];
+        let tb = &self.world.bodies[self.tool];
         let a = o.translation();
         let p = tb.translation();
         let theta_t = unwrap_near(tb.rotation().angle(), self.last_theta_t);
         let contact_b = self
+            .world
             .narrow
             .contact_pair(self.object_collider, self.tool_collider)
             .is_some_and(|c| c.has_any_active_contact());

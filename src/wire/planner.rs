@@ -78,17 +78,22 @@ pub fn scenario(r: &Option<pb::ScenarioRef>) -> Result<Scenario, Status> {
             part(&r.surface).as_deref(),
         )
         .map_err(invalid)?;
-    if let Some(h) = r.horizon {
-        if h == 0 || h as usize > MAX_HORIZON {
-            return Err(bad(
-                "scenario.horizon",
-                format!("{h}: must be in 1..={MAX_HORIZON}"),
-            ));
+    // An override's error names the request's own field.
+    let named = |field: &'static str| {
+        move |e| match e {
+            crate::model::ScenarioError::Invalid { value, reason, .. } => {
+                bad(field, format!("{value}: {reason}"))
+            }
+            other => scenario_error("scenario", other),
         }
-        sc = sc.with_horizon(h as usize).map_err(invalid)?;
+    };
+    if let Some(h) = r.horizon {
+        sc = sc
+            .with_horizon(h as usize)
+            .map_err(named("scenario.horizon"))?;
     }
     if let Some(g) = r.goal {
-        sc = sc.with_goal(g).map_err(invalid)?;
+        sc = sc.with_goal(g).map_err(named("scenario.goal"))?;
     }
     Ok(sc)
 }
