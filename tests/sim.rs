@@ -160,3 +160,51 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
         }
     }
 }
+
+/// A planner whose MPC steps take far longer than a knot.
+struct Stalled(InProcess);
+
+impl tactool::daemon::Planner for Stalled {
+    fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(tactool::model::Trajectory, Vec<f64>)> {
+        self.0.plan(sc)
+    }
+    fn step(
+        &mut self,
+        step: tactool::model::mpc::MpcStep<'_>,
+        budget: Option<std::time::Duration>,
+    ) -> anyhow::Result<tactool::daemon::Step> {
+        std::thread::sleep(std::time::Duration::from_millis(400));
+        self.0.step(step, budget)
+    }
+}
+
+#[test]
+fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig {
+        controller: Controller::Closed,
+        mpc_async: Some(true),
+        ..EpisodeConfig::default()
+    };
+    let t0 = std::time::Instant::now();
+    let r = run(
+        &sc,
+        &cfg,
+        &mut Stalled(InProcess::default()),
+        &mut robot(&sc, 0.0, 1),
+    )
+    .unwrap();
+    // Every step of the episode ran: the loop did not wait for the solver
+    // (171 steps at 0.4 s would take over a minute).
+    assert_eq!(r.steps, 171);
+    assert!(t0.elapsed().as_secs_f64() < 40.0, "{:?}", t0.elapsed());
+    // On the lockstep plant an answer is many knots old when it arrives:
+    // none is applied, and the loop says it holds.
+    let max_age = cfg.realtime.max_age_knots as f64;
+    assert!(r
+        .log
+        .iter()
+        .all(|l| l.age_knots.is_nan() || l.age_knots <= max_age));
+    assert!(r.log.iter().any(|l| l.holding), "never reported holding");
+    assert!(r.mpc_latency_p50_ms >= 400.0, "{}", r.mpc_latency_p50_ms);
+}

@@ -2,8 +2,8 @@
 //! service, then replays the plan or runs the tactile closed loop on a
 //! robot: the simulator in this process (`--robot sim`) or one served over
 //! gRPC (`--robot ADDR`, e.g. `tactool mock-robot`).
-use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
+use super::episode::{ControllerArg, MpcLoopArgs};
 use super::ScenarioArg;
 use crate::daemon::{run_episode_with, EpisodeConfig, StepLog};
 use crate::robot::Robot;
@@ -40,6 +40,8 @@ pub struct DaemonArgs {
     /// With `--robot sim` only: the simulated robot's settings.
     #[command(flatten)]
     pub sim: SimRobotArgs,
+    #[command(flatten)]
+    pub mpc: MpcLoopArgs,
     /// No progress lines (one per second of robot time, on stderr).
     #[arg(long)]
     pub quiet: bool,
@@ -83,30 +85,41 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         Some(p) => Some(SlipRegression::load(p)?),
         None => None,
     };
-    let cfg = EpisodeConfig {
+    let cfg = a.mpc.apply(EpisodeConfig {
         controller: a.controller.into(),
         rate_hz: a.rate,
         tactile_model,
         seed: a.sim.seed,
         history: a.estimator_history,
         ..EpisodeConfig::default()
-    };
+    });
     let mut planner = GrpcPlanner::connect(&url(&a.server))
         .with_context(|| format!("cannot reach the planner at {}", a.server))?;
+    planner.mpc_max_iter = a.mpc.mpc_max_iter;
     let quiet = a.quiet || a.output.json;
     let mut last = f64::NEG_INFINITY;
     let mut progress = |l: &StepLog| {
         if !quiet && l.t - last >= 1.0 - 1e-9 {
             last = l.t;
+            // Blocking steps report their solve; asynchronous ones the
+            // applied answer's age and the misses.
+            let mpc = if l.age_knots.is_finite() || l.misses > 0 || l.holding {
+                format!(
+                    "MPC answer {:.1} knots old, {} missed{}",
+                    l.age_knots,
+                    l.misses,
+                    if l.holding { ", HOLDING" } else { "" }
+                )
+            } else {
+                format!("MPC {:6.1} ms, {} it", l.solve_ms, l.iterations)
+            };
             eprintln!(
-                "t = {:5.1} s  θ_O {:6.2}° (reference {:6.2}°)  θ_S {:6.2}°  {}  MPC {:6.1} ms, {} it",
+                "t = {:5.1} s  θ_O {:6.2}° (reference {:6.2}°)  θ_S {:6.2}°  {}  {mpc}",
                 l.t,
                 l.theta_o_est.to_degrees(),
                 l.theta_o_ref.to_degrees(),
                 l.theta_s_est.to_degrees(),
                 if l.contact { "contact" } else { "approaching" },
-                l.solve_ms,
-                l.iterations
             );
         }
     };

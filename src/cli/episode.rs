@@ -1,6 +1,7 @@
 //! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
 //! settings, and an episode's summary, logs and plots.
-use crate::daemon::{ControllerKind, EpisodeResult, StepLog};
+use crate::daemon::realtime::RealTimeConfig;
+use crate::daemon::{ControllerKind, EpisodeConfig, EpisodeResult, StepLog};
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
@@ -99,6 +100,58 @@ impl From<ControllerArg> for ControllerKind {
     }
 }
 
+/// `--mpc-async`: where the MPC runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MpcAsync {
+    /// The loop waits for each step (measured: 10 of 10 real-time episodes
+    /// after a 10° slip on this machine).
+    Off,
+    /// In its own thread; the loop never waits (experimental: see README).
+    On,
+    /// On for a real-time robot, off for a lockstep one.
+    Auto,
+}
+
+/// How the closed loop runs its MPC (sim and daemon).
+#[derive(Debug, clap::Args)]
+pub struct MpcLoopArgs {
+    /// off: the loop waits for each MPC step; on: the MPC runs in its own
+    /// thread with delay compensation and the loop never waits for it; auto:
+    /// on for a real-time robot only.
+    #[arg(long, value_enum, default_value_t = MpcAsync::Off)]
+    pub mpc_async: MpcAsync,
+    /// Bound each MPC step's Ipopt iterations (a real-time iteration scheme:
+    /// warm-started from the last step, the last iterate is used).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub mpc_max_iter: Option<u32>,
+    /// An MPC answer older than this many knots is not applied.
+    #[arg(long, default_value_t = RealTimeConfig::default().max_age_knots, value_name = "N")]
+    pub max_age_knots: usize,
+    /// After this many dropped MPC answers in a row the loop holds its last
+    /// command (and says so).
+    #[arg(long, default_value_t = RealTimeConfig::default().max_misses, value_name = "N")]
+    pub max_misses: usize,
+}
+
+impl MpcLoopArgs {
+    /// The episode's settings with these.
+    pub fn apply(&self, cfg: EpisodeConfig) -> EpisodeConfig {
+        EpisodeConfig {
+            mpc_async: match self.mpc_async {
+                MpcAsync::Auto => None,
+                MpcAsync::On => Some(true),
+                MpcAsync::Off => Some(false),
+            },
+            realtime: RealTimeConfig {
+                max_age_knots: self.max_age_knots,
+                max_misses: self.max_misses.max(1),
+                ..cfg.realtime
+            },
+            ..cfg
+        }
+    }
+}
+
 /// How an episode's result is shown.
 #[derive(Debug, clap::Args)]
 pub struct OutputArgs {
@@ -119,6 +172,10 @@ struct Summary<'a> {
     max_estimator_error_deg: f64,
     mpc_median_ms: f64,
     mpc_rate_hz: f64,
+    mpc_latency_p50_ms: f64,
+    mpc_latency_p95_ms: f64,
+    mpc_misses: usize,
+    max_age_knots: f64,
     steps: usize,
 }
 
@@ -133,6 +190,10 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
             max_estimator_error_deg: r.max_estimator_error_deg,
             mpc_median_ms: r.mpc_median_ms,
             mpc_rate_hz: r.mpc_rate_hz,
+            mpc_latency_p50_ms: r.mpc_latency_p50_ms,
+            mpc_latency_p95_ms: r.mpc_latency_p95_ms,
+            mpc_misses: r.mpc_misses,
+            max_age_knots: r.max_age_knots,
             steps: r.steps,
         };
         println!("{}", serde_json::to_string(&s)?);
@@ -162,10 +223,10 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
 /// The step log as CSV and JSON, and the plots.
 pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
-    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations\n");
+    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,holding\n");
     for l in &r.log {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             l.t,
             l.knot,
             l.theta_o_true,
@@ -180,7 +241,11 @@ pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()>
             l.estimator_rms_mm,
             l.contact,
             l.solve_ms,
-            l.iterations
+            l.iterations,
+            l.latency_ms,
+            l.age_knots,
+            l.misses,
+            l.holding
         );
     }
     std::fs::write(dir.join("steps.csv"), csv)?;

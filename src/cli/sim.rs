@@ -1,7 +1,7 @@
 //! `tactool sim`: one episode on the simulated robot, in one process
 //! (planning in process, or via `--server`).
-use super::episode::ControllerArg;
 use super::episode::{report, OutputArgs, SimRobotArgs};
+use super::episode::{ControllerArg, MpcLoopArgs};
 use super::ScenarioArg;
 use crate::daemon::{run_episode, EpisodeConfig, InProcess};
 use crate::model::Scenario;
@@ -26,6 +26,8 @@ pub struct SimArgs {
     /// solving in this process.
     #[arg(long, value_name = "URL")]
     pub server: Option<String>,
+    #[command(flatten)]
+    pub mpc: MpcLoopArgs,
     /// The KKT solver when planning in this process (with --server: the server's).
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
@@ -45,21 +47,21 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
     let mut robot = a
         .robot
         .robot(&plant, a.planner_mass_kg.map(|_| plant.object.mass))?;
-    let cfg = EpisodeConfig {
+    let cfg = a.mpc.apply(EpisodeConfig {
         controller: a.controller.into(),
         seed: a.robot.seed,
         ..EpisodeConfig::default()
-    };
+    });
     let r = match &a.server {
-        Some(url) => run_episode(
-            &planner_sc,
-            &cfg,
-            &mut GrpcPlanner::connect(url)?,
-            &mut robot,
-        )?,
+        Some(url) => {
+            let mut planner = GrpcPlanner::connect(url)?;
+            planner.mpc_max_iter = a.mpc.mpc_max_iter;
+            run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
+        }
         None => {
             let mut planner = InProcess {
                 linear_solver: a.linear_solver,
+                mpc_max_iter: a.mpc.mpc_max_iter,
             };
             run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
         }

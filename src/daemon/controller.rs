@@ -2,7 +2,8 @@
 //! [`ClosedLoop`] approaches B with a firm grip ([`Phase::Approaching`]),
 //! then tracks the plan with the tactile MPC ([`Phase::Tracking`]).
 use super::approach::Approach;
-use super::planner::{Planner, Warm};
+use super::planner::{Planner, Step, Warm};
+use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConfig};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c};
@@ -91,6 +92,32 @@ pub struct Action {
     /// The MPC step's time and iterations (NaN / 0 without one).
     pub solve_ms: f64,
     pub iterations: u32,
+    pub rt: RealTimeLog,
+}
+
+/// What the asynchronous MPC did at one step (defaults: nothing).
+#[derive(Debug, Clone, Copy)]
+pub struct RealTimeLog {
+    /// Latency of the answer that arrived at this step (ms; NaN: none).
+    pub latency_ms: f64,
+    /// Knots since the applied answer's knot 0 (NaN: none applied).
+    pub age_knots: f64,
+    /// Answers dropped so far (late or failed).
+    pub misses: usize,
+    /// The loop holds a safe command (too many misses in a row, or no
+    /// answer young enough).
+    pub holding: bool,
+}
+
+impl Default for RealTimeLog {
+    fn default() -> Self {
+        Self {
+            latency_ms: f64::NAN,
+            age_knots: f64::NAN,
+            misses: 0,
+            holding: false,
+        }
+    }
 }
 
 /// Statistics of the MPC steps a law made.
@@ -100,22 +127,37 @@ pub struct MpcStats {
     pub solve_ms: Vec<f64>,
     /// Wall-clock time of the first step.
     pub since: Option<Instant>,
+    /// Latencies of the asynchronous MPC's answers (ms), and its misses.
+    pub latency_ms: Vec<f64>,
+    pub misses: usize,
 }
 
 /// A control law: one [`Action`] per control step.
 pub trait Controller {
     fn kind(&self) -> ControllerKind;
-    fn act(&mut self, setup: &Setup, tick: &Tick, planner: &mut dyn Planner) -> Action;
+    fn act(&mut self, setup: &Setup, tick: &Tick) -> Action;
     fn mpc_stats(&self) -> MpcStats {
         MpcStats::default()
     }
 }
 
-/// The law for `kind`.
-pub fn controller(kind: ControllerKind, setup: &Setup) -> Box<dyn Controller> {
+/// How the closed loop reaches its MPC.
+pub enum MpcLink<'p> {
+    /// Waits for each step (a lockstep robot waits for the loop too).
+    Blocking(&'p mut dyn Planner),
+    /// Posts steps to a solver thread and goes on (a real-time robot).
+    Async(Box<AsyncMpc>),
+}
+
+/// The law for `kind`; the closed loop asks `mpc`.
+pub fn controller<'p>(
+    kind: ControllerKind,
+    setup: &Setup,
+    mpc: MpcLink<'p>,
+) -> Box<dyn Controller + 'p> {
     match kind {
         ControllerKind::Open => Box::new(OpenLoop),
-        ControllerKind::Closed => Box::new(ClosedLoop::new(setup)),
+        ControllerKind::Closed => Box::new(ClosedLoop::new(setup, mpc)),
     }
 }
 
@@ -128,7 +170,7 @@ impl Controller for OpenLoop {
         ControllerKind::Open
     }
 
-    fn act(&mut self, s: &Setup, tick: &Tick, _: &mut dyn Planner) -> Action {
+    fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
         let knot = s.knot(tick.t);
         let next = s.knot(tick.t + s.period);
         let x = s.plan.state(next);
@@ -141,6 +183,7 @@ impl Controller for OpenLoop {
             contact: true,
             solve_ms: 0.0,
             iterations: 0,
+            rt: RealTimeLog::default(),
         }
     }
 }
@@ -156,7 +199,8 @@ pub enum Phase {
 }
 
 /// The tactile closed loop: estimator → MPC → command.
-pub struct ClosedLoop {
+pub struct ClosedLoop<'p> {
+    mpc: MpcLink<'p>,
     phase: Phase,
     /// The next MPC step's warm start, at knot `warm_knot`.
     warm: Warm,
@@ -166,9 +210,10 @@ pub struct ClosedLoop {
     stats: MpcStats,
 }
 
-impl ClosedLoop {
-    pub fn new(s: &Setup) -> Self {
+impl<'p> ClosedLoop<'p> {
+    pub fn new(s: &Setup, mpc: MpcLink<'p>) -> Self {
         Self {
+            mpc,
             phase: Phase::Approaching(Approach::default()),
             warm: Some(WarmStart::at(s.plan_x.to_vec(), None)),
             warm_knot: 0,
@@ -181,14 +226,9 @@ impl ClosedLoop {
         self.phase
     }
 
-    /// One MPC step at the plan's knot `k`.
-    fn track(&mut self, s: &Setup, tick: &Tick, k: usize, planner: &mut dyn Planner) -> Action {
-        let r = tick.reading;
-        let x_hat = [
-            tick.theta_o,
-            r.theta_g + tick.obs.theta_s + tick.estimator.delta,
-            r.theta_g,
-        ];
+    /// One MPC step at the plan's knot `k`, waiting for it.
+    fn track(&mut self, s: &Setup, tick: &Tick, k: usize) -> Action {
+        let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         // The warm start is at `warm_knot`: move it to this one.
         if let Some(w) = self.warm.take() {
@@ -202,6 +242,9 @@ impl ClosedLoop {
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
+        };
+        let MpcLink::Blocking(planner) = &mut self.mpc else {
+            unreachable!("track is the blocking link's")
         };
         let answer = planner.step(step, s.budget);
         let (x, w_g, solve_ms, iterations) = match answer {
@@ -233,16 +276,17 @@ impl ClosedLoop {
             contact: true,
             solve_ms,
             iterations,
+            rt: RealTimeLog::default(),
         }
     }
 }
 
-impl Controller for ClosedLoop {
+impl Controller for ClosedLoop<'_> {
     fn kind(&self) -> ControllerKind {
         ControllerKind::Closed
     }
 
-    fn act(&mut self, s: &Setup, tick: &Tick, planner: &mut dyn Planner) -> Action {
+    fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
         if let (Phase::Approaching(_), true) = (self.phase, tick.estimate_valid) {
             self.phase = Phase::Tracking { since: tick.t };
         }
@@ -258,16 +302,181 @@ impl Controller for ClosedLoop {
                 contact: false,
                 solve_ms: 0.0,
                 iterations: 0,
+                rt: RealTimeLog::default(),
             },
             // The closed loop's clock starts when B is touched.
             Phase::Tracking { since } => {
+                if matches!(self.mpc, MpcLink::Async(_)) {
+                    return self.track_async(s, tick, since);
+                }
                 let k = s.knot(tick.t - since);
-                self.track(s, tick, k, planner)
+                self.track(s, tick, k)
             }
         }
     }
 
     fn mpc_stats(&self) -> MpcStats {
         self.stats.clone()
+    }
+}
+
+/// x̂ = (θ_O estimated, θ_T = θ_G + θ_S + δ, θ_G) from a tick.
+fn x_hat(tick: &Tick) -> [f64; 3] {
+    let r = tick.reading;
+    [
+        tick.theta_o,
+        r.theta_g + tick.obs.theta_s + tick.estimator.delta,
+        r.theta_g,
+    ]
+}
+
+/// The closed loop's end of the solver thread.
+pub struct AsyncMpc {
+    pub jobs: std::sync::mpsc::Sender<(Job, Instant)>,
+    pub answers: std::sync::mpsc::Receiver<super::realtime::Answer>,
+    pub config: RealTimeConfig,
+    in_flight: bool,
+    /// The newest answer applied: its knot and step.
+    newest: Option<(usize, Step)>,
+    consecutive_misses: usize,
+}
+
+impl AsyncMpc {
+    pub fn new(
+        jobs: std::sync::mpsc::Sender<(Job, Instant)>,
+        answers: std::sync::mpsc::Receiver<super::realtime::Answer>,
+        config: RealTimeConfig,
+    ) -> Self {
+        Self {
+            jobs,
+            answers,
+            config,
+            in_flight: false,
+            newest: None,
+            consecutive_misses: 0,
+        }
+    }
+}
+
+impl ClosedLoop<'_> {
+    /// The real-time step: take what arrived, post the next step if none is
+    /// being solved, command from the newest answer at the present knot.
+    fn track_async(&mut self, s: &Setup, tick: &Tick, since: f64) -> Action {
+        let MpcLink::Async(link) = &mut self.mpc else {
+            unreachable!("track_async is the async link's")
+        };
+        let mut rt = RealTimeLog::default();
+        let (answers, gone) = arrived(&link.answers);
+        for a in answers {
+            link.in_flight = false;
+            let ms = a.latency.as_secs_f64() * 1e3;
+            self.stats.latency_ms.push(ms);
+            rt.latency_ms = ms;
+            let in_time = s.budget.is_none_or(|b| a.latency <= b);
+            match a.result {
+                Ok(step) if step.solved && in_time && s.layout.fits(&step.x, &step.multipliers) => {
+                    self.stats.solve_ms.push(step.solve_ms);
+                    self.warm = Some(WarmStart::at(
+                        step.x.clone(),
+                        Some(step.multipliers.clone()),
+                    ));
+                    self.warm_knot = a.knot;
+                    link.newest = Some((a.knot, step));
+                    link.consecutive_misses = 0;
+                }
+                // Dropped: the next step starts from the plan at its knot.
+                _ => {
+                    self.stats.misses += 1;
+                    link.consecutive_misses += 1;
+                    self.warm = Some(WarmStart::shifted(s.layout, s.plan_x, None, a.knot));
+                    self.warm_knot = a.knot;
+                }
+            }
+        }
+        let elapsed = tick.t - since;
+        let k_now = s.knot(elapsed);
+        if !link.in_flight && !gone {
+            // Post for the knot the answer is expected at, from the state
+            // predicted for then.
+            let recent = &self.stats.latency_ms[self.stats.latency_ms.len().saturating_sub(9)..];
+            let latency = if recent.is_empty() {
+                link.config.initial_latency
+            } else {
+                crate::stats::median(recent) / 1e3
+            };
+            let k_then = s.knot(elapsed + latency);
+            let x0 = x_hat(tick);
+            let x_pred = match &link.newest {
+                Some((k0, step)) => predict(x0, &step.trajectory, *k0, k_now, k_then),
+                None => predict(x0, s.plan, 0, k_now, k_then),
+            };
+            if let Some(w) = self.warm.take() {
+                let by = k_then.saturating_sub(self.warm_knot);
+                self.warm = Some(WarmStart::shifted(s.layout, w.x(), w.multipliers(), by));
+            }
+            self.warm_knot = k_then;
+            let job = Job {
+                x_hat: x_pred,
+                reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
+                warm: self.warm.clone(),
+                knot: k_then,
+                budget: s.budget,
+            };
+            self.stats.since.get_or_insert_with(Instant::now);
+            link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
+        }
+        let kf = elapsed / s.sc.dt;
+        let applied = link
+            .newest
+            .as_ref()
+            .filter(|_| link.consecutive_misses < link.config.max_misses)
+            .and_then(|(k0, step)| {
+                let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
+                let age = (kf - *k0 as f64).max(0.0);
+                Some((
+                    interpolate(&step.trajectory, j).0,
+                    interpolate(&step.trajectory, age).1,
+                    age,
+                ))
+            });
+        let (x, w_g) = match applied {
+            Some((x, w, age)) => {
+                rt.age_knots = age;
+                self.held = (x, w);
+                (x, w)
+            }
+            // Nothing young enough yet (the first answer is on its way):
+            // keep the gripper where it is commanded.
+            None if link.newest.is_none() && self.stats.misses == 0 => {
+                rt.misses = 0;
+                return Action {
+                    p_g: tick.command.0,
+                    theta_g: tick.command.1,
+                    w_g: [0.0; 2],
+                    grip: Grip::Pivot,
+                    ref_knot: k_now,
+                    contact: true,
+                    solve_ms: f64::NAN,
+                    iterations: 0,
+                    rt,
+                };
+            }
+            None => {
+                rt.holding = true;
+                self.held
+            }
+        };
+        rt.misses = self.stats.misses;
+        Action {
+            p_g: s.gripper_position(x, w_g),
+            theta_g: x[2],
+            w_g,
+            grip: Grip::Pivot,
+            ref_knot: k_now,
+            contact: true,
+            solve_ms: f64::NAN,
+            iterations: 0,
+            rt,
+        }
     }
 }

@@ -2,8 +2,11 @@
 //! ([`super::controller`]: replay the plan, or the tactile closed loop of
 //! pads → θ_S → estimator → MPC → command) on a [`Robot`], and judge it
 //! against the robot's ground truth when it has one (a simulator).
-use super::controller::{controller, ControllerKind, Setup, Tick};
+use super::controller::{
+    controller, AsyncMpc, Controller, ControllerKind, MpcLink, MpcStats, Setup, Tick,
+};
 use super::planner::Planner;
+use super::realtime::{solver_thread, RealTimeConfig};
 use super::verdict::Verdict;
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
 use crate::model::transcription::Layout;
@@ -12,6 +15,7 @@ use crate::robot::{GripperCommand, Robot};
 use crate::sim::Truth;
 use crate::tactile::{calibration_run, GelModel, SlipRegression};
 use serde::Serialize;
+use std::sync::mpsc;
 
 /// How an episode runs.
 #[derive(Debug, Clone)]
@@ -44,6 +48,13 @@ pub struct EpisodeConfig {
     /// samples kept the estimator's error (0.5–0.7°) but made the estimate
     /// jitter, and the MPC took twice the iterations (4082 against 2177).
     pub history: usize,
+    /// Run the MPC off the loop, in its own thread (`None`: when the robot
+    /// is real-time). A lockstep robot waits for the loop, so blocking steps
+    /// cost it nothing and keep runs reproducible. The CLI's default is
+    /// `Some(false)` until the asynchronous loop matches the blocking one.
+    pub mpc_async: Option<bool>,
+    /// The asynchronous MPC's limits.
+    pub realtime: RealTimeConfig,
 }
 
 impl Default for EpisodeConfig {
@@ -58,6 +69,8 @@ impl Default for EpisodeConfig {
             lead_knots: 4,
             step_budget: Some(std::time::Duration::from_millis(500)),
             history: 200,
+            mpc_async: None,
+            realtime: RealTimeConfig::default(),
         }
     }
 }
@@ -82,6 +95,13 @@ pub struct StepLog {
     pub contact: bool,
     pub solve_ms: f64,
     pub iterations: u32,
+    /// The asynchronous MPC: the latency of an answer that arrived at this
+    /// step (ms; NaN: none), the age of the applied answer (knots; NaN: none
+    /// applied), the misses so far, and whether the loop holds a safe command.
+    pub latency_ms: f64,
+    pub age_knots: f64,
+    pub misses: usize,
+    pub holding: bool,
 }
 
 /// The outcome, with the judge's verdict.
@@ -96,6 +116,12 @@ pub struct EpisodeResult {
     pub max_estimator_error_deg: f64,
     pub mpc_median_ms: f64,
     pub mpc_rate_hz: f64,
+    /// The asynchronous MPC's answers: latency median and p95 (ms; NaN when
+    /// blocking), answers dropped, and the oldest answer applied (knots).
+    pub mpc_latency_p50_ms: f64,
+    pub mpc_latency_p95_ms: f64,
+    pub mpc_misses: usize,
+    pub max_age_knots: f64,
     pub steps: usize,
     pub log: Vec<StepLog>,
     pub truth: Vec<Truth>,
@@ -119,7 +145,7 @@ fn tactile_model(cfg: &EpisodeConfig) -> anyhow::Result<SlipRegression> {
 pub fn run_episode(
     sc: &Scenario,
     cfg: &EpisodeConfig,
-    planner: &mut dyn Planner,
+    planner: &mut (dyn Planner + Send),
     robot: &mut dyn Robot,
 ) -> anyhow::Result<EpisodeResult> {
     run_episode_with(sc, cfg, planner, robot, &mut |_| {})
@@ -129,7 +155,7 @@ pub fn run_episode(
 pub fn run_episode_with(
     sc: &Scenario,
     cfg: &EpisodeConfig,
-    planner: &mut dyn Planner,
+    planner: &mut (dyn Planner + Send),
     robot: &mut dyn Robot,
     on_step: &mut dyn FnMut(&StepLog),
 ) -> anyhow::Result<EpisodeResult> {
@@ -148,8 +174,6 @@ pub fn run_episode_with(
     let budget = cfg.step_budget.filter(|_| robot.real_time());
     let regression = tactile_model(cfg)?;
     let reference_frame = robot.tactile_reference()?;
-    let mut estimator =
-        SlidingEstimator::new(EstimatorConfig::for_scenario(sc), cfg.history, sc.start[0]);
     let period = 1.0 / cfg.rate_hz.unwrap_or(1.0 / sc.dt);
     anyhow::ensure!(
         period.is_finite() && period > 0.0,
@@ -168,7 +192,81 @@ pub fn run_episode_with(
         budget,
         lead_knots: cfg.lead_knots,
     };
-    let mut law = controller(cfg.controller, &setup);
+    let asynchronous =
+        cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());
+    let mut ctx = LoopState {
+        estimator: SlidingEstimator::new(
+            EstimatorConfig::for_scenario(sc),
+            cfg.history,
+            sc.start[0],
+        ),
+        regression: &regression,
+        reference_frame: &reference_frame,
+        duration,
+    };
+    let (log, max_err, stats, kind) = if asynchronous {
+        let (job_tx, job_rx) = mpsc::channel();
+        let (answer_tx, answer_rx) = mpsc::channel();
+        std::thread::scope(|scope| {
+            scope.spawn(|| solver_thread(planner, sc, job_rx, answer_tx));
+            let link = MpcLink::Async(Box::new(AsyncMpc::new(job_tx, answer_rx, cfg.realtime)));
+            // The law holds the jobs' sender: dropping it ends the thread.
+            let mut law = controller(cfg.controller, &setup, link);
+            control_loop(&setup, &mut ctx, law.as_mut(), robot, on_step)
+        })?
+    } else {
+        let mut law = controller(cfg.controller, &setup, MpcLink::Blocking(planner));
+        control_loop(&setup, &mut ctx, law.as_mut(), robot, on_step)?
+    };
+    let truth = robot.truth_log()?;
+    let verdict = Verdict::judge(sc.goal, &truth, cfg.max_b_loss);
+    Ok(EpisodeResult {
+        controller: kind,
+        success: verdict.success,
+        failure: verdict.failure,
+        final_theta_o: verdict.final_theta_o,
+        goal: sc.goal,
+        max_estimator_error_deg: max_err.to_degrees(),
+        mpc_median_ms: crate::stats::median(&stats.solve_ms),
+        mpc_rate_hz: if stats.solve_ms.is_empty() {
+            f64::NAN
+        } else {
+            stats.solve_ms.len() as f64
+                / stats.since.map_or(f64::NAN, |s| s.elapsed().as_secs_f64())
+        },
+        mpc_latency_p50_ms: crate::stats::median(&stats.latency_ms),
+        mpc_latency_p95_ms: crate::stats::percentile(&stats.latency_ms, 0.95),
+        mpc_misses: stats.misses,
+        max_age_knots: log
+            .iter()
+            .map(|l| l.age_knots)
+            .filter(|a| a.is_finite())
+            .fold(f64::NAN, f64::max),
+        steps: log.len(),
+        log,
+        truth,
+    })
+}
+
+/// What the control loop carries from step to step besides the law.
+struct LoopState<'a> {
+    estimator: SlidingEstimator,
+    regression: &'a SlipRegression,
+    reference_frame: &'a crate::tactile::TactileFrame,
+    /// The episode's length on the robot's clock (s).
+    duration: f64,
+}
+
+/// Steps the robot at the setup's rate until the episode's end: read, θ_S,
+/// estimate, act, log, command, wait.
+fn control_loop(
+    setup: &Setup,
+    ctx: &mut LoopState,
+    law: &mut dyn Controller,
+    robot: &mut dyn Robot,
+    on_step: &mut dyn FnMut(&StepLog),
+) -> anyhow::Result<(Vec<StepLog>, f64, MpcStats, ControllerKind)> {
+    let (plan, period) = (setup.plan, setup.period);
     let mut log = Vec::new();
     let mut max_err: f64 = 0.0;
     let start = robot.read()?;
@@ -177,16 +275,16 @@ pub fn run_episode_with(
     for i in 0.. {
         let now = robot.read()?;
         let t = now.t - t_start;
-        if t > duration + period / 2.0 {
+        if t > ctx.duration + period / 2.0 {
             break;
         }
-        let theta_s_est = regression.predict(&now.frame, &reference_frame);
+        let theta_s_est = ctx.regression.predict(&now.frame, ctx.reference_frame);
         let obs = Observation {
             p_s: now.p_s,
             theta_g: now.theta_g,
             theta_s: theta_s_est,
         };
-        let update = estimator.update(obs);
+        let update = ctx.estimator.update(obs);
         let truth_o = now.truth.map_or(f64::NAN, |tr| tr.theta_o);
         if truth_o.is_finite() {
             max_err = max_err.max((update.theta_o - truth_o).abs());
@@ -197,10 +295,10 @@ pub fn run_episode_with(
             obs,
             theta_o: update.theta_o,
             estimate_valid: update.valid(),
-            estimator: estimator.config(),
+            estimator: ctx.estimator.config(),
             command,
         };
-        let a = law.act(&setup, &tick, planner);
+        let a = law.act(setup, &tick);
         log.push(StepLog {
             t,
             knot: i,
@@ -216,6 +314,10 @@ pub fn run_episode_with(
             contact: a.contact,
             solve_ms: a.solve_ms,
             iterations: a.iterations,
+            latency_ms: a.rt.latency_ms,
+            age_knots: a.rt.age_knots,
+            misses: a.rt.misses,
+            holding: a.rt.holding,
         });
         if let Some(l) = log.last() {
             on_step(l);
@@ -229,25 +331,5 @@ pub fn run_episode_with(
         })?;
         robot.wait(period)?;
     }
-    let truth = robot.truth_log()?;
-    let verdict = Verdict::judge(sc.goal, &truth, cfg.max_b_loss);
-    let stats = law.mpc_stats();
-    Ok(EpisodeResult {
-        controller: law.kind(),
-        success: verdict.success,
-        failure: verdict.failure,
-        final_theta_o: verdict.final_theta_o,
-        goal: sc.goal,
-        max_estimator_error_deg: max_err.to_degrees(),
-        mpc_median_ms: crate::stats::median(&stats.solve_ms),
-        mpc_rate_hz: if stats.solve_ms.is_empty() {
-            f64::NAN
-        } else {
-            stats.solve_ms.len() as f64
-                / stats.since.map_or(f64::NAN, |s| s.elapsed().as_secs_f64())
-        },
-        steps: log.len(),
-        log,
-        truth,
-    })
+    Ok((log, max_err, law.mpc_stats(), law.kind()))
 }

@@ -6,6 +6,7 @@ pub mod approach;
 pub mod controller;
 pub mod episode;
 pub mod planner;
+pub mod realtime;
 pub mod verdict;
 
 pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};

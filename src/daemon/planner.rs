@@ -32,6 +32,9 @@ pub struct Step {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct InProcess {
     pub linear_solver: LinearSolver,
+    /// Bounds each MPC step's iterations (a real-time iteration scheme: the
+    /// last iterate is used).
+    pub mpc_max_iter: Option<u32>,
 }
 
 impl InProcess {
@@ -58,11 +61,12 @@ impl Planner for InProcess {
             &step,
             &crate::model::SolveOptions {
                 deadline: budget.map(|b| std::time::Instant::now() + b),
+                max_iter: self.mpc_max_iter.map(|m| m.min(i32::MAX as u32) as i32),
                 ..self.options()
             },
         )?;
         Ok(Step {
-            solved: r.outcome == Outcome::Solved,
+            solved: matches!(r.outcome, Outcome::Solved | Outcome::IterationLimit),
             trajectory: r.trajectory,
             x: r.x,
             multipliers: r.multipliers,

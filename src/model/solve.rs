@@ -46,6 +46,10 @@ pub enum Outcome {
     Infeasible,
     Failed,
     Stopped,
+    /// `max_iter` reached: the last iterate, not converged (what a
+    /// real-time MPC step with a bounded iteration count returns).
+    #[serde(rename = "iteration_limit")]
+    IterationLimit,
 }
 
 impl Outcome {
@@ -56,7 +60,7 @@ impl Outcome {
         match self {
             Self::Solved => 0,
             Self::Infeasible => 2,
-            Self::Failed | Self::Stopped => 1,
+            Self::Failed | Self::Stopped | Self::IterationLimit => 1,
         }
     }
 
@@ -66,6 +70,7 @@ impl Outcome {
             Self::Infeasible => "infeasible",
             Self::Failed => "failed",
             Self::Stopped => "stopped",
+            Self::IterationLimit => "iteration_limit",
         }
     }
 }
@@ -144,6 +149,7 @@ pub fn solve(
         (Some(_), _) => Outcome::Stopped,
         (None, st) if st.is_success() => Outcome::Solved,
         (None, Status::InfeasibleProblemDetected) => Outcome::Infeasible,
+        (None, Status::MaximumIterationsExceeded) => Outcome::IterationLimit,
         _ => Outcome::Failed,
     };
     Ok(Report {

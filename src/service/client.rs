@@ -62,6 +62,8 @@ pub fn mpc_request(
 pub struct GrpcPlanner {
     rt: tokio::runtime::Runtime,
     client: PlannerClient<Channel>,
+    /// Bounds each MPC step's iterations (a real-time iteration scheme).
+    pub mpc_max_iter: Option<u32>,
 }
 
 impl GrpcPlanner {
@@ -70,7 +72,11 @@ impl GrpcPlanner {
             .enable_all()
             .build()?;
         let client = rt.block_on(connect(url))?;
-        Ok(Self { rt, client })
+        Ok(Self {
+            rt,
+            client,
+            mpc_max_iter: None,
+        })
     }
 }
 
@@ -90,7 +96,7 @@ impl Planner for GrpcPlanner {
     }
 
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
-        let mut req = tonic::Request::new(planner::mpc_request(step));
+        let mut req = tonic::Request::new(planner::mpc_request(step, self.mpc_max_iter));
         if let Some(b) = budget {
             req.set_timeout(b);
         }

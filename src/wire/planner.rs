@@ -428,6 +428,7 @@ fn summary(rep: &Report, reason: Option<String>) -> pb::SolveSummary {
         (Outcome::Stopped, Some(StopReason::Deadline)) => pb::SolveStatus::DeadlineExceeded,
         (Outcome::Stopped, _) => pb::SolveStatus::Stopped,
         (Outcome::Failed, _) => pb::SolveStatus::Failed,
+        (Outcome::IterationLimit, _) => pb::SolveStatus::IterationLimit,
     };
     // Why the wrapper stopped it says more than the model's reason.
     let reason = match &rep.stop {
@@ -515,7 +516,7 @@ pub fn status_of(s: &pb::SolveSummary) -> Result<(), Status> {
         s.reason, s.ipopt_status, s.iterations
     );
     match pb::SolveStatus::try_from(s.status) {
-        Ok(pb::SolveStatus::Solved) => Ok(()),
+        Ok(pb::SolveStatus::Solved | pb::SolveStatus::IterationLimit) => Ok(()),
         Ok(pb::SolveStatus::Infeasible) => Err(Status::failed_precondition(msg)),
         Ok(pb::SolveStatus::DeadlineExceeded) => Err(Status::deadline_exceeded(msg)),
         Ok(pb::SolveStatus::Stopped) => Err(Status::cancelled(msg)),
@@ -559,7 +560,7 @@ pub fn warm_solution(horizon: usize, w: WarmStart) -> pb::Solution {
 
 /// The controller's MPC request: x̂, θ̄_O over the horizon, a warm start it
 /// has moved to this step itself.
-pub fn mpc_request(step: MpcStep<'_>) -> pb::MpcRequest {
+pub fn mpc_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest {
     let MpcStep {
         scenario: sc,
         x_hat,
@@ -579,7 +580,10 @@ pub fn mpc_request(step: MpcStep<'_>) -> pb::MpcRequest {
         warm_start: warm.map(|w| warm_solution(reference.len(), w)),
         // The controller shifts its warm start itself.
         warm_start_shift: Some(0),
-        solver: None,
+        solver: max_iter.map(|m| pb::SolverOptions {
+            max_iter: Some(m),
+            ..Default::default()
+        }),
     }
 }
 
@@ -597,6 +601,8 @@ pub fn step(r: pb::MpcResponse) -> Step {
         },
         solve_ms: s.solve_ms,
         iterations: s.iterations,
-        solved: s.status == pb::SolveStatus::Solved as i32,
+        solved: [pb::SolveStatus::Solved, pb::SolveStatus::IterationLimit]
+            .iter()
+            .any(|&st| s.status == st as i32),
     }
 }
