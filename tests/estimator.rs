@@ -102,3 +102,27 @@ fn slipping_contacts_make_the_estimate_invalid() {
     assert!(!e.valid, "A slid 1 cm but the estimate claims to be valid");
     assert!(e.reason.is_some());
 }
+
+#[test]
+fn our_linear_solver_fits_as_mumps_does() {
+    // The estimator's least squares (no constraints: plain LDLᵀ, no
+    // regularisation) with both KKT solvers, on a noisy history.
+    let (sc, t) = r1_plan();
+    let mut h = history(&sc, &t, 0..81);
+    for (k, o) in h.iter_mut().enumerate() {
+        o.p_s[0] += jitter(k, 0, 3e-4);
+        o.p_s[1] += jitter(k, 1, 3e-4);
+    }
+    let [mumps, ldl] = ipopt_ffi::LinearSolver::ALL.map(|ls| {
+        let cfg = EstimatorConfig {
+            linear_solver: ls,
+            ..EstimatorConfig::for_scenario(&sc)
+        };
+        estimate(&cfg, &h).unwrap()
+    });
+    assert_eq!(mumps.valid, ldl.valid);
+    for (a, b) in mumps.theta_o.iter().zip(&ldl.theta_o) {
+        assert!((a - b).abs() <= 1e-7, "{a} vs {b}");
+    }
+    assert!((mumps.r_o - ldl.r_o).abs() <= 1e-9 && (mumps.rms - ldl.rms).abs() <= 1e-9);
+}

@@ -85,6 +85,7 @@ mod tests {
             prior_weight: 1.0,
             max_residual: 1e-3,
             max_pivot_shift: 1e-2,
+            linear_solver: ipopt_ffi::LinearSolver::default(),
         }
     }
 

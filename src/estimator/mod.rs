@@ -16,7 +16,7 @@ pub use sliding::{SlidingEstimator, Update};
 use crate::model::geometry::{add, rot_c};
 use crate::model::Scenario;
 use crate::nlp::{Block, NlpBuilder, Scalar};
-use ipopt_ffi::{Solver, StartingPoint};
+use ipopt_ffi::{LinearSolver, Solver, StartingPoint};
 
 /// One sample of the history: what the robot and the pads report.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -49,6 +49,8 @@ pub struct EstimatorConfig {
     pub max_residual: f64,
     /// Largest distance (m) of the estimated pivot from the model's.
     pub max_pivot_shift: f64,
+    /// The KKT solver of the fit.
+    pub linear_solver: LinearSolver,
 }
 
 impl EstimatorConfig {
@@ -64,6 +66,7 @@ impl EstimatorConfig {
             prior_weight: 1.0,
             max_residual: 1.5e-3,
             max_pivot_shift: 5e-3,
+            linear_solver: LinearSolver::default(),
         }
     }
 
@@ -212,6 +215,7 @@ pub fn estimate(
         .collect();
     x.extend([cfg.r_o, cfg.p_a[0], cfg.p_a[1]]);
     let sol = Solver::new()
+        .linear_solver(cfg.linear_solver)
         .num_option("tol", 1e-12)
         .int_option("max_iter", 200)
         .solve(&nlp, &StartingPoint::primal(x))?;
