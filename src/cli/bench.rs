@@ -16,6 +16,8 @@ use std::path::PathBuf;
 pub enum BenchCommand {
     /// Solve times against CasADi + Ipopt and CasADi + FATROP (R1, M1, M2, R1 at N = 80..640).
     Solver(SolverBenchArgs),
+    /// Closed-loop episodes with planner, real-time mock robot and daemon as three processes.
+    Realtime(super::bench_realtime::RealtimeBenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -172,6 +174,7 @@ impl Progress {
 pub fn run(cmd: &BenchCommand) -> anyhow::Result<i32> {
     match cmd {
         BenchCommand::Solver(a) => solver(a),
+        BenchCommand::Realtime(a) => super::bench_realtime::run(a),
     }
 }
 

@@ -1,6 +1,7 @@
 //! The `tactool` command line: argument parsing and one module per command.
 pub mod bench;
 pub mod bench_grpc;
+pub mod bench_realtime;
 pub mod calibrate;
 pub mod daemon;
 pub mod episode;

@@ -1,0 +1,204 @@
+//! `tactool bench realtime`: N closed-loop episodes with the planner, the
+//! mock robot on a real-time clock and the daemon as three processes of this
+//! binary on this machine, as on a robot PC.
+use super::episode::MpcLoopArgs;
+use crate::stats::{median, percentile};
+use serde::Serialize;
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Stdio};
+
+#[derive(Debug, clap::Args)]
+pub struct RealtimeBenchArgs {
+    /// Episodes (a fresh mock robot each).
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// The grasp slip at t = 0 (degrees; 0: no disturbance).
+    #[arg(long, default_value_t = 10.0)]
+    pub slip_deg: f64,
+    /// Control steps per second (default: one per knot).
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
+    #[command(flatten)]
+    pub mpc: MpcLoopArgs,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Episode {
+    success: bool,
+    failure: Option<String>,
+    final_theta_o_deg: f64,
+    latency_p50_ms: f64,
+    latency_p95_ms: f64,
+    misses: usize,
+    max_age_knots: f64,
+    steps: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct Latency {
+    p50: f64,
+    p95: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Output {
+    runs: usize,
+    successes: usize,
+    /// Per control step: the answer's latency (asynchronous MPC) or the
+    /// solve (blocking), over all episodes.
+    latency_ms: Latency,
+    misses: usize,
+    episodes: Vec<Episode>,
+}
+
+/// A child killed when dropped.
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `tactool ARGS` and reads the address from its "listening on" line.
+fn start(args: &[&str]) -> anyhow::Result<(Proc, String)> {
+    let mut child = Command::new(std::env::current_exe()?)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()?;
+    let mut line = String::new();
+    if let Some(out) = child.stdout.take() {
+        BufReader::new(out).read_line(&mut line)?;
+    }
+    let addr = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap_or_default()
+        .to_owned();
+    anyhow::ensure!(!addr.is_empty(), "tactool {} did not start", args.join(" "));
+    Ok((Proc(child), addr))
+}
+
+pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
+    anyhow::ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
+    if cfg!(debug_assertions) {
+        eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
+    }
+    let (_server, planner) = start(&["serve", "--listen", "127.0.0.1:0"])?;
+    let out_dir = std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()));
+    let (mut episodes, mut latencies) = (Vec::new(), Vec::new());
+    for i in 0..a.runs {
+        let slip = a.slip_deg.to_string();
+        let (robot, robot_addr) = start(&[
+            "mock-robot",
+            "--listen",
+            "127.0.0.1:0",
+            "--clock",
+            "realtime",
+            "--slip-deg",
+            &slip,
+        ])?;
+        let dir = out_dir.join(i.to_string());
+        let mut cmd = Command::new(std::env::current_exe()?);
+        cmd.args([
+            "daemon",
+            "--server",
+            &planner,
+            "--robot",
+            &robot_addr,
+            "--quiet",
+            "--out",
+        ])
+        .arg(&dir)
+        .args(["--max-age-knots", &a.mpc.max_age_knots.to_string()])
+        .args(["--max-misses", &a.mpc.max_misses.to_string()])
+        .args([
+            "--mpc-async",
+            match a.mpc.mpc_async {
+                super::episode::MpcAsync::On => "on",
+                super::episode::MpcAsync::Off => "off",
+                super::episode::MpcAsync::Auto => "auto",
+            },
+        ]);
+        if let Some(k) = a.mpc.mpc_max_iter {
+            cmd.args(["--mpc-max-iter", &k.to_string()]);
+        }
+        if let Some(r) = a.rate {
+            cmd.args(["--rate", &r.to_string()]);
+        }
+        let status = cmd.stdout(Stdio::null()).status()?;
+        drop(robot);
+        let text = std::fs::read_to_string(dir.join("episode.json")).map_err(|e| {
+            anyhow::anyhow!("episode {i}: no episode.json ({e}; daemon exit {status})")
+        })?;
+        // episode.json writes NaN as null: read it field by field.
+        let r: serde_json::Value = serde_json::from_str(&text)?;
+        let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+        let lat: Vec<f64> = r["log"]
+            .as_array()
+            .map(|log| {
+                log.iter()
+                    .map(|l| {
+                        let a = num(&l["latency_ms"]);
+                        if a.is_finite() {
+                            a
+                        } else {
+                            num(&l["solve_ms"])
+                        }
+                    })
+                    .filter(|v| v.is_finite() && *v > 0.0)
+                    .collect()
+            })
+            .unwrap_or_default();
+        latencies.extend(&lat);
+        let e = Episode {
+            success: r["success"].as_bool().unwrap_or(false),
+            failure: r["failure"].as_str().map(str::to_owned),
+            final_theta_o_deg: num(&r["final_theta_o"]).to_degrees(),
+            latency_p50_ms: median(&lat),
+            latency_p95_ms: percentile(&lat, 0.95),
+            misses: r["mpc_misses"].as_u64().unwrap_or(0) as usize,
+            max_age_knots: num(&r["max_age_knots"]),
+            steps: r["steps"].as_u64().unwrap_or(0) as usize,
+        };
+        eprintln!(
+            "[{}/{}] {} θ_O {:.2}°, latency p50 {:.1} ms, {} missed{}",
+            i + 1,
+            a.runs,
+            if e.success { "success" } else { "FAILED " },
+            e.final_theta_o_deg,
+            e.latency_p50_ms,
+            e.misses,
+            e.failure
+                .as_ref()
+                .map(|f| format!(": {f}"))
+                .unwrap_or_default()
+        );
+        episodes.push(e);
+    }
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let out = Output {
+        runs: a.runs,
+        successes: episodes.iter().filter(|e| e.success).count(),
+        latency_ms: Latency {
+            p50: median(&latencies),
+            p95: percentile(&latencies, 0.95),
+        },
+        misses: episodes.iter().map(|e| e.misses).sum(),
+        episodes,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        println!(
+            "{} of {} episodes succeeded (slip {}°); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed",
+            out.successes, out.runs, a.slip_deg, out.latency_ms.p50, out.latency_ms.p95, out.misses
+        );
+    }
+    Ok(if out.successes == out.runs { 0 } else { 1 })
+}
