@@ -202,6 +202,11 @@ pub enum Phase {
 pub struct ClosedLoop<'p> {
     mpc: MpcLink<'p>,
     phase: Phase,
+    tracker: Tracker,
+}
+
+/// What the tracking phase carries from step to step.
+struct Tracker {
     /// The next MPC step's warm start, at knot `warm_knot`.
     warm: Warm,
     warm_knot: usize,
@@ -215,19 +220,23 @@ impl<'p> ClosedLoop<'p> {
         Self {
             mpc,
             phase: Phase::Approaching(Approach::default()),
-            warm: Some(WarmStart::at(s.plan_x.to_vec(), None)),
-            warm_knot: 0,
-            held: (s.plan.state(0), s.plan.w_g[0]),
-            stats: MpcStats::default(),
+            tracker: Tracker {
+                warm: Some(WarmStart::at(s.plan_x.to_vec(), None)),
+                warm_knot: 0,
+                held: (s.plan.state(0), s.plan.w_g[0]),
+                stats: MpcStats::default(),
+            },
         }
     }
 
     pub fn phase(&self) -> Phase {
         self.phase
     }
+}
 
+impl Tracker {
     /// One MPC step at the plan's knot `k`, waiting for it.
-    fn track(&mut self, s: &Setup, tick: &Tick, k: usize) -> Action {
+    fn track(&mut self, s: &Setup, tick: &Tick, k: usize, planner: &mut dyn Planner) -> Action {
         let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         // The warm start is at `warm_knot`: move it to this one.
@@ -242,9 +251,6 @@ impl<'p> ClosedLoop<'p> {
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
-        };
-        let MpcLink::Blocking(planner) = &mut self.mpc else {
-            unreachable!("track is the blocking link's")
         };
         let answer = planner.step(step, s.budget);
         let (x, w_g, solve_ms, iterations) = match answer {
@@ -305,18 +311,18 @@ impl Controller for ClosedLoop<'_> {
                 rt: RealTimeLog::default(),
             },
             // The closed loop's clock starts when B is touched.
-            Phase::Tracking { since } => {
-                if matches!(self.mpc, MpcLink::Async(_)) {
-                    return self.track_async(s, tick, since);
+            Phase::Tracking { since } => match &mut self.mpc {
+                MpcLink::Blocking(planner) => {
+                    let k = s.knot(tick.t - since);
+                    self.tracker.track(s, tick, k, &mut **planner)
                 }
-                let k = s.knot(tick.t - since);
-                self.track(s, tick, k)
-            }
+                MpcLink::Async(link) => self.tracker.track_async(s, tick, since, link),
+            },
         }
     }
 
     fn mpc_stats(&self) -> MpcStats {
-        self.stats.clone()
+        self.tracker.stats.clone()
     }
 }
 
@@ -358,13 +364,10 @@ impl AsyncMpc {
     }
 }
 
-impl ClosedLoop<'_> {
+impl Tracker {
     /// The real-time step: take what arrived, post the next step if none is
     /// being solved, command from the newest answer at the present knot.
-    fn track_async(&mut self, s: &Setup, tick: &Tick, since: f64) -> Action {
-        let MpcLink::Async(link) = &mut self.mpc else {
-            unreachable!("track_async is the async link's")
-        };
+    fn track_async(&mut self, s: &Setup, tick: &Tick, since: f64, link: &mut AsyncMpc) -> Action {
         let mut rt = RealTimeLog::default();
         let (answers, gone) = arrived(&link.answers);
         for a in answers {
