@@ -20,3 +20,36 @@ pub fn which(name: &str) -> Option<std::path::PathBuf> {
     }
     dirs.into_iter().map(|d| d.join(name)).find(|p| p.is_file())
 }
+
+/// A child process of this binary, killed when dropped.
+pub struct Child(std::process::Child);
+
+impl Drop for Child {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Starts `tactool ARGS` (this binary) and reads the address from its first
+/// line, "listening on ADDR" (what `serve` and `mock-robot` print).
+pub fn start_listening(args: &[&str]) -> anyhow::Result<(Child, String)> {
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(std::env::current_exe()?)
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()?;
+    let mut line = String::new();
+    if let Some(out) = child.stdout.take() {
+        std::io::BufReader::new(out).read_line(&mut line)?;
+    }
+    let child = Child(child);
+    let addr = line
+        .trim()
+        .strip_prefix("listening on ")
+        .unwrap_or_default()
+        .to_owned();
+    anyhow::ensure!(!addr.is_empty(), "tactool {} did not start", args.join(" "));
+    Ok((child, addr))
+}

@@ -3,9 +3,9 @@
 //! binary on this machine, as on a robot PC.
 use super::episode::MpcLoopArgs;
 use crate::stats::{median, percentile};
+use crate::tools::start_listening;
 use serde::Serialize;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 
 #[derive(Debug, clap::Args)]
 pub struct RealtimeBenchArgs {
@@ -54,47 +54,17 @@ struct Output {
     episodes: Vec<Episode>,
 }
 
-/// A child killed when dropped.
-struct Proc(Child);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Starts `tactool ARGS` and reads the address from its "listening on" line.
-fn start(args: &[&str]) -> anyhow::Result<(Proc, String)> {
-    let mut child = Command::new(std::env::current_exe()?)
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()?;
-    let mut line = String::new();
-    if let Some(out) = child.stdout.take() {
-        BufReader::new(out).read_line(&mut line)?;
-    }
-    let addr = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_default()
-        .to_owned();
-    anyhow::ensure!(!addr.is_empty(), "tactool {} did not start", args.join(" "));
-    Ok((Proc(child), addr))
-}
-
 pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
     anyhow::ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
     }
-    let (_server, planner) = start(&["serve", "--listen", "127.0.0.1:0"])?;
+    let (_server, planner) = start_listening(&["serve", "--listen", "127.0.0.1:0"])?;
     let out_dir = std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()));
     let (mut episodes, mut latencies) = (Vec::new(), Vec::new());
     for i in 0..a.runs {
         let slip = a.slip_deg.to_string();
-        let (robot, robot_addr) = start(&[
+        let (robot, robot_addr) = start_listening(&[
             "mock-robot",
             "--listen",
             "127.0.0.1:0",

@@ -442,37 +442,27 @@ impl Tracker {
                     age,
                 ))
             });
-        let (x, w_g) = match applied {
+        let (p_g, theta_g, w_g) = match applied {
             Some((x, w, age)) => {
                 rt.age_knots = age;
                 self.held = (x, w);
-                (x, w)
+                (s.gripper_position(x, w), x[2], w)
             }
             // Nothing young enough yet (the first answer is on its way):
             // keep the gripper where it is commanded.
             None if link.newest.is_none() && self.stats.misses == 0 => {
-                rt.misses = 0;
-                return Action {
-                    p_g: tick.command.0,
-                    theta_g: tick.command.1,
-                    w_g: [0.0; 2],
-                    grip: Grip::Pivot,
-                    ref_knot: k_now,
-                    contact: true,
-                    solve_ms: f64::NAN,
-                    iterations: 0,
-                    rt,
-                };
+                (tick.command.0, tick.command.1, [0.0; 2])
             }
             None => {
                 rt.holding = true;
-                self.held
+                let (x, w) = self.held;
+                (s.gripper_position(x, w), x[2], w)
             }
         };
         rt.misses = self.stats.misses;
         Action {
-            p_g: s.gripper_position(x, w_g),
-            theta_g: x[2],
+            p_g,
+            theta_g,
             w_g,
             grip: Grip::Pivot,
             ref_knot: k_now,

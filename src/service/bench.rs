@@ -6,11 +6,10 @@ use crate::model::mpc::{run_cases, M1_KNOT, M1_SLIP_DEG};
 use crate::model::plan::plan;
 use crate::model::{Scenario, SolveOptions};
 use crate::stats::{median, percentile as pct};
-use crate::tools::which;
+use crate::tools::{start_listening, which};
 use crate::wire::pb;
 use prost::Message;
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::Instant;
 
 /// What `tactool bench-grpc` runs (its flags: `cli::BenchGrpcArgs`).
@@ -30,32 +29,17 @@ pub fn run(a: &GrpcBench) -> anyhow::Result<i32> {
     if cfg!(debug_assertions) {
         eprintln!("tactool bench-grpc: debug build; use --release for meaningful times");
     }
-    let mut server = Command::new(std::env::current_exe()?)
-        .args([
-            "serve",
-            "--listen",
-            "127.0.0.1:0",
-            "--workers",
-            &a.workers.to_string(),
-            "--queue",
-            "64",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()?;
-    let mut line = String::new();
-    if let Some(out) = server.stdout.take() {
-        BufReader::new(out).read_line(&mut line)?;
-    }
-    let addr = line
-        .trim()
-        .strip_prefix("listening on ")
-        .unwrap_or_default()
-        .to_owned();
-    let result = bench(a, &addr);
-    let _ = server.kill();
-    let _ = server.wait();
-    result
+    let workers = a.workers.to_string();
+    let (_server, addr) = start_listening(&[
+        "serve",
+        "--listen",
+        "127.0.0.1:0",
+        "--workers",
+        &workers,
+        "--queue",
+        "64",
+    ])?;
+    bench(a, &addr)
 }
 
 fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
