@@ -36,7 +36,7 @@ pub enum CliCommand {
     MpcStep(mpc_step::MpcArgs),
     /// List the embedded library of objects, tools and surfaces.
     Library,
-    /// Benchmarks (release builds): `bench solver` times R1, M1, M2 beside the CasADi peers.
+    /// Benchmarks (release builds): `bench solver` (R1, M1, M2 beside the CasADi peers), `bench realtime` (three-process episodes).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
     /// Time SolveMpcStep over gRPC against the in-process solve, and ghz throughput.
