@@ -32,7 +32,9 @@ fn main() {
         .header_contents("wrapper.h", &header)
         .allowlist_function("CreateIpoptProblem|FreeIpoptProblem|AddIpopt.*Option|OpenIpoptOutputFile|SetIntermediateCallback|IpoptSolve|LSL_setMA27")
         .allowlist_type("ApplicationReturnStatus|Bool|Number|Index|Int|ipfint")
-        .rustified_enum("ApplicationReturnStatus")
+        // Integer constants, not a Rust enum: a value Ipopt adds (3.14 has
+        // more) must not be undefined behaviour.
+        .constified_enum_module("ApplicationReturnStatus")
         .parse_callbacks(Box::new(bindgen::CargoCallbacks::new()));
     for dir in &lib.include_paths {
         builder = builder.clang_arg(format!("-I{}", dir.display()));

@@ -22,11 +22,18 @@ pub enum Status {
     UnrecoverableException,
     NonIpoptExceptionThrown,
     InsufficientMemory,
+    /// Ipopt 3.14's `max_wall_time` was reached.
+    MaximumWallTimeExceeded,
     InternalError,
 }
 
 impl Status {
-    pub(crate) fn from_raw(s: S) -> Self {
+    /// Ipopt's integer status; one this wrapper does not know is
+    /// [`Status::InternalError`].
+    pub(crate) fn from_raw(s: S::Type) -> Self {
+        /// `Maximum_WallTime_Exceeded` (Ipopt 3.14 only, so not in 3.11's
+        /// header).
+        const MAXIMUM_WALLTIME_EXCEEDED: S::Type = -5;
         match s {
             S::Solve_Succeeded => Self::SolveSucceeded,
             S::Solved_To_Acceptable_Level => Self::SolvedToAcceptableLevel,
@@ -46,8 +53,7 @@ impl Status {
             S::Unrecoverable_Exception => Self::UnrecoverableException,
             S::NonIpopt_Exception_Thrown => Self::NonIpoptExceptionThrown,
             S::Insufficient_Memory => Self::InsufficientMemory,
-            // 3.14 adds statuses (e.g. Maximum_WallTime_Exceeded); they map here.
-            #[allow(unreachable_patterns)]
+            MAXIMUM_WALLTIME_EXCEEDED => Self::MaximumWallTimeExceeded,
             _ => Self::InternalError,
         }
     }
@@ -73,6 +79,7 @@ impl Status {
             Self::UnrecoverableException => "Unrecoverable_Exception",
             Self::NonIpoptExceptionThrown => "NonIpopt_Exception_Thrown",
             Self::InsufficientMemory => "Insufficient_Memory",
+            Self::MaximumWallTimeExceeded => "Maximum_WallTime_Exceeded",
             Self::InternalError => "Internal_Error",
         }
     }
@@ -86,5 +93,23 @@ impl Status {
 impl std::fmt::Display for Status {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_known_code_maps_and_unknown_ones_are_internal_errors() {
+        assert_eq!(Status::from_raw(0), Status::SolveSucceeded);
+        assert_eq!(Status::from_raw(-1), Status::MaximumIterationsExceeded);
+        assert_eq!(Status::from_raw(-5), Status::MaximumWallTimeExceeded);
+        assert_eq!(Status::from_raw(-199), Status::InternalError);
+        // Codes no Ipopt defines: no undefined behaviour, an internal error.
+        for raw in [7, 42, -6, -9999, i32::MAX as S::Type] {
+            assert_eq!(Status::from_raw(raw), Status::InternalError, "{raw}");
+        }
+        assert_eq!(Status::from_raw(-5).name(), "Maximum_WallTime_Exceeded");
     }
 }
