@@ -294,11 +294,7 @@ fn caught<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Option<T> {
             None
         }
         Err(p) => {
-            let msg = p
-                .downcast_ref::<&str>()
-                .map(|s| (*s).to_owned())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "panic".into());
+            let msg = crate::solver::panic_message(p.as_ref()).unwrap_or_else(|| "panic".into());
             fail(format!("linear solver panicked in {what}: {msg}"));
             None
         }

@@ -521,14 +521,11 @@ struct Ctx<'p, 'f, 'a> {
     callback_time: Duration,
 }
 
-fn panic_message(p: Box<dyn Any + Send>) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        (*s).to_owned()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "callback panicked".to_owned()
-    }
+/// A caught panic's message, when it carried one (`panic!` with a string).
+pub(crate) fn panic_message(p: &(dyn Any + Send)) -> Option<String> {
+    p.downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| p.downcast_ref::<String>().cloned())
 }
 
 /// Runs `f` on the context unless an earlier callback panicked; a panic is
@@ -547,7 +544,9 @@ unsafe fn with_ctx(ud: sys::UserDataPtr, f: impl FnOnce(&mut Ctx) -> bool) -> sy
     sys::Bool::from_rust(match r {
         Ok(ok) => ok,
         Err(p) => {
-            ctx.stop = Some(StopReason::Panic(panic_message(p)));
+            ctx.stop = Some(StopReason::Panic(
+                panic_message(p.as_ref()).unwrap_or_else(|| "callback panicked".to_owned()),
+            ));
             false
         }
     })
