@@ -51,6 +51,11 @@ impl Setup<'_> {
         ((t / self.sc.dt).round() as usize).min(self.last())
     }
 
+    /// Whether an MPC answer can be used: solved, with this layout's sizes.
+    fn usable(&self, step: &Step) -> bool {
+        step.solved && self.layout.fits(&step.x, &step.multipliers)
+    }
+
     /// The gripper position for a knot: p_S from the kinematics plus the
     /// planned force over the grasp stiffness (the paper's stiffness control).
     fn gripper_position(&self, x: [f64; 3], w_g: [f64; 2]) -> [f64; 2] {
@@ -228,23 +233,31 @@ impl<'p> ClosedLoop<'p> {
             },
         }
     }
-
-    pub fn phase(&self) -> Phase {
-        self.phase
-    }
 }
 
 impl Tracker {
-    /// One MPC step at the plan's knot `k`, waiting for it.
-    fn track(&mut self, s: &Setup, tick: &Tick, k: usize, planner: &mut dyn Planner) -> Action {
-        let x_hat = x_hat(tick);
-        let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
-        // The warm start is at `warm_knot`: move it to this one.
+    /// Moves the warm start from `warm_knot` to knot `k`.
+    fn move_warm_to(&mut self, s: &Setup, k: usize) {
         if let Some(w) = self.warm.take() {
             let by = k.saturating_sub(self.warm_knot);
             self.warm = Some(WarmStart::shifted(s.layout, w.x(), w.multipliers(), by));
         }
         self.warm_knot = k;
+    }
+
+    /// After a dropped answer for knot `k`, the next step starts from the
+    /// plan at that knot, as M1 does (a stale warm start, shifted further at
+    /// every miss, kept real-time runs from recovering).
+    fn restart_from_plan(&mut self, s: &Setup, k: usize) {
+        self.warm = Some(WarmStart::shifted(s.layout, s.plan_x, None, k));
+        self.warm_knot = k;
+    }
+
+    /// One MPC step at the plan's knot `k`, waiting for it.
+    fn track(&mut self, s: &Setup, tick: &Tick, k: usize, planner: &mut dyn Planner) -> Action {
+        let x_hat = x_hat(tick);
+        let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
+        self.move_warm_to(s, k);
         self.stats.since.get_or_insert_with(Instant::now);
         let step = MpcStep {
             scenario: s.sc,
@@ -254,7 +267,7 @@ impl Tracker {
         };
         let answer = planner.step(step, s.budget);
         let (x, w_g, solve_ms, iterations) = match answer {
-            Ok(step) if step.solved && s.layout.fits(&step.x, &step.multipliers) => {
+            Ok(step) if s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                 let x1 = step
@@ -263,12 +276,9 @@ impl Tracker {
                 self.held = (x1, step.trajectory.w_g[0]);
                 (x1, self.held.1, step.solve_ms, step.iterations)
             }
-            // No answer within the step's budget: hold the last command; the
-            // next step starts from the plan at its knot, as M1 does (a stale
-            // warm start, shifted further at every miss, kept real-time runs
-            // from recovering).
+            // No answer within the step's budget: hold the last command.
             other => {
-                self.warm = Some(WarmStart::shifted(s.layout, s.plan_x, None, k));
+                self.restart_from_plan(s, k);
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
                 (self.held.0, self.held.1, ms, its)
             }
@@ -342,8 +352,8 @@ pub struct AsyncMpc {
     pub answers: std::sync::mpsc::Receiver<super::realtime::Answer>,
     pub config: RealTimeConfig,
     in_flight: bool,
-    /// The newest answer applied: its knot and step.
-    newest: Option<(usize, Step)>,
+    /// The newest answer applied: its knot and trajectory.
+    newest: Option<(usize, Trajectory)>,
     consecutive_misses: usize,
 }
 
@@ -377,22 +387,17 @@ impl Tracker {
             rt.latency_ms = ms;
             let in_time = s.budget.is_none_or(|b| a.latency <= b);
             match a.result {
-                Ok(step) if step.solved && in_time && s.layout.fits(&step.x, &step.multipliers) => {
+                Ok(step) if in_time && s.usable(&step) => {
                     self.stats.solve_ms.push(step.solve_ms);
-                    self.warm = Some(WarmStart::at(
-                        step.x.clone(),
-                        Some(step.multipliers.clone()),
-                    ));
+                    self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                     self.warm_knot = a.knot;
-                    link.newest = Some((a.knot, step));
+                    link.newest = Some((a.knot, step.trajectory));
                     link.consecutive_misses = 0;
                 }
-                // Dropped: the next step starts from the plan at its knot.
                 _ => {
                     self.stats.misses += 1;
                     link.consecutive_misses += 1;
-                    self.warm = Some(WarmStart::shifted(s.layout, s.plan_x, None, a.knot));
-                    self.warm_knot = a.knot;
+                    self.restart_from_plan(s, a.knot);
                 }
             }
         }
@@ -410,14 +415,10 @@ impl Tracker {
             let k_then = s.knot(elapsed + latency);
             let x0 = x_hat(tick);
             let x_pred = match &link.newest {
-                Some((k0, step)) => predict(x0, &step.trajectory, *k0, k_now, k_then),
+                Some((k0, traj)) => predict(x0, traj, *k0, k_now, k_then),
                 None => predict(x0, s.plan, 0, k_now, k_then),
             };
-            if let Some(w) = self.warm.take() {
-                let by = k_then.saturating_sub(self.warm_knot);
-                self.warm = Some(WarmStart::shifted(s.layout, w.x(), w.multipliers(), by));
-            }
-            self.warm_knot = k_then;
+            self.move_warm_to(s, k_then);
             let job = Job {
                 x_hat: x_pred,
                 reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
@@ -433,14 +434,10 @@ impl Tracker {
             .newest
             .as_ref()
             .filter(|_| link.consecutive_misses < link.config.max_misses)
-            .and_then(|(k0, step)| {
+            .and_then(|(k0, traj)| {
                 let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
                 let age = (kf - *k0 as f64).max(0.0);
-                Some((
-                    interpolate(&step.trajectory, j).0,
-                    interpolate(&step.trajectory, age).1,
-                    age,
-                ))
+                Some((interpolate(traj, j).0, interpolate(traj, age).1, age))
             });
         let (p_g, theta_g, w_g) = match applied {
             Some((x, w, age)) => {

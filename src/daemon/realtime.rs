@@ -53,7 +53,6 @@ pub struct Job {
 /// An answer of the solver thread.
 pub struct Answer {
     pub knot: usize,
-    pub posted: Instant,
     pub latency: Duration,
     pub result: anyhow::Result<Step>,
 }
@@ -76,7 +75,6 @@ pub fn solver_thread(
         let result = planner.step(step, job.budget);
         let answer = Answer {
             knot: job.knot,
-            posted,
             latency: posted.elapsed(),
             result,
         };

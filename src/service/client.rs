@@ -43,11 +43,7 @@ pub fn mpc_request(
 ) -> pb::MpcRequest {
     pb::MpcRequest {
         scenario: Some(scenario),
-        x_hat: Some(pb::State {
-            theta_o: x_hat[0],
-            theta_t: x_hat[1],
-            theta_g: x_hat[2],
-        }),
+        x_hat: Some(planner::state_msg(x_hat)),
         reference_source: Some(pb::mpc_request::ReferenceSource::Plan(pb::PlanReference {
             plan_theta_o,
             knot,
@@ -96,7 +92,7 @@ impl Planner for GrpcPlanner {
     }
 
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
-        let mut req = tonic::Request::new(planner::mpc_request(step, self.mpc_max_iter));
+        let mut req = tonic::Request::new(planner::step_request(step, self.mpc_max_iter));
         if let Some(b) = budget {
             req.set_timeout(b);
         }

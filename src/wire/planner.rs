@@ -165,17 +165,20 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
     Scenario::try_from(spec).map_err(|e| scenario_error("scenario.spec", e))
 }
 
+/// x = (θ_O, θ_T, θ_G) as a message.
+pub fn state_msg(x: [f64; 3]) -> pb::State {
+    pb::State {
+        theta_o: x[0],
+        theta_t: x[1],
+        theta_g: x[2],
+    }
+}
+
 /// A scenario as the wire's full specification (for a client that holds
 /// its own scenario).
 pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
     let v = |a: [f64; 2]| Some(pb::Vec2 { x: a[0], y: a[1] });
-    let st = |a: [f64; 3]| {
-        Some(pb::State {
-            theta_o: a[0],
-            theta_t: a[1],
-            theta_g: a[2],
-        })
-    };
+    let st = |a: [f64; 3]| Some(state_msg(a));
     let rg = |r: Range| Some(pb::Range { lo: r.lo, hi: r.hi });
     let o = &sc.object;
     pb::ScenarioSpec {
@@ -495,11 +498,7 @@ pub fn mpc_response(sc: &Scenario, rep: &Report) -> pb::MpcResponse {
             x: t.w_g[0][0],
             y: t.w_g[0][1],
         }),
-        x_1: Some(pb::State {
-            theta_o: x1[0],
-            theta_t: x1[1],
-            theta_g: x1[2],
-        }),
+        x_1: Some(state_msg(x1)),
     };
     pb::MpcResponse {
         summary: Some(summary(rep, None)),
@@ -560,7 +559,7 @@ pub fn warm_solution(horizon: usize, w: WarmStart) -> pb::Solution {
 
 /// The controller's MPC request: x̂, θ̄_O over the horizon, a warm start it
 /// has moved to this step itself.
-pub fn mpc_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest {
+pub fn step_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest {
     let MpcStep {
         scenario: sc,
         x_hat,
@@ -569,11 +568,7 @@ pub fn mpc_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest {
     } = step;
     pb::MpcRequest {
         scenario: Some(spec_ref(sc)),
-        x_hat: Some(pb::State {
-            theta_o: x_hat[0],
-            theta_t: x_hat[1],
-            theta_g: x_hat[2],
-        }),
+        x_hat: Some(state_msg(x_hat)),
         reference_source: Some(pb::mpc_request::ReferenceSource::Reference(pb::Reference {
             theta_o: reference.to_vec(),
         })),
