@@ -301,3 +301,66 @@ fn ipopt_second_order_derivative_checker_on_r1_full_horizon() {
     let text = ipopt_checker(160, false);
     assert!(text.contains("No errors detected by derivative checker"));
 }
+
+#[test]
+fn a_non_finite_value_is_an_evaluation_failure_never_a_number_for_ipopt() {
+    let sc = Scenario::r1().unwrap().with_horizon(3).unwrap();
+    let costs: Vec<KnotCost> = (0..4)
+        .map(|_| KnotCost {
+            q: [1.0, 0.01, 0.02],
+            target: [0.3, 2.3, 2.4],
+            r: [0.01, 0.02],
+        })
+        .collect();
+    let ends = Ends {
+        x0: sc.start,
+        theta_o_final: Some(0.01),
+    };
+    let nlp = build(&sc, Layout::new(3), ends, &costs);
+    let (n, m) = (nlp.num_variables(), nlp.num_constraints());
+    let good = initial_guess(&sc);
+    let (jac, hess) = (
+        nlp.jacobian_structure().len(),
+        nlp.hessian_structure().len(),
+    );
+    let lambda = vec![0.5; m];
+    // Which callbacks accept x; an accepted one must have given finite
+    // values only.
+    let ok = |x: &[f64]| {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let (mut gr, mut g) = (vec![0.0; n], vec![0.0; m]);
+        let (mut j, mut h) = (vec![0.0; jac], vec![0.0; hess]);
+        let r = [
+            nlp.objective(x).is_some(),
+            nlp.gradient(x, &mut gr),
+            nlp.constraints(x, &mut g),
+            nlp.jacobian_values(x, &mut j),
+            nlp.hessian_values(x, 1.0, &lambda, &mut h),
+        ];
+        for (accepted, v) in r[1..].iter().zip([&gr, &g, &j, &h]) {
+            assert!(
+                !accepted || finite(v),
+                "a callback accepted a non-finite value"
+            );
+        }
+        r
+    };
+    assert_eq!(ok(&good), [true; 5]);
+    // A NaN in any variable: the constraints refuse (every variable enters
+    // one), and no callback hands Ipopt a NaN as a value (checked in `ok`).
+    for i in 0..n {
+        let mut x = good.clone();
+        x[i] = f64::NAN;
+        let r = ok(&x);
+        assert!(!r[2], "x[{i}] = NaN: {r:?}");
+    }
+    // θ_O at knot 0 enters everything, the costs quadratically: a finite
+    // 1e200 overflows the objective (its square is +inf; its gradient,
+    // 2e200, is finite).
+    let mut x = good.clone();
+    x[0] = f64::NAN;
+    assert_eq!(ok(&x), [false; 5]);
+    x[0] = 1e200;
+    let r = ok(&x);
+    assert!(!r[0], "{r:?}");
+}

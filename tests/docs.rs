@@ -18,3 +18,17 @@ fn docs_model_md_is_the_shared_contract() {
         Err(_) => assert!(ours.contains("## Reference scenario R1")),
     }
 }
+
+#[test]
+fn the_readme_table_of_input_ranges_is_the_code_s() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))
+        .expect("README.md");
+    let block = readme
+        .split("<!-- input-ranges -->\n")
+        .nth(1)
+        .and_then(|b| b.split("<!-- /input-ranges -->").next())
+        .expect("README has the input-ranges block");
+    // The header and separator rows, then one row per limit.
+    let rows: String = block.lines().skip(2).map(|l| format!("{l}\n")).collect();
+    assert_eq!(rows, tactool::model::limits::table());
+}

@@ -95,6 +95,41 @@ fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
         !ok && msg.contains("InvalidArgument") && msg.contains("grip"),
         "{msg}"
     );
+    // Commands outside the workspace and limits are refused, shortly.
+    for (cmd, words) in [
+        (
+            r#"{"p_g": {"x": 1e308, "y": 0.2}, "theta_g": 2.3, "grip": "FIRM", "duration": 0.1}"#,
+            ["p_g = [1e308, 0.2]", "workspace"],
+        ),
+        (
+            r#"{"p_g": {"x": 0.1, "y": 0.2}, "theta_g": 1e308, "grip": "FIRM", "duration": 0.1}"#,
+            ["theta_g = 1e308", "2π"],
+        ),
+        (
+            r#"{"p_g": {"x": 0.1, "y": 0.2}, "theta_g": 2.3, "grip": "FIRM", "duration": 1e308}"#,
+            ["duration = 1e308", "[0, 60] s"],
+        ),
+    ] {
+        let (ok, msg) = run(&["-d", cmd, &lockstep.addr, "tactool.robot.v1.Robot/Command"]);
+        assert!(!ok && msg.contains("InvalidArgument"), "{msg}");
+        for w in words {
+            assert!(msg.contains(w), "{w:?} not in {msg}");
+        }
+        assert!(msg.len() < 500, "{msg}");
+    }
+    // The truth log comes in pages: 0.5 s at 100 Hz is 51 samples (t = 0
+    // included); a page of 20 from 40 holds the last 11.
+    let (ok, page) = run(&[
+        "-d",
+        r#"{"offset": 40, "limit": 20}"#,
+        &lockstep.addr,
+        "tactool.robot.v1.Robot/GetTruthLog",
+    ]);
+    let page: serde_json::Value = serde_json::from_str(&page).unwrap_or_default();
+    assert!(ok, "{page}");
+    assert_eq!(page["total"].as_str(), Some("51"), "{page}");
+    assert_eq!(page["offset"].as_str(), Some("40"), "{page}");
+    assert_eq!(page["samples"].as_array().map(Vec::len), Some(11), "{page}");
 }
 
 #[test]

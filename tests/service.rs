@@ -2,7 +2,7 @@
 //! concurrency, crash isolation, deadlines, back-pressure, validation,
 //! shutdown.
 mod common;
-use common::server::{grpcurl, Server};
+use common::server::{grpcurl, slow_plan, Server};
 use std::process::Command;
 use std::time::{Duration, Instant};
 use tactool::model::plan::plan;
@@ -192,22 +192,6 @@ fn eight_concurrent_clients_get_the_serial_answers() {
         ],
     );
     assert!(ok && out.contains("SERVING"));
-}
-
-/// A plan slow enough to interrupt (about a second and a half here).
-/// A plan that takes seconds (N = 1200 with MUMPS: our LDLᵀ would finish it
-/// before the tests' kills and deadlines land).
-fn slow_plan() -> pb::PlanRequest {
-    pb::PlanRequest {
-        solver: Some(pb::SolverOptions {
-            linear_solver: pb::LinearSolver::Mumps as i32,
-            ..Default::default()
-        }),
-        ..client::plan_request(pb::ScenarioRef {
-            horizon: Some(1200),
-            ..client::r1()
-        })
-    }
 }
 
 #[test]
@@ -706,12 +690,7 @@ fn cancelled_call_stops_its_solve() {
 
 #[test]
 fn metrics_count_requests_and_worker_restarts() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let metrics = format!("127.0.0.1:{port}");
+    let metrics = common::server::free_addr();
     let s = Server::start(&["--workers", "1", "--metrics", &metrics]);
     let url = s.url();
     rt().block_on(async {
@@ -737,7 +716,7 @@ fn metrics_count_requests_and_worker_restarts() {
         assert_eq!(call.await.unwrap().unwrap_err().code(), Code::Unavailable);
     });
     std::thread::sleep(Duration::from_millis(300));
-    let body = http_get(&metrics, "/metrics");
+    let body = common::http_get(&metrics, "/metrics");
     for line in [
         r#"tactool_requests_total{method="PlanTrajectory",code="Ok"} 1"#,
         r#"tactool_requests_total{method="PlanTrajectory",code="InvalidArgument"} 1"#,
@@ -748,14 +727,4 @@ fn metrics_count_requests_and_worker_restarts() {
         assert!(body.lines().any(|l| l == line), "{line} not in\n{body}");
     }
     assert!(body.contains("tactool_solve_seconds_bucket"));
-}
-
-/// A minimal HTTP/1.0 GET (the metrics endpoint), to avoid a client crate.
-fn http_get(addr: &str, path: &str) -> String {
-    use std::io::{Read, Write};
-    let mut s = std::net::TcpStream::connect(addr).unwrap();
-    write!(s, "GET {path} HTTP/1.0\r\nHost: {addr}\r\n\r\n").unwrap();
-    let mut out = String::new();
-    s.read_to_string(&mut out).unwrap();
-    out
 }

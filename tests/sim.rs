@@ -208,3 +208,109 @@ fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
     assert!(r.log.iter().any(|l| l.holding), "never reported holding");
     assert!(r.mpc_latency_p50_ms >= 400.0, "{}", r.mpc_latency_p50_ms);
 }
+
+/// The simulator run at the wall clock's pace (each wait sleeps), reporting
+/// the wall clock's time since its start (as a real-time robot does, whatever
+/// the machine's load), which misbehaves from `from` s on: it jumps ahead, or
+/// stands still.
+struct BadClock {
+    inner: SimRobot,
+    start: std::time::Instant,
+    from: f64,
+    /// Readings made since the fault began.
+    reads_after: usize,
+    fault: ClockFault,
+    commands: Vec<tactool::robot::GripperCommand>,
+}
+
+#[derive(Clone, Copy)]
+enum ClockFault {
+    Jump(f64),
+    Stall,
+}
+
+impl tactool::robot::Robot for BadClock {
+    fn real_time(&self) -> bool {
+        true
+    }
+    fn tactile_reference(
+        &mut self,
+    ) -> Result<tactool::tactile::TactileFrame, tactool::robot::RobotError> {
+        self.inner.tactile_reference()
+    }
+    fn grasp_stiffness(&mut self) -> Result<f64, tactool::robot::RobotError> {
+        self.inner.grasp_stiffness()
+    }
+    fn read(&mut self) -> Result<tactool::robot::Reading, tactool::robot::RobotError> {
+        let mut r = self.inner.read()?;
+        r.t = self.start.elapsed().as_secs_f64();
+        if r.t >= self.from {
+            self.reads_after += 1;
+            r.t = match self.fault {
+                ClockFault::Jump(by) => r.t + by,
+                ClockFault::Stall => self.from,
+            };
+        }
+        Ok(r)
+    }
+    fn command(
+        &mut self,
+        c: &tactool::robot::GripperCommand,
+    ) -> Result<(), tactool::robot::RobotError> {
+        self.commands.push(*c);
+        self.inner.command(c)
+    }
+    fn wait(&mut self, seconds: f64) -> Result<(), tactool::robot::RobotError> {
+        std::thread::sleep(std::time::Duration::from_secs_f64(seconds));
+        self.inner.wait(seconds)
+    }
+    fn truth_log(&mut self) -> Result<Vec<tactool::sim::Truth>, tactool::robot::RobotError> {
+        self.inner.truth_log()
+    }
+}
+
+#[test]
+fn a_robot_clock_that_jumps_or_stalls_stops_the_loop_with_a_firm_hold() {
+    let sc = Scenario::r1().unwrap();
+    for fault in [ClockFault::Jump(2.0), ClockFault::Stall] {
+        let mut robot = BadClock {
+            inner: robot(&sc, 0.0, 1),
+            start: std::time::Instant::now(),
+            from: 1.0,
+            reads_after: 0,
+            fault,
+            commands: Vec::new(),
+        };
+        let cfg = EpisodeConfig {
+            controller: Controller::Open,
+            ..EpisodeConfig::default()
+        };
+        let r = run(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
+        let why = r.stopped.clone().expect("the loop did not stop");
+        let expected = match fault {
+            ClockFault::Jump(_) => "jumped",
+            ClockFault::Stall => "stalled",
+        };
+        assert!(why.contains(expected), "{why}");
+        assert!(!r.success);
+        assert!(r.failure.as_deref().is_some_and(|f| f.contains(expected)));
+        // It stopped soon after the fault, not at the episode's end (171
+        // steps): a jump at its first reading, a stall once it lasted 0.5 s
+        // (5 readings 0.1 s apart; 8 with margin).
+        let (lo, hi) = match fault {
+            ClockFault::Jump(_) => (1, 1),
+            ClockFault::Stall => (2, 8),
+        };
+        assert!(
+            (lo..=hi).contains(&robot.reads_after),
+            "{} readings after the fault",
+            robot.reads_after
+        );
+        assert!(r.steps < 40, "{} steps", r.steps);
+        // Its last command holds the previous one's pose with a firm grip.
+        let n = robot.commands.len();
+        let (last, before) = (robot.commands[n - 1], robot.commands[n - 2]);
+        assert_eq!(last.grip, tactool::sim::Grip::Firm);
+        assert_eq!((last.p_g, last.theta_g), (before.p_g, before.theta_g));
+    }
+}

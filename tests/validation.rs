@@ -27,9 +27,12 @@ fn plan_with(toml: &str, extra: &[&str]) -> (i32, String, String) {
     )
 }
 
+/// Invalid input's own exit status (README: 1 failed, 2 infeasible).
+const EXIT_INVALID: i32 = 3;
+
 fn rejects(toml: &str, extra: &[&str], words: &[&str]) {
     let (code, stdout, stderr) = plan_with(toml, extra);
-    assert_ne!(code, 0, "accepted: {stderr}");
+    assert_eq!(code, EXIT_INVALID, "{stderr}");
     assert!(stdout.is_empty(), "no solve, no JSON: {stdout}");
     for w in words {
         assert!(stderr.contains(w), "message {stderr:?} lacks {w:?}");
@@ -127,4 +130,85 @@ fn unknown_library_part_lists_the_known_ones() {
         &[],
         &["wand", "stick"],
     );
+}
+
+#[test]
+fn absurd_finite_values_are_out_of_range_not_solved() {
+    // Finite, but no tabletop task: refused before Ipopt, printed short.
+    rejects(
+        &R1.replace("mass = 0.10", "mass = 1e308"),
+        &[],
+        &["object.mass = 1e308", "[0.001, 100] kg"],
+    );
+    rejects(
+        &R1.replace("tip = [0.0, 0.18]", "tip = [0.0, 1e300]"),
+        &[],
+        &["tool.tip[1] = 1e300", "[-1, 1] m"],
+    );
+    rejects(
+        &R1.replace("goal_deg = 20.0", "goal_deg = 1e308"),
+        &[],
+        &["task.goal"],
+    );
+    rejects(
+        &R1.replace("mu_a = 0.6", "mu_a = 5e-324"),
+        &[],
+        &["friction.mu_a = 5e-324"],
+    );
+}
+
+#[test]
+fn extra_array_elements_are_refused() {
+    let start = R1
+        .lines()
+        .find(|l| l.starts_with("start_deg"))
+        .expect("R1 has start_deg");
+    let junk = start.replace(']', ", \"junk\"]");
+    rejects(&R1.replace(start, &junk), &[], &["start_deg"]);
+    let four = start.replace(']', ", 1.0]");
+    rejects(&R1.replace(start, &four), &[], &["an array of 3 numbers"]);
+}
+
+/// R1's polygon line replaced by `poly`.
+fn with_polygon(poly: &str) -> String {
+    let line = R1
+        .lines()
+        .find(|l| l.starts_with("polygon"))
+        .expect("R1 has a polygon");
+    R1.replace(line, &format!("polygon = {poly}"))
+}
+
+#[test]
+fn self_intersecting_and_repeated_vertices_are_refused() {
+    // A bow tie with positive signed area: the sign check alone passes it.
+    rejects(
+        &with_polygon("[[0.0, 0.0], [0.1, 0.0], [0.0, 0.1], [0.02, 0.12]]"),
+        &[],
+        &["object.polygon", "edges", "simple"],
+    );
+    rejects(
+        &with_polygon("[[0.0, 0.0], [0.1, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]]"),
+        &[],
+        &["object.polygon[2]", "repeats vertex 1"],
+    );
+}
+
+#[test]
+fn a_huge_name_is_refused_and_not_echoed_whole() {
+    let name = "n".repeat(100_000);
+    let line = R1
+        .lines()
+        .find(|l| l.starts_with("name"))
+        .expect("R1 has a name");
+    let (code, _, stderr) = plan_with(&R1.replace(line, &format!("name = \"{name}\"")), &[]);
+    assert_eq!(code, EXIT_INVALID, "{stderr}");
+    assert!(stderr.contains("100000 characters"), "{stderr}");
+    assert!(stderr.len() < 1000, "{} bytes of message", stderr.len());
+}
+
+#[test]
+fn a_bad_argument_is_invalid_input() {
+    let (code, _, stderr) = plan_with(R1, &["--horizon", "-1"]);
+    assert_eq!(code, EXIT_INVALID, "{stderr}");
+    assert!(stderr.contains("-1"), "{stderr}");
 }

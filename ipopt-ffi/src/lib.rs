@@ -16,6 +16,8 @@
 //!   parallelism, run several processes.
 //!
 //! Builds against Ipopt 3.11 (Debian 12) and 3.14 (Debian 13).
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
 
 mod ma27;
 mod problem;

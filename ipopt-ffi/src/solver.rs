@@ -139,6 +139,10 @@ pub enum SolveError {
     Nul(String),
     #[error("linear solver {0} is not available with this Ipopt (it needs HSLLoader's LSL_setMA27, as in Ipopt 3.11)")]
     LinearSolverUnavailable(LinearSolver),
+    /// Each option was accepted alone, but Ipopt refused to solve with them
+    /// (status Invalid_Option, e.g. a linear solver it cannot load).
+    #[error("Ipopt refused the options: {0}")]
+    OptionsRejected(String),
 }
 
 /// The outcome of a solve that ran.
@@ -317,11 +321,10 @@ impl<'a> Solver<'a> {
         ma27::begin_solve(m, self.inject_panic);
         let _end = EndSolve;
         let log = ErrorLog::new();
-        // SAFETY: every pointer handed to Ipopt points into a live, correctly
-        // sized buffer owned by this frame; `ctx` outlives the IpoptSolve call;
-        // the problem is freed on every path by `ProblemHandle::drop`.
-        let status = unsafe {
-            let raw = sys::CreateIpoptProblem(
+        // SAFETY: the bound arrays hold n and m values (checked above);
+        // Ipopt copies them; the callbacks have the C prototypes it expects.
+        let raw = unsafe {
+            sys::CreateIpoptProblem(
                 n as sys::Index,
                 x_l.as_mut_ptr(),
                 x_u.as_mut_ptr(),
@@ -336,16 +339,23 @@ impl<'a> Solver<'a> {
                 Some(eval_grad_f),
                 Some(eval_jac_g),
                 Some(eval_h),
-            );
-            if raw.is_null() {
-                return Err(SolveError::Create);
-            }
-            let handle = ProblemHandle(raw);
-            if let Some(path) = &log.path {
-                sys::OpenIpoptOutputFile(raw, path.as_ptr() as _, 1);
-            }
-            for (name, key, value, sval) in &options {
-                let ok = match (value, sval) {
+            )
+        };
+        if raw.is_null() {
+            return Err(SolveError::Create);
+        }
+        // Frees the problem on every path from here.
+        let handle = ProblemHandle(raw);
+        if let Some(path) = &log.path {
+            // SAFETY: `raw` is live; `path` is NUL-terminated and outlives
+            // the call (Ipopt copies it).
+            unsafe { sys::OpenIpoptOutputFile(raw, path.as_ptr() as _, 1) };
+        }
+        for (name, key, value, sval) in &options {
+            // SAFETY: `raw` is live; keys and string values are
+            // NUL-terminated and outlive the call (Ipopt copies them).
+            let ok = unsafe {
+                match (value, sval) {
                     (_, Some(s)) => sys::AddIpoptStrOption(raw, key.as_ptr() as _, s.as_ptr() as _),
                     (OptionValue::Int(i), None) => {
                         sys::AddIpoptIntOption(raw, key.as_ptr() as _, *i as _)
@@ -354,19 +364,25 @@ impl<'a> Solver<'a> {
                         sys::AddIpoptNumOption(raw, key.as_ptr() as _, *v)
                     }
                     (OptionValue::Str(_), None) => sys::Bool::from_rust(false),
-                };
-                if !ok.to_rust() {
-                    drop(handle); // closes (and so flushes) Ipopt's error file
-                    return Err(SolveError::InvalidOption {
-                        name: name.clone(),
-                        value: value.to_string(),
-                        message: log.read(),
-                    });
                 }
+            };
+            if !ok.to_rust() {
+                drop(handle); // closes (and so flushes) Ipopt's error file
+                return Err(SolveError::InvalidOption {
+                    name: name.clone(),
+                    value: value.to_string(),
+                    message: log.read(),
+                });
             }
-            sys::SetIntermediateCallback(raw, Some(intermediate));
-            let t0 = Instant::now();
-            let status = sys::IpoptSolve(
+        }
+        // SAFETY: `raw` is live; `intermediate` has the prototype Ipopt expects.
+        unsafe { sys::SetIntermediateCallback(raw, Some(intermediate)) };
+        let t0 = Instant::now();
+        // SAFETY: `raw` is live; x and z_L, z_U hold n values, g and λ m;
+        // `ctx` outlives the call and is reached only through the user-data
+        // pointer while Ipopt runs (the trampolines' `with_ctx`).
+        let raw_status = unsafe {
+            sys::IpoptSolve(
                 raw,
                 x.as_mut_ptr(),
                 g.as_mut_ptr(),
@@ -375,12 +391,16 @@ impl<'a> Solver<'a> {
                 mult.z_l.as_mut_ptr(),
                 mult.z_u.as_mut_ptr(),
                 (&mut ctx as *mut Ctx).cast(),
-            );
-            drop(handle);
-            (status, t0.elapsed())
+            )
         };
+        drop(handle);
+        let status = (raw_status, t0.elapsed());
         if let (None, Some(msg)) = (&ctx.stop, ma27::end_solve()) {
             ctx.stop = Some(StopReason::LinearSolver(msg));
+        }
+        if Status::from_raw(status.0) == Status::InvalidOption {
+            // Ipopt's reason is in its error file (closed with the problem).
+            return Err(SolveError::OptionsRejected(log.read()));
         }
         Ok(Solution {
             status: Status::from_raw(status.0),
@@ -470,6 +490,33 @@ impl Drop for ProblemHandle {
     }
 }
 
+/// A directory only this process can write, made once (mode 0700, a name
+/// nobody could have planted first): Ipopt opens its error file with
+/// truncation, so a predictable path in /tmp would let a symlink clobber
+/// another file. `None` when it cannot be made (then no error file).
+fn private_dir() -> Option<&'static std::path::Path> {
+    static DIR: std::sync::OnceLock<Option<std::path::PathBuf>> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        use std::hash::{BuildHasher, Hasher};
+        use std::os::unix::fs::DirBuilderExt;
+        for attempt in 0..16u64 {
+            let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+            h.write_u64(attempt);
+            let dir = std::env::temp_dir().join(format!(
+                "ipopt-ffi-{}-{:016x}",
+                std::process::id(),
+                h.finish()
+            ));
+            // `create` fails on an existing path (or symlink): try another.
+            if std::fs::DirBuilder::new().mode(0o700).create(&dir).is_ok() {
+                return Some(dir);
+            }
+        }
+        None
+    })
+    .as_deref()
+}
+
 /// A per-solve file Ipopt writes its errors to, so that a rejected option
 /// can be reported with Ipopt's own words.
 struct ErrorLog {
@@ -480,13 +527,15 @@ struct ErrorLog {
 impl ErrorLog {
     fn new() -> Self {
         static COUNTER: AtomicU64 = AtomicU64::new(0);
-        let file = std::env::temp_dir().join(format!(
-            "ipopt-ffi-{}-{}.log",
-            std::process::id(),
-            COUNTER.fetch_add(1, Ordering::Relaxed)
-        ));
-        let path = CString::new(file.to_string_lossy().into_owned()).ok();
-        Self { path, file }
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let file = private_dir().map(|d| d.join(format!("{n}.log")));
+        let path = file
+            .as_ref()
+            .and_then(|f| CString::new(f.to_string_lossy().into_owned()).ok());
+        Self {
+            path,
+            file: file.unwrap_or_default(),
+        }
     }
 
     fn read(&self) -> String {
@@ -534,7 +583,9 @@ pub(crate) fn panic_message(p: &(dyn Any + Send)) -> Option<String> {
 /// # Safety
 /// `ud` must be the `Ctx` pointer passed to `IpoptSolve`.
 unsafe fn with_ctx(ud: sys::UserDataPtr, f: impl FnOnce(&mut Ctx) -> bool) -> sys::Bool {
-    let ctx = &mut *(ud as *mut Ctx);
+    // SAFETY: the caller passes the `Ctx` that `solve` handed to IpoptSolve,
+    // alive and not otherwise borrowed while Ipopt runs its callbacks.
+    let ctx = unsafe { &mut *(ud as *mut Ctx) };
     if matches!(ctx.stop, Some(StopReason::Panic(_))) {
         return sys::Bool::from_rust(false);
     }
@@ -558,7 +609,8 @@ unsafe fn slice<'s>(p: *const sys::Number, len: usize) -> &'s [f64] {
     if len == 0 || p.is_null() {
         &[]
     } else {
-        std::slice::from_raw_parts(p, len)
+        // SAFETY: non-null, `len` values (the caller's guarantee).
+        unsafe { std::slice::from_raw_parts(p, len) }
     }
 }
 
@@ -568,7 +620,9 @@ unsafe fn slice_mut<'s>(p: *mut sys::Number, len: usize) -> &'s mut [f64] {
     if len == 0 || p.is_null() {
         &mut []
     } else {
-        std::slice::from_raw_parts_mut(p, len)
+        // SAFETY: non-null, `len` values Ipopt lets us write (the caller's
+        // guarantee), not aliased by any other slice of this callback.
+        unsafe { std::slice::from_raw_parts_mut(p, len) }
     }
 }
 
@@ -579,13 +633,19 @@ unsafe extern "C" fn eval_f(
     obj: *mut sys::Number,
     ud: sys::UserDataPtr,
 ) -> sys::Bool {
-    with_ctx(ud, |c| match c.problem.objective(slice(x, c.n)) {
-        Some(v) => {
-            *obj = v;
-            true
-        }
-        None => false,
-    })
+    // SAFETY: Ipopt calls every trampoline with its own arrays of the sizes
+    // the problem declared (x of n, g and λ of m, the Jacobian's and
+    // Hessian's values of their non-zeros) and with the user data `solve`
+    // passed.
+    unsafe {
+        with_ctx(ud, |c| match c.problem.objective(slice(x, c.n)) {
+            Some(v) => {
+                *obj = v;
+                true
+            }
+            None => false,
+        })
+    }
 }
 
 unsafe extern "C" fn eval_grad_f(
@@ -595,9 +655,12 @@ unsafe extern "C" fn eval_grad_f(
     grad: *mut sys::Number,
     ud: sys::UserDataPtr,
 ) -> sys::Bool {
-    with_ctx(ud, |c| {
-        c.problem.gradient(slice(x, c.n), slice_mut(grad, c.n))
-    })
+    // SAFETY: see `eval_f`.
+    unsafe {
+        with_ctx(ud, |c| {
+            c.problem.gradient(slice(x, c.n), slice_mut(grad, c.n))
+        })
+    }
 }
 
 unsafe extern "C" fn eval_g(
@@ -608,9 +671,12 @@ unsafe extern "C" fn eval_g(
     g: *mut sys::Number,
     ud: sys::UserDataPtr,
 ) -> sys::Bool {
-    with_ctx(ud, |c| {
-        c.problem.constraints(slice(x, c.n), slice_mut(g, c.m))
-    })
+    // SAFETY: see `eval_f`.
+    unsafe {
+        with_ctx(ud, |c| {
+            c.problem.constraints(slice(x, c.n), slice_mut(g, c.m))
+        })
+    }
 }
 
 /// Writes the structure into Ipopt's index arrays when `values` is null.
@@ -625,8 +691,14 @@ unsafe fn write_structure(
     if rows.is_null() || cols.is_null() {
         return;
     }
-    let rows = std::slice::from_raw_parts_mut(rows, pairs.len());
-    let cols = std::slice::from_raw_parts_mut(cols, pairs.len());
+    // SAFETY: non-null, `pairs.len()` indices each (the caller's guarantee),
+    // two distinct arrays.
+    let (rows, cols) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(rows, pairs.len()),
+            std::slice::from_raw_parts_mut(cols, pairs.len()),
+        )
+    };
     for (k, &(r, c)) in pairs.iter().enumerate() {
         rows[k] = r;
         cols[k] = c;
@@ -644,15 +716,18 @@ unsafe extern "C" fn eval_jac_g(
     values: *mut sys::Number,
     ud: sys::UserDataPtr,
 ) -> sys::Bool {
-    with_ctx(ud, |c| {
-        if values.is_null() {
-            write_structure(&c.jac, i_row, j_col);
-            true
-        } else {
-            c.problem
-                .jacobian_values(slice(x, c.n), slice_mut(values, c.jac.len()))
-        }
-    })
+    // SAFETY: see `eval_f`; the index arrays hold the Jacobian's non-zeros.
+    unsafe {
+        with_ctx(ud, |c| {
+            if values.is_null() {
+                write_structure(&c.jac, i_row, j_col);
+                true
+            } else {
+                c.problem
+                    .jacobian_values(slice(x, c.n), slice_mut(values, c.jac.len()))
+            }
+        })
+    }
 }
 
 unsafe extern "C" fn eval_h(
@@ -669,19 +744,22 @@ unsafe extern "C" fn eval_h(
     values: *mut sys::Number,
     ud: sys::UserDataPtr,
 ) -> sys::Bool {
-    with_ctx(ud, |c| {
-        if values.is_null() {
-            write_structure(&c.hess, i_row, j_col);
-            true
-        } else {
-            c.problem.hessian_values(
-                slice(x, c.n),
-                obj_factor,
-                slice(lambda, c.m),
-                slice_mut(values, c.hess.len()),
-            )
-        }
-    })
+    // SAFETY: see `eval_f`; the index arrays hold the Hessian's non-zeros.
+    unsafe {
+        with_ctx(ud, |c| {
+            if values.is_null() {
+                write_structure(&c.hess, i_row, j_col);
+                true
+            } else {
+                c.problem.hessian_values(
+                    slice(x, c.n),
+                    obj_factor,
+                    slice(lambda, c.m),
+                    slice_mut(values, c.hess.len()),
+                )
+            }
+        })
+    }
 }
 
 unsafe extern "C" fn intermediate(
@@ -698,30 +776,33 @@ unsafe extern "C" fn intermediate(
     _ls_trials: sys::Index,
     ud: sys::UserDataPtr,
 ) -> sys::Bool {
-    with_ctx(ud, |c| {
-        c.iterations = iter_count;
-        if c.deadline.is_some_and(|d| Instant::now() >= d) {
-            c.stop = Some(StopReason::Deadline);
-            return false;
-        }
-        if c.cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
-            c.stop = Some(StopReason::Cancelled);
-            return false;
-        }
-        if let Some(f) = c.on_iteration.as_mut() {
-            let it = Iteration {
-                alg_mod,
-                iter: iter_count,
-                objective: obj_value,
-                inf_pr,
-                inf_du,
-                mu,
-            };
-            if !f(&it) {
-                c.stop = Some(StopReason::Callback);
+    // SAFETY: `ud` is the user data `solve` passed.
+    unsafe {
+        with_ctx(ud, |c| {
+            c.iterations = iter_count;
+            if c.deadline.is_some_and(|d| Instant::now() >= d) {
+                c.stop = Some(StopReason::Deadline);
                 return false;
             }
-        }
-        true
-    })
+            if c.cancel.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+                c.stop = Some(StopReason::Cancelled);
+                return false;
+            }
+            if let Some(f) = c.on_iteration.as_mut() {
+                let it = Iteration {
+                    alg_mod,
+                    iter: iter_count,
+                    objective: obj_value,
+                    inf_pr,
+                    inf_du,
+                    mu,
+                };
+                if !f(&it) {
+                    c.stop = Some(StopReason::Callback);
+                    return false;
+                }
+            }
+            true
+        })
+    }
 }

@@ -297,8 +297,8 @@ fn solver(a: &SolverBenchArgs) -> anyhow::Result<i32> {
             "tactool bench: this is a debug build; build with --release for meaningful times"
         );
     }
-    anyhow::ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
-    anyhow::ensure!(a.steps >= 1, "--steps = {}: must be at least 1", a.steps);
+    super::arg_ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
+    super::arg_ensure!(a.steps >= 1, "--steps = {}: must be at least 1", a.steps);
     let sc = a.scenario.load()?;
     let base = a.solver.options();
     let peers = ["ipopt", "fatrop"];

@@ -23,6 +23,10 @@ pub struct RealtimeBenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Keep each episode's `steps.csv`, `episode.json` and plots in DIR/<i>
+    /// (default: a temporary directory, removed at the end).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Serialize)]
@@ -55,12 +59,14 @@ struct Output {
 }
 
 pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
-    anyhow::ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
+    super::arg_ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
     }
     let (_server, planner) = start_listening(&["serve", "--listen", "127.0.0.1:0"])?;
-    let out_dir = std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()));
+    let out_dir = a.out.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()))
+    });
     let (mut episodes, mut latencies) = (Vec::new(), Vec::new());
     for i in 0..a.runs {
         let slip = a.slip_deg.to_string();
@@ -151,7 +157,9 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         );
         episodes.push(e);
     }
-    let _ = std::fs::remove_dir_all(&out_dir);
+    if a.out.is_none() {
+        let _ = std::fs::remove_dir_all(&out_dir);
+    }
     let out = Output {
         runs: a.runs,
         successes: episodes.iter().filter(|e| e.success).count(),

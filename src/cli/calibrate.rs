@@ -26,12 +26,12 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: &CalibrateArgs) -> anyhow::Result<i32> {
-    anyhow::ensure!(
+    super::arg_ensure!(
         a.range_deg.is_finite() && a.range_deg > 0.0,
         "--range-deg = {}: must be > 0",
         a.range_deg
     );
-    anyhow::ensure!(
+    super::arg_ensure!(
         (1..=8).contains(&a.max_degree),
         "--max-degree = {}: must be 1..=8",
         a.max_degree

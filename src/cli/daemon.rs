@@ -61,12 +61,12 @@ fn url(addr: &str) -> String {
 pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
     let sc = a.scenario.load()?;
     if let Some(r) = a.rate {
-        anyhow::ensure!(
+        super::arg_ensure!(
             r.is_finite() && (0.5..=1000.0).contains(&r),
             "--rate = {r}: must be within [0.5, 1000] Hz"
         );
     }
-    anyhow::ensure!(
+    super::arg_ensure!(
         a.estimator_history >= 2,
         "--estimator-history = {}: must be >= 2",
         a.estimator_history
@@ -75,7 +75,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         Box::new(a.sim.robot(&sc, None)?)
     } else {
         let d = a.sim.disturbances(None)?;
-        anyhow::ensure!(
+        super::arg_ensure!(
             d.slip == 0.0 && d.pushes.is_empty(),
             "--slip-deg and --push-at are for --robot sim; a served robot has its own (tactool mock-robot --slip-deg …)"
         );

@@ -36,7 +36,7 @@ impl SimRobotArgs {
     /// The simulated robot for scenario `sc`, with the plant's object mass
     /// when it differs from the scenario's.
     pub fn robot(&self, sc: &Scenario, plant_mass: Option<f64>) -> anyhow::Result<SimRobot> {
-        anyhow::ensure!(
+        super::arg_ensure!(
             self.tactile_hz.is_finite() && self.tactile_hz >= 1.0,
             "--tactile-hz = {}: must be >= 1",
             self.tactile_hz
@@ -47,26 +47,26 @@ impl SimRobotArgs {
 
     /// The disturbances, with the plant's mass when it differs.
     pub fn disturbances(&self, plant_mass: Option<f64>) -> anyhow::Result<Disturbances> {
-        anyhow::ensure!(
+        super::arg_ensure!(
             self.slip_deg.is_finite() && self.slip_deg.abs() <= 30.0,
             "--slip-deg = {}: must be within ±30",
             self.slip_deg
         );
         for &t in &self.push_at {
-            anyhow::ensure!(t.is_finite() && t >= 0.0, "--push-at = {t}: must be >= 0");
+            super::arg_ensure!(t.is_finite() && t >= 0.0, "--push-at = {t}: must be >= 0");
         }
-        anyhow::ensure!(
+        super::arg_ensure!(
             self.push_duration.is_finite() && self.push_duration > 0.0,
             "--push-duration = {}: must be > 0",
             self.push_duration
         );
-        anyhow::ensure!(
+        super::arg_ensure!(
             self.push_force.is_finite(),
             "--push-force = {}: must be finite",
             self.push_force
         );
         if let Some(m) = plant_mass {
-            anyhow::ensure!(m.is_finite() && m > 0.0, "object mass {m} kg: must be > 0");
+            super::arg_ensure!(m.is_finite() && m > 0.0, "object mass {m} kg: must be > 0");
         }
         Ok(Disturbances {
             slip: self.slip_deg.to_radians(),
@@ -177,6 +177,7 @@ struct Summary<'a> {
     mpc_misses: usize,
     max_age_knots: f64,
     steps: usize,
+    stopped: &'a Option<String>,
 }
 
 /// Prints the summary, writes the files; the exit code (0: success).
@@ -195,6 +196,7 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
             mpc_misses: r.mpc_misses,
             max_age_knots: r.max_age_knots,
             steps: r.steps,
+            stopped: &r.stopped,
         };
         println!("{}", serde_json::to_string(&s)?);
     } else {

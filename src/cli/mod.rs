@@ -12,10 +12,57 @@ pub mod plan;
 pub mod serve;
 pub mod sim;
 
-use crate::model::{Scenario, SolveOptions};
+use crate::model::{ModelError, Scenario, ScenarioError, SolveOptions};
 use clap::{Parser, Subcommand};
 use ipopt_ffi::{LinearSolver, OptionValue};
 use std::path::PathBuf;
+
+/// A command-line value that cannot be used (exit status
+/// [`EXIT_INVALID`], like a scenario value out of its range).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InvalidArg(pub String);
+
+/// Returns [`InvalidArg`] from the function unless `cond` holds.
+macro_rules! arg_ensure {
+    ($cond:expr, $($fmt:tt)+) => {
+        if !$cond {
+            return Err($crate::cli::InvalidArg(format!($($fmt)+)).into());
+        }
+    };
+}
+pub(crate) use arg_ensure;
+
+/// Exit statuses (README, "Commands"): 0 success, 1 a failed solve or
+/// episode or any other failure, 2 infeasible, 3 invalid input.
+pub const EXIT_FAILED: i32 = 1;
+pub const EXIT_INVALID: i32 = 3;
+
+/// The exit status for an error: [`EXIT_INVALID`] when the input was at
+/// fault (an argument, a scenario file or value, an MPC input).
+pub fn exit_code(e: &anyhow::Error) -> i32 {
+    let invalid = e.chain().any(|c| {
+        c.is::<InvalidArg>()
+            || c.is::<ScenarioError>()
+            || c.is::<crate::model::limits::OutOfRange>()
+            || matches!(
+                c.downcast_ref::<ModelError>(),
+                Some(
+                    ModelError::Scenario(_)
+                        | ModelError::Input(_)
+                        | ModelError::Solver(
+                            ipopt_ffi::SolveError::InvalidOption { .. }
+                                | ipopt_ffi::SolveError::OptionsRejected(_)
+                        )
+                )
+            )
+    });
+    if invalid {
+        EXIT_INVALID
+    } else {
+        EXIT_FAILED
+    }
+}
 
 #[derive(Debug, Parser)]
 #[command(
@@ -90,7 +137,8 @@ impl ScenarioArg {
 /// Solver settings shared by the solving commands.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SolverArgs {
-    /// Ipopt's print_level (0 silent .. 12); Ipopt's log goes to stdout.
+    /// Ipopt's print_level (0 silent .. 12); Ipopt's log goes to stderr, so
+    /// that stdout keeps only tactool's own output (`--json`).
     #[arg(long, default_value_t = 0)]
     pub print_level: i32,
     /// A raw Ipopt option NAME=VALUE (repeatable); integers are passed as
@@ -105,9 +153,17 @@ pub struct SolverArgs {
 
 impl SolverArgs {
     pub fn options(&self) -> SolveOptions {
+        let mut extra = self.ipopt.clone();
+        if self.print_level > 0 {
+            extra.push(("output_file".into(), OptionValue::Str("/dev/stderr".into())));
+            extra.push((
+                "file_print_level".into(),
+                OptionValue::Int(self.print_level),
+            ));
+        }
         SolveOptions {
-            print_level: self.print_level,
-            extra: self.ipopt.clone(),
+            print_level: 0,
+            extra,
             linear_solver: self.linear_solver,
             ..SolveOptions::default()
         }

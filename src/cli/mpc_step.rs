@@ -47,7 +47,11 @@ struct MpcJson<'a> {
 pub fn run(a: &MpcArgs) -> anyhow::Result<i32> {
     let sc = a.scenario.load()?;
     if !a.slip_deg.is_finite() {
-        anyhow::bail!("--slip-deg = {}: must be a finite number", a.slip_deg);
+        return Err(super::InvalidArg(format!(
+            "--slip-deg = {}: must be a finite number",
+            a.slip_deg
+        ))
+        .into());
     }
     let opts = a.solver.options();
     let p = plan(&sc, &opts)?;

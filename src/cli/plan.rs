@@ -10,7 +10,7 @@ pub struct PlanArgs {
     #[command(flatten)]
     pub scenario: ScenarioArg,
     /// Knots after the start (overrides the scenario's task.horizon).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub horizon: Option<usize>,
     /// Goal angle θ_O,g in degrees (overrides task.goal_deg).
     #[arg(long, value_name = "D", allow_negative_numbers = true)]

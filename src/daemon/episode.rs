@@ -2,6 +2,7 @@
 //! ([`super::controller`]: replay the plan, or the tactile closed loop of
 //! pads → θ_S → estimator → MPC → command) on a [`Robot`], and judge it
 //! against the robot's ground truth when it has one (a simulator).
+use super::clock::{ClockLimits, ClockWatch};
 use super::controller::{
     controller, AsyncMpc, Controller, ControllerKind, MpcLink, MpcStats, Setup, Tick,
 };
@@ -55,6 +56,9 @@ pub struct EpisodeConfig {
     pub mpc_async: Option<bool>,
     /// The asynchronous MPC's limits.
     pub realtime: RealTimeConfig,
+    /// How far a real-time robot's clock may stray from the daemon's
+    /// monotonic clock before the loop stops.
+    pub clock: ClockLimits,
 }
 
 impl Default for EpisodeConfig {
@@ -71,6 +75,7 @@ impl Default for EpisodeConfig {
             history: 200,
             mpc_async: None,
             realtime: RealTimeConfig::default(),
+            clock: ClockLimits::default(),
         }
     }
 }
@@ -123,6 +128,10 @@ pub struct EpisodeResult {
     pub mpc_misses: usize,
     pub max_age_knots: f64,
     pub steps: usize,
+    /// Why the loop stopped before the episode's end (the robot's clock
+    /// jumped or stalled), having commanded a firm hold; `None`: it ran to
+    /// the end.
+    pub stopped: Option<String>,
     pub log: Vec<StepLog>,
     pub truth: Vec<Truth>,
 }
@@ -203,6 +212,8 @@ pub fn run_episode_with(
         regression: &regression,
         reference_frame: &reference_frame,
         duration,
+        clock: ClockWatch::new(cfg.clock, robot.real_time()),
+        stopped: None,
     };
     let (log, max_err, stats, kind) = if asynchronous {
         let (job_tx, job_rx) = mpsc::channel();
@@ -220,10 +231,15 @@ pub fn run_episode_with(
     };
     let truth = robot.truth_log()?;
     let verdict = Verdict::judge(sc.goal, &truth, cfg.max_b_loss);
+    let stopped = ctx.stopped.take();
     Ok(EpisodeResult {
         controller: kind,
-        success: verdict.success,
-        failure: verdict.failure,
+        // An episode the loop abandoned is no success, whatever the truth.
+        success: verdict.success && stopped.is_none(),
+        failure: stopped
+            .as_ref()
+            .map(|s| format!("stopped: {s}"))
+            .or(verdict.failure),
         final_theta_o: verdict.final_theta_o,
         goal: sc.goal,
         max_estimator_error_deg: max_err.to_degrees(),
@@ -243,9 +259,23 @@ pub fn run_episode_with(
             .filter(|a| a.is_finite())
             .fold(f64::NAN, f64::max),
         steps: log.len(),
+        stopped,
         log,
         truth,
     })
+}
+
+/// How long the gripper takes to reach a command: until the next reading, as
+/// on a lockstep robot (which waits for the loop), so that the next step sees
+/// the gripper where this one sent it. On a real-time robot the step's own
+/// time (the MPC solve) has already used part of the period; a quarter period
+/// at least keeps a late command from becoming a jerk.
+fn command_duration(real_time: bool, period: f64, spent: std::time::Duration) -> f64 {
+    if real_time {
+        (period - spent.as_secs_f64()).max(period / 4.0)
+    } else {
+        period
+    }
 }
 
 /// What the control loop carries from step to step besides the law.
@@ -255,10 +285,15 @@ struct LoopState<'a> {
     reference_frame: &'a crate::tactile::TactileFrame,
     /// The episode's length on the robot's clock (s).
     duration: f64,
+    clock: ClockWatch,
+    /// Why the loop stopped early.
+    stopped: Option<String>,
 }
 
-/// Steps the robot at the setup's rate until the episode's end: read, θ_S,
-/// estimate, act, log, command, wait.
+/// Steps the robot at the setup's rate until the episode's end: read, check
+/// the robot's clock, θ_S, estimate, act, log, command, wait. When the
+/// robot's clock cannot be trusted the loop commands a firm hold where the
+/// gripper was last sent and stops.
 fn control_loop(
     setup: &Setup,
     ctx: &mut LoopState,
@@ -274,6 +309,18 @@ fn control_loop(
     let mut command = (start.p_s, start.theta_g);
     for i in 0.. {
         let now = robot.read()?;
+        let read_at = std::time::Instant::now();
+        if let Err(fault) = ctx.clock.check(now.t, read_at) {
+            tracing::warn!("{fault}: holding and stopping");
+            robot.command(&GripperCommand {
+                p_g: command.0,
+                theta_g: command.1,
+                grip: crate::sim::Grip::Firm,
+                duration: period,
+            })?;
+            ctx.stopped = Some(fault.to_string());
+            break;
+        }
         let t = now.t - t_start;
         if t > ctx.duration + period / 2.0 {
             break;
@@ -327,7 +374,7 @@ fn control_loop(
             p_g: a.p_g,
             theta_g: a.theta_g,
             grip: a.grip,
-            duration: period,
+            duration: command_duration(robot.real_time(), period, read_at.elapsed()),
         })?;
         robot.wait(period)?;
     }

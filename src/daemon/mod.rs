@@ -1,8 +1,9 @@
 //! The control daemon's logic: who answers the controller ([`planner`]), the
 //! control laws ([`controller`]) with contact re-acquisition
-//! ([`approach`]), the episode loop ([`episode`]) over any
+//! ([`approach`]), the robot's clock against ours ([`clock`]), the episode loop ([`episode`]) over any
 //! [`crate::robot::Robot`], and its judge ([`verdict`]).
 pub mod approach;
+pub mod clock;
 pub mod controller;
 pub mod episode;
 pub mod planner;

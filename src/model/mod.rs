@@ -2,6 +2,7 @@
 //! and the two problems (PlanTrajectory, SolveMpcStep).
 pub mod blocks;
 pub mod geometry;
+pub mod limits;
 pub mod mpc;
 pub mod plan;
 pub mod scenario;

@@ -1,5 +1,6 @@
 //! SolveMpcStep and the reference cases M1 and M2 (MODEL.md).
 use super::blocks::{KnotCost, NZ};
+use super::limits;
 use super::scenario::Scenario;
 use super::solve::{solve, ModelError, Report, SolveOptions};
 use super::trajectory::Trajectory;
@@ -92,20 +93,17 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
             "reference: must have at least one knot".into(),
         ));
     }
-    if let Some((i, v)) = step
-        .reference
-        .iter()
-        .enumerate()
-        .find(|(_, v)| !v.is_finite())
-    {
-        return Err(ModelError::Input(format!(
-            "reference[{i}] = {v}: must be finite"
-        )));
-    }
-    if let Some((i, v)) = step.x_hat.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(ModelError::Input(format!(
-            "x_hat[{i}] = {v}: must be finite"
-        )));
+    let range = |e: limits::OutOfRange| ModelError::Input(e.to_string());
+    limits::ANGLE
+        .check_all("reference", step.reference)
+        .map_err(range)?;
+    limits::ANGLE
+        .check_all("x_hat", &step.x_hat)
+        .map_err(range)?;
+    if let Some(WarmStart(w)) = &step.warm {
+        limits::WARM
+            .check_all("warm_start.x", &w.x)
+            .map_err(range)?;
     }
     let layout = Layout::new(n);
     let ends = Ends {

@@ -5,6 +5,7 @@
 //! as in the gRPC API) and give angles in both units.
 //! `object`, `tool` and `friction` may be inline tables or the name of an
 //! entry of the embedded library (`scenarios/library.toml`).
+use super::limits;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -56,21 +57,50 @@ fn invalid(field: &str, value: impl std::fmt::Display, reason: &str) -> Scenario
     }
 }
 
+/// An array of exactly N numbers: serde's own `[f64; N]` ignores extra
+/// elements of a TOML array (`[0, 135, 135, "junk"]` read as three).
+fn exact<'de, D: serde::Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v: Vec<f64> = Vec::deserialize(d)?;
+    let n = v.len();
+    v.try_into().map_err(|_| {
+        serde::de::Error::invalid_length(n, &format!("an array of {N} numbers").as_str())
+    })
+}
+
+/// A list of points, each exactly `[x, y]`.
+fn exact_points<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 2]>, D::Error> {
+    let v: Vec<Vec<f64>> = Vec::deserialize(d)?;
+    v.into_iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let n = p.len();
+            p.try_into().map_err(|_| {
+                serde::de::Error::invalid_length(
+                    n,
+                    &format!("point {i} as [x, y] (2 numbers)").as_str(),
+                )
+            })
+        })
+        .collect()
+}
+
 /// The object O: a polygon pivoting about vertex A, pushed at vertex B.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     /// Vertices (counter-clockwise) as the object rests at θ_O = 0, in W axes.
+    #[serde(deserialize_with = "exact_points")]
     pub polygon: Vec<[f64; 2]>,
     /// Index of the pivot vertex A.
     pub pivot: usize,
     /// Index of the contact vertex B.
     pub contact: usize,
     /// Centre of mass, same axes as `polygon`.
+    #[serde(deserialize_with = "exact")]
     pub com: [f64; 2],
     pub mass: f64,
     /// World position of A (default (0, 0)).
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact")]
     pub p_a: [f64; 2],
     /// Vertex-cone frame angle φ_V; default: derived from the polygon.
     pub phi_v_deg: Option<f64>,
@@ -83,8 +113,10 @@ pub struct ObjectSpec {
 #[serde(deny_unknown_fields)]
 pub struct ToolSpec {
     /// ^T r_B: the contact point on the tool face.
+    #[serde(deserialize_with = "exact")]
     pub tip: [f64; 2],
     /// ^T r_T: the tool's centre of mass.
+    #[serde(deserialize_with = "exact")]
     pub com: [f64; 2],
     pub mass: f64,
 }
@@ -121,9 +153,11 @@ impl<'de, T: serde::de::DeserializeOwned> Deserialize<'de> for Named<T> {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TaskFile {
+    #[serde(deserialize_with = "exact")]
     start_deg: [f64; 3],
     goal_deg: f64,
     horizon: usize,
+    #[serde(deserialize_with = "exact")]
     rate_deg: [f64; 3],
     #[serde(default = "default_dt")]
     dt: f64,
@@ -136,8 +170,11 @@ fn default_dt() -> f64 {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct BoundsFile {
+    #[serde(deserialize_with = "exact")]
     theta_o_deg: [f64; 2],
+    #[serde(deserialize_with = "exact")]
     theta_t_deg: [f64; 2],
+    #[serde(deserialize_with = "exact")]
     theta_g_deg: [f64; 2],
     f_max: f64,
 }
@@ -145,7 +182,9 @@ struct BoundsFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct WeightsFile {
+    #[serde(deserialize_with = "exact")]
     q: [f64; 3],
+    #[serde(deserialize_with = "exact")]
     r: [f64; 2],
 }
 
@@ -238,7 +277,7 @@ fn resolve<T: Clone>(
             .ok_or_else(|| ScenarioError::Unknown {
                 kind,
                 known: lib.keys().cloned().collect::<Vec<_>>().join(", "),
-                name,
+                name: limits::echo(&name),
             }),
     }
 }
@@ -396,47 +435,35 @@ impl Scenario {
         Self::try_from(spec)
     }
 
-    /// Checks every value; the error names the field and the value.
+    /// Checks every value against its physical range ([`limits`]); the
+    /// error names the field and the value.
     fn validate(&self) -> Result<(), ScenarioError> {
-        let finite = |field: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(invalid(field, v, "must be a finite number"))
-            }
-        };
-        let positive = |field: &str, v: f64| {
-            finite(field, v)?;
-            if v > 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(field, v, "must be > 0"))
-            }
-        };
         validate_object(&self.object)?;
-        positive("g", self.g)?;
-        self.tool
-            .tip
-            .iter()
-            .try_for_each(|&v| finite("tool.tip", v))?;
-        self.tool
-            .com
-            .iter()
-            .try_for_each(|&v| finite("tool.com", v))?;
-        positive("tool.mass", self.tool.mass)?;
-        if self.tool.tip[0].hypot(self.tool.tip[1]) <= 0.0 {
+        if self.name.chars().count() > limits::MAX_NAME {
+            return Err(invalid(
+                "name",
+                limits::echo(&self.name),
+                &format!("at most {} characters", limits::MAX_NAME),
+            ));
+        }
+        limits::GRAVITY.check("g", self.g)?;
+        limits::LENGTH.check_all("tool.tip", &self.tool.tip)?;
+        limits::LENGTH.check_all("tool.com", &self.tool.com)?;
+        limits::TOOL_MASS.check("tool.mass", self.tool.mass)?;
+        if self.tool.tip[0].hypot(self.tool.tip[1]) < limits::MIN_VERTEX_GAP {
             return Err(invalid(
                 "tool.tip",
-                "[0, 0]",
+                format!("{:?}", self.tool.tip),
                 "the contact point cannot be the grasp centre",
             ));
         }
-        positive("friction.mu_a", self.friction.mu_a)?;
-        positive("friction.mu_b", self.friction.mu_b)?;
-        positive("friction.mu_c", self.friction.mu_c)?;
-        finite("object.phi_v", self.phi_v)?;
-        positive("object.rho", self.rho)?;
-        positive("task.dt", self.dt)?;
+        let f = self.friction;
+        limits::FRICTION.check("friction.mu_a", f.mu_a)?;
+        limits::FRICTION.check("friction.mu_b", f.mu_b)?;
+        limits::FRICTION.check("friction.mu_c", f.mu_c)?;
+        limits::ANGLE.check("object.phi_v", self.phi_v)?;
+        limits::RHO.check("object.rho", self.rho)?;
+        limits::DT.check("task.dt", self.dt)?;
         if self.horizon == 0 || self.horizon > MAX_HORIZON {
             return Err(invalid(
                 "task.horizon",
@@ -445,11 +472,11 @@ impl Scenario {
             ));
         }
         for (i, name) in ["theta_o", "theta_t", "theta_g"].iter().enumerate() {
-            positive(&format!("task.rate.{name}"), self.rate[i])?;
+            limits::RATE.check(&format!("task.rate.{name}"), self.rate[i])?;
             let r = self.bounds[i];
             let field = format!("bounds.{name}");
-            finite(&field, r.lo)?;
-            finite(&field, r.hi)?;
+            limits::ANGLE.check(&format!("{field}.lo"), r.lo)?;
+            limits::ANGLE.check(&format!("{field}.hi"), r.hi)?;
             if r.lo >= r.hi {
                 return Err(invalid(
                     &field,
@@ -457,8 +484,7 @@ impl Scenario {
                     "lower bound must be below upper",
                 ));
             }
-            let s = self.start[i];
-            finite(&format!("task.start.{name}"), s)?;
+            let s = limits::ANGLE.check(&format!("task.start.{name}"), self.start[i])?;
             if s < r.lo || s > r.hi {
                 return Err(invalid(
                     &format!("task.start.{name}"),
@@ -466,19 +492,12 @@ impl Scenario {
                     &format!("outside {field} [{}, {}]", angle(r.lo), angle(r.hi)),
                 ));
             }
-            let q = self.q[i];
-            finite(&format!("weights.q.{name}"), q)?;
-            if q < 0.0 {
-                return Err(invalid(&format!("weights.q.{name}"), q, "must be >= 0"));
-            }
+            limits::WEIGHT.check(&format!("weights.q.{name}"), self.q[i])?;
         }
         for (name, &r) in ["x", "y"].iter().zip(&self.r) {
-            finite(&format!("weights.r.{name}"), r)?;
-            if r < 0.0 {
-                return Err(invalid(&format!("weights.r.{name}"), r, "must be >= 0"));
-            }
+            limits::WEIGHT.check(&format!("weights.r.{name}"), r)?;
         }
-        finite("task.goal", self.goal)?;
+        limits::ANGLE.check("task.goal", self.goal)?;
         let b = self.bounds[0];
         if self.goal < b.lo || self.goal > b.hi {
             return Err(invalid(
@@ -487,7 +506,7 @@ impl Scenario {
                 &format!("outside bounds.theta_o [{}, {}]", angle(b.lo), angle(b.hi)),
             ));
         }
-        positive("bounds.f_max", self.f_max)?;
+        limits::F_MAX.check("bounds.f_max", self.f_max)?;
         Ok(())
     }
 
@@ -510,7 +529,9 @@ impl Scenario {
     }
 }
 
-/// Checks an object on its own (before its frame is derived from it).
+/// Checks an object on its own (before its frame is derived from it): a
+/// simple counter-clockwise polygon (no repeated vertex, no edges crossing)
+/// within [`limits::LENGTH`], its indices, centre of mass and mass.
 pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
     let n = o.polygon.len();
     if n < 3 {
@@ -521,14 +542,9 @@ pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
         ));
     }
     for (i, v) in o.polygon.iter().enumerate() {
-        if !(v[0].is_finite() && v[1].is_finite()) {
-            return Err(invalid(
-                &format!("object.polygon[{i}]"),
-                format!("{v:?}"),
-                "must be finite",
-            ));
-        }
+        limits::LENGTH.check_all(&format!("object.polygon[{i}]"), v)?;
     }
+    simple_polygon(&o.polygon)?;
     let area2: f64 = (0..n)
         .map(|i| {
             let (a, b) = (o.polygon[i], o.polygon[(i + 1) % n]);
@@ -538,7 +554,7 @@ pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
     if area2 <= 0.0 {
         return Err(invalid(
             "object.polygon",
-            format!("signed area {}", area2 / 2.0),
+            format!("signed area {}", limits::show(area2 / 2.0)),
             "vertices must be counter-clockwise with non-zero area",
         ));
     }
@@ -556,29 +572,79 @@ pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
             "must index the polygon and differ from the pivot",
         ));
     }
-    if !(o.com[0].is_finite() && o.com[1].is_finite()) {
-        return Err(invalid(
-            "object.com",
-            format!("{:?}", o.com),
-            "must be finite",
-        ));
-    }
-    if !(o.p_a[0].is_finite() && o.p_a[1].is_finite()) {
-        return Err(invalid(
-            "object.p_a",
-            format!("{:?}", o.p_a),
-            "must be finite",
-        ));
-    }
-    if !(o.mass.is_finite() && o.mass > 0.0) {
-        return Err(invalid("object.mass", o.mass, "must be > 0"));
-    }
+    limits::LENGTH.check_all("object.com", &o.com)?;
+    limits::LENGTH.check_all("object.p_a", &o.p_a)?;
+    limits::OBJECT_MASS.check("object.mass", o.mass)?;
     if let Some(r) = o.rho {
-        if !(r.is_finite() && r > 0.0) {
-            return Err(invalid("object.rho", r, "must be > 0"));
+        limits::RHO.check("object.rho", r)?;
+    }
+    if let Some(p) = o.phi_v_deg {
+        limits::ANGLE.check("object.phi_v", p.to_radians())?;
+    }
+    Ok(())
+}
+
+/// No two vertices closer than [`limits::MIN_VERTEX_GAP`], no two edges
+/// that do not share a vertex touching.
+fn simple_polygon(p: &[[f64; 2]]) -> Result<(), ScenarioError> {
+    let n = p.len();
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]);
+            if d < limits::MIN_VERTEX_GAP {
+                return Err(invalid(
+                    &format!("object.polygon[{j}]"),
+                    format!("{:?}", p[j]),
+                    &format!(
+                        "repeats vertex {i} (vertices must be at least {} mm apart)",
+                        limits::MIN_VERTEX_GAP * 1e3
+                    ),
+                ));
+            }
+        }
+    }
+    let edge = |i: usize| (p[i], p[(i + 1) % n]);
+    for i in 0..n {
+        for j in i + 1..n {
+            // Adjacent edges share a vertex (edge n-1 and edge 0 too).
+            if j == i + 1 || (i == 0 && j == n - 1) {
+                continue;
+            }
+            let ((a, b), (c, d)) = (edge(i), edge(j));
+            if segments_touch(a, b, c, d) {
+                return Err(invalid(
+                    "object.polygon",
+                    format!("edges {i}–{} and {j}–{}", (i + 1) % n, (j + 1) % n),
+                    "cross: the polygon must be simple (not self-intersecting)",
+                ));
+            }
         }
     }
     Ok(())
+}
+
+/// Whether segments ab and cd have a point in common.
+fn segments_touch(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
+    let cross = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
+        (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
+    };
+    let on = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
+        q[0] >= o[0].min(p[0])
+            && q[0] <= o[0].max(p[0])
+            && q[1] >= o[1].min(p[1])
+            && q[1] <= o[1].max(p[1])
+    };
+    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
+    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
+        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
+    {
+        return true;
+    }
+    (d1 == 0.0 && on(c, d, a))
+        || (d2 == 0.0 && on(c, d, b))
+        || (d3 == 0.0 && on(a, b, c))
+        || (d4 == 0.0 && on(a, b, d))
 }
 
 /// The vertex cone at polygon vertex `i` (counter-clockwise polygon): the

@@ -351,8 +351,10 @@ impl Problem for Nlp {
     fn hessian_structure(&self) -> Vec<(usize, usize)> {
         self.hess.clone()
     }
+    // Every callback reports a NaN or an infinity as an evaluation failure
+    // (Ipopt then backtracks or stops), so that none reaches the KKT solver.
     fn objective(&self, x: &[f64]) -> Option<f64> {
-        Some(self.objective_value(x))
+        Some(self.objective_value(x)).filter(|v| v.is_finite())
     }
     fn gradient(&self, x: &[f64], grad: &mut [f64]) -> bool {
         grad.fill(0.0);
@@ -367,16 +369,16 @@ impl Problem for Nlp {
             .iter()
             .zip(&vals)
             .for_each(|(&c, v)| grad[c] += v);
-        true
+        all_finite(grad)
     }
     fn constraints(&self, x: &[f64], g: &mut [f64]) -> bool {
         self.b.constraints.iter().for_each(|c| c.values(x, g));
-        true
+        all_finite(g)
     }
     fn jacobian_values(&self, x: &[f64], values: &mut [f64]) -> bool {
         let groups = self.b.constraints.iter().map(|g| g.as_ref());
         split_apply(&self.jac_len, values, groups, |g, v| g.jac_values(x, v));
-        true
+        all_finite(values)
     }
     fn hessian_values(
         &self,
@@ -401,6 +403,10 @@ impl Problem for Nlp {
             }
             k += 1;
         });
-        true
+        all_finite(values)
     }
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
 }

@@ -26,6 +26,14 @@ type Segment = (Pose, Pose, f64, f64);
 /// sampling period (s).
 const TICK: f64 = 0.01;
 
+/// The gripper's workspace: its position within this distance of the world
+/// origin (m), its angle within ±2π; a segment lasts at most
+/// [`MAX_DURATION`]. The table scene spans about 0.3 m.
+pub const WORKSPACE: f64 = 1.0;
+pub const MAX_DURATION: f64 = 60.0;
+/// The truth log keeps the newest hour of samples (at 100 a second).
+pub const MAX_TRUTH: usize = 360_000;
+
 pub struct SimRobot {
     sim: Sim,
     gel: GelModel,
@@ -36,7 +44,9 @@ pub struct SimRobot {
     frame_period: f64,
     next_frame: f64,
     segment: Segment,
-    truth: Vec<Truth>,
+    truth: std::collections::VecDeque<Truth>,
+    /// Samples dropped from the log's front (past [`MAX_TRUTH`]).
+    dropped: u64,
 }
 
 impl SimRobot {
@@ -55,7 +65,7 @@ impl SimRobot {
         let start = sim.truth();
         let frame = gel.frame(start.theta_s, &mut noise);
         let now = sim.commanded();
-        let truth = vec![start];
+        let truth = std::collections::VecDeque::from([start]);
         Self {
             sim,
             gel,
@@ -67,6 +77,7 @@ impl SimRobot {
             next_frame: 0.0,
             segment: (now, now, 0.0, 0.0),
             truth,
+            dropped: 0,
         }
     }
 
@@ -87,7 +98,7 @@ impl SimRobot {
     /// The ground truth now: the log's newest sample (recorded every tick).
     fn now(&self) -> Truth {
         self.truth
-            .last()
+            .back()
             .copied()
             .unwrap_or_else(|| self.sim.truth())
     }
@@ -111,7 +122,22 @@ impl SimRobot {
             self.frame_t = now.t;
             self.next_frame += self.frame_period;
         }
-        self.truth.push(now);
+        if self.truth.len() == MAX_TRUTH {
+            self.truth.pop_front();
+            self.dropped += 1;
+        }
+        self.truth.push_back(now);
+    }
+
+    /// Up to `limit` truth samples from index `offset` (counted since the
+    /// start), the number recorded, and the index of the first one returned
+    /// (later than `offset` when older samples were dropped).
+    pub fn truth_page(&self, offset: u64, limit: usize) -> (Vec<Truth>, u64, u64) {
+        let total = self.dropped + self.truth.len() as u64;
+        let first = offset.max(self.dropped);
+        let skip = usize::try_from(first - self.dropped).unwrap_or(usize::MAX);
+        let page = self.truth.iter().skip(skip).take(limit).copied().collect();
+        (page, total, first)
     }
 }
 
@@ -140,15 +166,26 @@ impl Robot for SimRobot {
     }
 
     fn command(&mut self, c: &GripperCommand) -> Result<(), RobotError> {
-        let finite = c
-            .p_g
-            .iter()
-            .chain([&c.theta_g, &c.duration])
-            .all(|x| x.is_finite());
-        if !finite || c.duration < 0.0 {
-            return Err(RobotError::Protocol(format!(
-                "command {c:?}: every value must be finite, the duration >= 0"
-            )));
+        let show = crate::model::limits::show;
+        let bad = |what: String| Err(RobotError::Protocol(format!("command: {what}")));
+        if !c.p_g.iter().all(|v| v.is_finite()) || c.p_g[0].hypot(c.p_g[1]) > WORKSPACE {
+            return bad(format!(
+                "p_g = [{}, {}]: outside the workspace (within {WORKSPACE} m of the origin)",
+                show(c.p_g[0]),
+                show(c.p_g[1])
+            ));
+        }
+        if !(c.theta_g.is_finite() && c.theta_g.abs() <= std::f64::consts::TAU) {
+            return bad(format!(
+                "theta_g = {}: must be within ±2π rad",
+                show(c.theta_g)
+            ));
+        }
+        if !(c.duration.is_finite() && (0.0..=MAX_DURATION).contains(&c.duration)) {
+            return bad(format!(
+                "duration = {}: must be within [0, {MAX_DURATION}] s",
+                show(c.duration)
+            ));
         }
         self.sim.set_grip(c.grip);
         let from = self.sim.commanded();
@@ -165,6 +202,6 @@ impl Robot for SimRobot {
     }
 
     fn truth_log(&mut self) -> Result<Vec<Truth>, RobotError> {
-        Ok(self.truth.clone())
+        Ok(self.truth.iter().copied().collect())
     }
 }

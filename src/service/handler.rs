@@ -67,6 +67,38 @@ fn record(method: &'static str, started: Instant, o: &Logged, message: &str) {
     );
 }
 
+/// Logs and counts a call whose future was dropped before it finished: the
+/// client cancelled it or its deadline passed (tonic drops the handler).
+struct Unfinished {
+    method: &'static str,
+    started: Instant,
+    deadline: Option<Duration>,
+    done: bool,
+}
+
+impl Drop for Unfinished {
+    fn drop(&mut self) {
+        if self.done {
+            return;
+        }
+        let past = self.deadline.is_some_and(|d| self.started.elapsed() >= d);
+        let (code, message) = if past {
+            (
+                tonic::Code::DeadlineExceeded,
+                "the client's deadline passed",
+            )
+        } else {
+            (tonic::Code::Cancelled, "cancelled by the client")
+        };
+        let o = Logged {
+            code,
+            iterations: 0,
+            solve_ms: 0.0,
+        };
+        record(self.method, self.started, &o, message);
+    }
+}
+
 impl PlannerService {
     /// Queues `job` with a budget from the client's deadline and the server
     /// maximum; returns the worker's answer.
@@ -108,6 +140,12 @@ impl planner_server::Planner for PlannerService {
     ) -> Result<Response<pb::PlanResponse>, Status> {
         let started = Instant::now();
         let deadline = grpc_timeout(&req);
+        let mut guard = Unfinished {
+            method: "PlanTrajectory",
+            started,
+            deadline,
+            done: false,
+        };
         let msg = req.into_inner();
         let result = async {
             match self.run(wpb::job::Request::Plan(msg), deadline).await? {
@@ -116,7 +154,8 @@ impl planner_server::Planner for PlannerService {
             }
         }
         .await;
-        finish("PlanTrajectory", started, result, |p| p.summary.as_ref())
+        guard.done = true;
+        finish(guard.method, started, result, |p| p.summary.as_ref())
     }
 
     async fn solve_mpc_step(
@@ -125,6 +164,12 @@ impl planner_server::Planner for PlannerService {
     ) -> Result<Response<pb::MpcResponse>, Status> {
         let started = Instant::now();
         let deadline = grpc_timeout(&req);
+        let mut guard = Unfinished {
+            method: "SolveMpcStep",
+            started,
+            deadline,
+            done: false,
+        };
         let msg = req.into_inner();
         let result = async {
             match self.run(wpb::job::Request::Mpc(msg), deadline).await? {
@@ -133,7 +178,8 @@ impl planner_server::Planner for PlannerService {
             }
         }
         .await;
-        finish("SolveMpcStep", started, result, |m| m.summary.as_ref())
+        guard.done = true;
+        finish(guard.method, started, result, |m| m.summary.as_ref())
     }
 }
 

@@ -45,9 +45,23 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     }
     let pool = Pool::start(cfg.pool.clone()).await?;
     let (health_reporter, health) = tonic_health::server::health_reporter();
-    health_reporter
-        .set_serving::<pb::planner_server::PlannerServer<handler::PlannerService>>()
-        .await;
+    // Health follows the pool: NOT_SERVING while no worker is live.
+    let mut serving = pool.serving();
+    let reporter = health_reporter.clone();
+    let follow = tokio::spawn(async move {
+        loop {
+            type Planner = pb::planner_server::PlannerServer<handler::PlannerService>;
+            if *serving.borrow_and_update() {
+                reporter.set_serving::<Planner>().await;
+            } else {
+                tracing::error!("no worker is live: health NOT_SERVING");
+                reporter.set_not_serving::<Planner>().await;
+            }
+            if serving.changed().await.is_err() {
+                return;
+            }
+        }
+    });
     let reflection = || {
         tonic_reflection::server::Builder::configure()
             .register_encoded_file_descriptor_set(FILE_DESCRIPTOR_SET)
@@ -72,6 +86,9 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     // Machine-readable for scripts and tests that ask for port 0.
     println!("listening on {local}");
     let server = tonic::transport::Server::builder()
+        .layer(tower::util::MapResponseLayer::new(
+            oversized_is_resource_exhausted,
+        ))
         .add_service(health)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
@@ -85,6 +102,7 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
         r = &mut server => { r??; return Ok(()); }
         s = signal => { tracing::info!("{}: draining", s?); }
     }
+    follow.abort();
     health_reporter
         .set_not_serving::<pb::planner_server::PlannerServer<handler::PlannerService>>()
         .await;
@@ -98,6 +116,24 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     }
     tracing::info!("stopped");
     Ok(())
+}
+
+/// tonic refuses a request over `--max-message-bytes` with OUT_OF_RANGE;
+/// gRPC's convention for a message too large is RESOURCE_EXHAUSTED.
+fn oversized_is_resource_exhausted(
+    mut r: http::Response<tonic::body::Body>,
+) -> http::Response<tonic::body::Body> {
+    let h = r.headers_mut();
+    let out_of_range = h.get("grpc-status").is_some_and(|v| v == "11");
+    // grpc-message is percent-encoded.
+    let too_large = h
+        .get("grpc-message")
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|m| m.replace("%20", " ").contains("message length too large"));
+    if out_of_range && too_large {
+        h.insert("grpc-status", http::HeaderValue::from_static("8"));
+    }
+    r
 }
 
 pub(crate) async fn shutdown_signal() -> anyhow::Result<&'static str> {

@@ -1,5 +1,11 @@
 //! The pool of worker processes: a bounded queue in front, one job per
 //! worker, a dead worker replaced and its request failed cleanly.
+//!
+//! The pool keeps its size: a replacement that fails to start is retried
+//! with back-off (health says NOT_SERVING while no worker is live), a worker
+//! found dead while idle is replaced before work reaches it (and reaped
+//! within [`REAP_EVERY`]), and a worker still busy [`GRACE`] past its budget,
+//! or past a cancel, is killed and replaced.
 use super::frame;
 use super::wpb;
 use std::path::PathBuf;
@@ -9,8 +15,18 @@ use std::time::Duration;
 use tokio::net::unix::{OwnedReadHalf, OwnedWriteHalf};
 use tokio::net::UnixListener;
 use tokio::process::{Child, Command};
-use tokio::sync::{mpsc, oneshot, Mutex, Semaphore};
+use tokio::sync::{mpsc, oneshot, watch, Mutex, Semaphore};
 use tonic::Status;
+
+/// How long a worker may go on after its budget, or after a cancel, before
+/// it is taken for frozen, killed and replaced.
+pub const GRACE: Duration = Duration::from_secs(2);
+/// How often idle workers are checked for having died.
+pub const REAP_EVERY: Duration = Duration::from_secs(1);
+/// The longest a worker's start-up (connect and hello) may take.
+const HANDSHAKE: Duration = Duration::from_secs(20);
+/// Back-off between failed respawns: doubling from the first to the last.
+const BACKOFF: (Duration, Duration) = (Duration::from_millis(100), Duration::from_secs(5));
 
 /// How a pool is sized and bounded.
 #[derive(Debug, Clone)]
@@ -44,6 +60,10 @@ pub struct Pool {
     exe: PathBuf,
     next_job: AtomicU64,
     waiting: AtomicUsize,
+    /// Workers running (idle or busy).
+    live: AtomicUsize,
+    /// Whether at least one worker is live (health follows it).
+    serving: watch::Sender<bool>,
 }
 
 /// A private directory for the socket, removed on drop.
@@ -76,17 +96,117 @@ impl Pool {
             exe: std::env::current_exe()?,
             next_job: AtomicU64::new(1),
             waiting: AtomicUsize::new(0),
+            live: AtomicUsize::new(0),
+            serving: watch::channel(false).0,
         });
         for id in 0..pool.config.workers as u32 {
             let w = pool.spawn(id).await?;
+            pool.set_live(1);
             pool.release(w);
         }
+        let reaper = Arc::downgrade(&pool);
+        tokio::spawn(async move {
+            loop {
+                tokio::time::sleep(REAP_EVERY).await;
+                let Some(pool) = reaper.upgrade() else { return };
+                pool.reap_idle().await;
+            }
+        });
         Ok(pool)
+    }
+
+    /// Whether at least one worker is live, as it changes.
+    pub fn serving(&self) -> watch::Receiver<bool> {
+        self.serving.subscribe()
+    }
+
+    /// Adds `by` (±1) to the live workers, and tells health and metrics.
+    fn set_live(&self, by: isize) {
+        let n = if by >= 0 {
+            self.live.fetch_add(by as usize, Ordering::Relaxed) + by as usize
+        } else {
+            self.live.fetch_sub(by.unsigned_abs(), Ordering::Relaxed) - by.unsigned_abs()
+        };
+        metrics::gauge!("tactool_workers_live").set(n as f64);
+        self.serving.send_if_modified(|s| {
+            let changed = *s != (n > 0);
+            *s = n > 0;
+            changed
+        });
+    }
+
+    /// Starts a worker for slot `id`, retrying with back-off until one
+    /// starts (or the pool is dropped), and puts it in the idle queue.
+    fn replace(self: &Arc<Self>, id: u32) {
+        let pool = Arc::downgrade(self);
+        tokio::spawn(async move {
+            let mut wait = BACKOFF.0;
+            loop {
+                let Some(p) = pool.upgrade() else { return };
+                match p.spawn(id).await {
+                    Ok(w) => {
+                        metrics::counter!("tactool_worker_restarts_total").increment(1);
+                        p.set_live(1);
+                        p.release(w);
+                        return;
+                    }
+                    Err(e) => {
+                        metrics::counter!("tactool_worker_start_failures_total").increment(1);
+                        tracing::error!(
+                            worker = id,
+                            "worker did not start: {e:#}; retrying in {wait:?}"
+                        );
+                    }
+                }
+                drop(p);
+                tokio::time::sleep(wait).await;
+                wait = (wait * 2).min(BACKOFF.1);
+            }
+        });
+    }
+
+    /// Takes a worker lost for `why` out of the pool and starts another.
+    async fn lose(self: &Arc<Self>, mut w: Worker, why: &str) -> String {
+        let _ = w.child.start_kill();
+        let status = w
+            .child
+            .wait()
+            .await
+            .map(|s| s.to_string())
+            .unwrap_or_else(|e| e.to_string());
+        tracing::error!(worker = w.id, pid = w.pid, %status, "worker lost: {why}");
+        self.set_live(-1);
+        self.replace(w.id);
+        status
+    }
+
+    /// Replaces idle workers that died (reaping them): without it a dead
+    /// worker waits, a zombie, for the request it would fail.
+    async fn reap_idle(self: &Arc<Self>) {
+        // A request waiting for a worker holds the queue: then none is idle.
+        let Ok(mut idle) = self.idle_rx.try_lock() else {
+            return;
+        };
+        let (mut alive, mut dead) = (Vec::new(), Vec::new());
+        while let Ok(mut w) = idle.try_recv() {
+            if matches!(w.child.try_wait(), Ok(None)) {
+                alive.push(w);
+            } else {
+                dead.push(w);
+            }
+        }
+        drop(idle);
+        for w in alive {
+            self.release(w);
+        }
+        for w in dead {
+            self.lose(w, "died while idle").await;
+        }
     }
 
     async fn spawn(&self, id: u32) -> anyhow::Result<Worker> {
         let listener = self.listener.lock().await;
-        let child = Command::new(&self.exe)
+        let mut child = Command::new(&self.exe)
             .arg("worker")
             .arg("--socket")
             .arg(&self.socket)
@@ -97,20 +217,46 @@ impl Pool {
             .stdin(std::process::Stdio::null())
             .kill_on_drop(true)
             .spawn()?;
-        let (stream, _) = tokio::time::timeout(Duration::from_secs(20), listener.accept())
-            .await
-            .map_err(|_| anyhow::anyhow!("worker {id} did not connect within 20 s"))??;
-        let (mut rx, tx) = stream.into_split();
-        let hello: wpb::Hello = frame::read(&mut rx).await?;
-        anyhow::ensure!(
-            hello.worker == id,
-            "worker {} answered for {id}",
-            hello.worker
-        );
-        tracing::info!(worker = id, pid = hello.pid, "worker started");
+        let pid = child.id().unwrap_or(0);
+        // Connections that are not this worker's (another process on the
+        // socket, a worker given up on before) are dropped, not taken.
+        let handshake = async {
+            loop {
+                let (stream, _) = listener.accept().await?;
+                let (mut rx, tx) = stream.into_split();
+                match tokio::time::timeout(
+                    Duration::from_secs(2),
+                    frame::read::<wpb::Hello>(&mut rx),
+                )
+                .await
+                {
+                    Ok(Ok(h)) if h.pid == pid && h.worker == id => return anyhow::Ok((rx, tx)),
+                    Ok(Ok(h)) => tracing::warn!(
+                        worker = id,
+                        "dropped a hello from pid {} (worker {})",
+                        h.pid,
+                        h.worker
+                    ),
+                    Ok(Err(e)) => tracing::warn!(
+                        worker = id,
+                        "dropped a connection to the workers' socket: {e}"
+                    ),
+                    Err(_) => tracing::warn!(
+                        worker = id,
+                        "dropped a silent connection to the workers' socket"
+                    ),
+                }
+            }
+        };
+        let (rx, tx) = tokio::select! {
+            r = tokio::time::timeout(HANDSHAKE, handshake) => r
+                .map_err(|_| anyhow::anyhow!("worker {id} did not connect within {HANDSHAKE:?}"))??,
+            exit = child.wait() => anyhow::bail!("worker {id} exited before connecting ({})", exit?),
+        };
+        tracing::info!(worker = id, pid, "worker started");
         Ok(Worker {
             id,
-            pid: hello.pid,
+            pid,
             child,
             rx,
             tx,
@@ -179,6 +325,11 @@ impl Pool {
         let Some(mut w) = worker else {
             return Ok(()); // the caller left while queued
         };
+        if !matches!(w.child.try_wait(), Ok(None)) {
+            // Died while idle: not this request's fault. Queue it again.
+            self.lose(w, "died while idle").await;
+            return Box::pin(self.run(job, budget, done)).await;
+        }
         let id = job.id;
         let sent = frame::write(
             &mut w.tx,
@@ -187,24 +338,29 @@ impl Pool {
             },
         )
         .await;
-        // A worker that does not answer long after its budget is stuck.
-        let hard_limit = tokio::time::sleep(budget + Duration::from_secs(10));
+        // A worker that does not answer soon after its budget (or after a
+        // cancel) is frozen or stuck.
+        let hard_limit = tokio::time::sleep(budget.saturating_add(GRACE));
         tokio::pin!(hard_limit);
         let mut cancelled = false;
         let outcome = if sent.is_err() {
-            Err("the worker's socket is closed".to_owned())
+            Err(Lost::Died("the worker's socket is closed".to_owned()))
         } else {
             loop {
                 tokio::select! {
-                    reply = frame::read::<wpb::Reply>(&mut w.rx) => break reply.map_err(|e| e.to_string()),
+                    reply = frame::read::<wpb::Reply>(&mut w.rx) => break reply.map_err(|e| Lost::Died(e.to_string())),
                     _ = done.closed(), if !cancelled => {
                         cancelled = true;
                         let cancel = wpb::ToWorker { msg: Some(wpb::to_worker::Msg::Cancel(wpb::Cancel { id })) };
                         if frame::write(&mut w.tx, &cancel).await.is_err() {
-                            break Err("the worker's socket is closed".to_owned());
+                            break Err(Lost::Died("the worker's socket is closed".to_owned()));
+                        }
+                        let sooner = tokio::time::Instant::now() + GRACE;
+                        if sooner < hard_limit.deadline() {
+                            hard_limit.as_mut().reset(sooner);
                         }
                     }
-                    _ = &mut hard_limit => break Err("the worker did not answer in time and was killed".to_owned()),
+                    _ = &mut hard_limit => break Err(Lost::Frozen),
                 }
             }
         };
@@ -213,30 +369,40 @@ impl Pool {
                 let _ = done.send(Ok(reply));
                 self.release(w);
             }
-            other => {
-                let why = match other {
-                    Ok(r) => format!("answered job {} for {id}", r.id),
-                    Err(e) => e,
-                };
-                let _ = w.child.start_kill();
-                let status = w
-                    .child
-                    .wait()
-                    .await
-                    .map(|s| s.to_string())
-                    .unwrap_or_else(|e| e.to_string());
-                tracing::error!(worker = w.id, pid = w.pid, %status, "worker lost: {why}");
+            Ok(reply) => {
+                let why = format!("answered job {} for {id}", reply.id);
+                let status = self.lose(w, &why).await;
                 let _ = done.send(Err(Status::unavailable(format!(
-                    "the solver process (worker {}, pid {}) died during this request ({status}); retry",
-                    w.id, w.pid
+                    "the solver process lost track of this request ({status}); retry"
                 ))));
-                metrics::counter!("tactool_worker_restarts_total").increment(1);
-                let replacement = self.spawn(w.id).await?;
-                self.release(replacement);
+            }
+            Err(Lost::Died(why)) => {
+                let (wid, pid) = (w.id, w.pid);
+                let status = self.lose(w, &why).await;
+                let _ = done.send(Err(Status::unavailable(format!(
+                    "the solver process (worker {wid}, pid {pid}) died during this request ({status}); retry"
+                ))));
+            }
+            Err(Lost::Frozen) => {
+                let (wid, pid) = (w.id, w.pid);
+                self.lose(w, "did not answer within its budget and grace")
+                    .await;
+                let _ = done.send(Err(Status::deadline_exceeded(format!(
+                    "timeout: the solver process (worker {wid}, pid {pid}) did not stop within \
+                     its budget of {budget:?} + {GRACE:?}; it was killed and replaced"
+                ))));
             }
         }
         Ok(())
     }
+}
+
+/// How a busy worker was lost.
+enum Lost {
+    /// Its socket closed or broke (the process died).
+    Died(String),
+    /// It did not answer within its budget (or a cancel) plus [`GRACE`].
+    Frozen,
 }
 
 fn rand_suffix() -> u64 {

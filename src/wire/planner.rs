@@ -5,6 +5,7 @@
 use super::pb;
 use crate::daemon::Step;
 use crate::model::blocks::NZ;
+use crate::model::limits::{self, Limit};
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::plan;
 use crate::model::scenario::{Friction, ObjectSpec, Range, ScenarioSpec, ToolSpec, MAX_HORIZON};
@@ -63,7 +64,10 @@ pub fn scenario(r: &Option<pb::ScenarioRef>) -> Result<Scenario, Status> {
             other => {
                 return Err(bad(
                     "scenario.name",
-                    format!("{other:?} is not shipped (known: box_stick)"),
+                    format!(
+                        "{:?} is not shipped (known: box_stick)",
+                        limits::echo(other)
+                    ),
                 ))
             }
         },
@@ -105,6 +109,10 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
             "scenario.spec.object.polygon",
             format!("{} vertices: at most {MAX_POLYGON}", o.polygon.len()),
         ));
+    }
+    // φ_V is checked in radians, before a conversion that could overflow.
+    if let Some(p) = o.phi_v {
+        in_range(&limits::ANGLE, &[p], "scenario.spec.object.phi_v")?;
     }
     let object = ObjectSpec {
         polygon: o.polygon.iter().map(|v| [v.x, v.y]).collect(),
@@ -268,14 +276,11 @@ fn requested_linear_solver(s: &Option<pb::SolverOptions>) -> Result<Option<Linea
     }
 }
 
-fn finite_all(v: &[f64], field: &str) -> Result<(), Status> {
-    match v.iter().position(|x| !x.is_finite()) {
-        Some(i) => Err(bad(
-            &format!("{field}[{i}]"),
-            format!("{}: must be finite", v[i]),
-        )),
-        None => Ok(()),
-    }
+/// Every value of `v` within `limit` (INVALID_ARGUMENT naming `field[i]`).
+fn in_range(limit: &Limit, v: &[f64], field: &str) -> Result<(), Status> {
+    limit
+        .check_all(field, v)
+        .map_err(|e| bad(&e.field, format!("{}: {}", e.value, e.reason)))
 }
 
 /// A checked MPC request: everything `model::mpc::solve_step` needs.
@@ -303,7 +308,7 @@ impl MpcInput {
 pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Status> {
     let scenario = scenario(&r.scenario)?;
     let x_hat = state(&r.x_hat, "x_hat")?;
-    finite_all(&x_hat, "x_hat")?;
+    in_range(&limits::ANGLE, &x_hat, "x_hat")?;
     let reference = match &r.reference_source {
         Some(pb::mpc_request::ReferenceSource::Reference(re)) => {
             let (n, horizon) = (re.theta_o.len(), scenario.horizon);
@@ -313,7 +318,7 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
                     format!("{n} values: must be 1..={horizon} (the horizon)"),
                 ));
             }
-            finite_all(&re.theta_o, "reference.theta_o")?;
+            in_range(&limits::ANGLE, &re.theta_o, "reference.theta_o")?;
             // Held at its last value up to the horizon.
             (0..horizon).map(|k| re.theta_o[k.min(n - 1)]).collect()
         }
@@ -325,7 +330,7 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
                     format!("{n} values: must be 1..={}", MAX_HORIZON + 1),
                 ));
             }
-            finite_all(&p.plan_theta_o, "plan.plan_theta_o")?;
+            in_range(&limits::ANGLE, &p.plan_theta_o, "plan.plan_theta_o")?;
             if p.knot as usize >= n {
                 return Err(bad(
                     "plan.knot",
@@ -353,7 +358,7 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
                     format!("{} values, expected {}", w.x.len(), prev.num_variables()),
                 ));
             }
-            finite_all(&w.x, "warm_start.x")?;
+            in_range(&limits::WARM, &w.x, "warm_start.x")?;
             let shift = r.warm_start_shift.unwrap_or(1) as usize;
             if shift > layout.horizon() {
                 return Err(bad(
@@ -371,7 +376,7 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
                     if v.len() != n {
                         return Err(bad(f, format!("{} values, expected {n}", v.len())));
                     }
-                    finite_all(v, f)?;
+                    in_range(&limits::WARM, v, f)?;
                 }
                 Some(Multipliers {
                     z_l: w.z_l.clone(),
@@ -443,7 +448,16 @@ fn summary(rep: &Report, reason: Option<String>) -> pb::SolveSummary {
         Some(StopReason::Panic(m)) => Some(format!("solver callback panicked: {m}")),
         Some(StopReason::LinearSolver(m)) => Some(m.clone()),
         Some(StopReason::Callback) => Some("stopped".into()),
-        None => reason,
+        None => reason.or_else(|| {
+            let why = match rep.outcome {
+                Outcome::Solved => return None,
+                Outcome::Infeasible => "no trajectory satisfies the constraints from this state",
+                Outcome::Failed => "Ipopt ended without a solution",
+                Outcome::IterationLimit => "the iteration limit was reached",
+                Outcome::Stopped => "stopped",
+            };
+            Some(why.into())
+        }),
     };
     pb::SolveSummary {
         status: status as i32,
@@ -511,8 +525,14 @@ pub fn mpc_response(sc: &Scenario, rep: &Report) -> pb::MpcResponse {
 /// The gRPC status for a finished solve: OK only when solved.
 pub fn status_of(s: &pb::SolveSummary) -> Result<(), Status> {
     let msg = format!(
-        "{} [Ipopt: {}, {} iterations]",
-        s.reason, s.ipopt_status, s.iterations
+        "{}[Ipopt: {}, {} iterations]",
+        if s.reason.is_empty() {
+            String::new()
+        } else {
+            format!("{} ", s.reason)
+        },
+        s.ipopt_status,
+        s.iterations
     );
     match pb::SolveStatus::try_from(s.status) {
         Ok(pb::SolveStatus::Solved | pb::SolveStatus::IterationLimit) => Ok(()),

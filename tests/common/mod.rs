@@ -173,3 +173,13 @@ pub fn library_scenarios() -> Vec<(String, Scenario)> {
     }
     out
 }
+
+/// A minimal HTTP/1.0 GET (the metrics endpoint), to avoid a client crate.
+pub fn http_get(addr: &str, path: &str) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    write!(s, "GET {path} HTTP/1.0\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut out = String::new();
+    s.read_to_string(&mut out).unwrap();
+    out
+}

@@ -27,7 +27,19 @@ impl Server {
 
     /// A tactool command that prints `listening on ADDR` first.
     fn spawn(args: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        Self::spawn_exe(std::path::Path::new(env!("CARGO_BIN_EXE_tactool")), args)
+    }
+
+    /// `tactool serve` run from the binary at `exe` (a copy a test may
+    /// remove, so that its workers cannot start).
+    pub fn start_exe(exe: &std::path::Path, extra: &[&str]) -> Self {
+        let mut args = vec!["serve", "--listen", "127.0.0.1:0"];
+        args.extend_from_slice(extra);
+        Self::spawn_exe(exe, &args)
+    }
+
+    fn spawn_exe(exe: &std::path::Path, args: &[&str]) -> Self {
+        let mut child = Command::new(exe)
             .args(args)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -106,4 +118,29 @@ impl Drop for Server {
 pub fn grpcurl() -> std::path::PathBuf {
     tactool::tools::which("grpcurl")
         .expect("grpcurl not found: run scripts/setup.sh (go install github.com/fullstorydev/grpcurl/cmd/grpcurl@v1.9.3)")
+}
+
+/// A loopback address with a port free at the time of the call.
+pub fn free_addr() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .expect("a free port")
+        .port();
+    format!("127.0.0.1:{port}")
+}
+
+/// A plan that takes seconds (N = 1200 with MUMPS: our LDLᵀ would finish it
+/// before the tests' kills and deadlines land).
+pub fn slow_plan() -> tactool::service::pb::PlanRequest {
+    use tactool::service::{client, pb};
+    pb::PlanRequest {
+        solver: Some(pb::SolverOptions {
+            linear_solver: pb::LinearSolver::Mumps as i32,
+            ..Default::default()
+        }),
+        ..client::plan_request(pb::ScenarioRef {
+            horizon: Some(1200),
+            ..client::r1()
+        })
+    }
 }

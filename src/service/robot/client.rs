@@ -152,10 +152,22 @@ impl Robot for RemoteRobot {
         if !self.info.has_truth {
             return Ok(Vec::new());
         }
-        let log = self
-            .rt
-            .block_on(self.client.get_truth_log(rpb::TruthLogRequest {}))?
-            .into_inner();
-        Ok(log.samples.iter().map(wire::truth).collect())
+        // Page by page, from where the robot's log starts.
+        let mut out = Vec::new();
+        let mut offset = 0;
+        loop {
+            let page = self
+                .rt
+                .block_on(
+                    self.client
+                        .get_truth_log(rpb::TruthLogRequest { offset, limit: 0 }),
+                )?
+                .into_inner();
+            out.extend(page.samples.iter().map(wire::truth));
+            offset = page.offset + page.samples.len() as u64;
+            if page.samples.is_empty() || offset >= page.total {
+                return Ok(out);
+            }
+        }
     }
 }

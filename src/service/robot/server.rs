@@ -26,6 +26,9 @@ pub enum ClockMode {
 const REALTIME_PERIOD: f64 = 0.01;
 /// The longest Advance accepted (s).
 const MAX_ADVANCE: f64 = 60.0;
+/// Truth samples per GetTruthLog page (about 1 MB: under gRPC's 4 MiB
+/// default message limit).
+pub const TRUTH_PAGE: usize = 10_000;
 
 struct Shared {
     robot: Mutex<SimRobot>,
@@ -153,11 +156,18 @@ impl RobotService for Service {
 
     async fn get_truth_log(
         &self,
-        _: Request<rpb::TruthLogRequest>,
+        req: Request<rpb::TruthLogRequest>,
     ) -> Result<Response<rpb::TruthLog>, Status> {
-        let log = self.0.lock()?.truth_log().map_err(status)?;
+        let r = req.get_ref();
+        let limit = match r.limit as usize {
+            0 => TRUTH_PAGE,
+            n => n.min(TRUTH_PAGE),
+        };
+        let (page, total, offset) = self.0.lock()?.truth_page(r.offset, limit);
         Ok(Response::new(rpb::TruthLog {
-            samples: log.iter().map(wire::truth_msg).collect(),
+            samples: page.iter().map(wire::truth_msg).collect(),
+            total,
+            offset,
         }))
     }
 }

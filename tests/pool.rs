@@ -1,0 +1,189 @@
+//! The worker pool keeps its size whatever happens to its workers: a
+//! replacement that cannot start is retried (health NOT_SERVING meanwhile),
+//! a worker that died idle costs no request, a frozen one is killed after
+//! its budget and a grace, and cancelled calls are counted.
+mod common;
+use common::server::{slow_plan, Server};
+use std::process::Command;
+use std::time::{Duration, Instant};
+use tactool::service::client;
+use tactool::service::pb;
+use tonic::Code;
+use tonic_health::pb::health_check_response::ServingStatus;
+use tonic_health::pb::health_client::HealthClient;
+use tonic_health::pb::HealthCheckRequest;
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+fn kill(sig: &str, pid: u32) {
+    assert!(Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .unwrap()
+        .success());
+}
+
+/// The Planner's health as the server reports it.
+fn health(url: &str) -> ServingStatus {
+    rt().block_on(async {
+        let ch = tonic::transport::Endpoint::from_shared(url.to_owned())
+            .unwrap()
+            .connect()
+            .await
+            .unwrap();
+        let r = HealthClient::new(ch)
+            .check(HealthCheckRequest {
+                service: "tactool.v1.Planner".into(),
+            })
+            .await
+            .unwrap();
+        ServingStatus::try_from(r.into_inner().status).unwrap()
+    })
+}
+
+/// Polls `f` every 50 ms until it holds or `limit` passes.
+fn eventually(limit: Duration, mut f: impl FnMut() -> bool) -> bool {
+    let t0 = Instant::now();
+    while t0.elapsed() < limit {
+        if f() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    f()
+}
+
+fn plan_ok(url: &str) -> Result<(), tonic::Status> {
+    rt().block_on(async {
+        let mut c = client::connect(url).await.unwrap();
+        c.plan_trajectory(client::plan_request(client::r1()))
+            .await
+            .map(|_| ())
+    })
+}
+
+/// Whether `pid` is a zombie (dead, not yet reaped by its parent).
+fn zombie(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            s.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('Z')
+        })
+        .unwrap_or(false)
+}
+
+#[test]
+fn a_worker_that_cannot_start_is_retried_and_health_follows() {
+    // Serve from a copy of the binary, then take the copy away: the
+    // replacement of a killed worker cannot start until it is back.
+    let dir = std::env::temp_dir().join(format!("tactool-pool-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let exe = dir.join("tactool");
+    std::fs::copy(env!("CARGO_BIN_EXE_tactool"), &exe).unwrap();
+    let s = Server::start_exe(&exe, &["--workers", "1"]);
+    let url = s.url();
+    assert_eq!(health(&url), ServingStatus::Serving);
+    let hidden = dir.join("tactool.away");
+    std::fs::rename(&exe, &hidden).unwrap();
+    let before = s.workers();
+    kill("-KILL", before[0]);
+    assert!(
+        eventually(Duration::from_secs(5), || health(&url)
+            == ServingStatus::NotServing),
+        "health stayed SERVING with no worker"
+    );
+    // Back: the retries (back-off at most 5 s) start a worker again.
+    std::fs::rename(&hidden, &exe).unwrap();
+    assert!(
+        eventually(Duration::from_secs(10), || health(&url)
+            == ServingStatus::Serving),
+        "no worker came back"
+    );
+    let after = s.workers();
+    assert_eq!(after.len(), 1, "{after:?}");
+    assert_ne!(after, before);
+    assert!(plan_ok(&url).is_ok());
+    drop(s);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_worker_that_died_idle_costs_no_request_and_is_reaped() {
+    let s = Server::start(&["--workers", "1"]);
+    let url = s.url();
+    let before = s.workers();
+    kill("-KILL", before[0]);
+    std::thread::sleep(Duration::from_millis(100));
+    // Found dead at dispatch (or by the reaper): the request is served.
+    let r = plan_ok(&url);
+    assert!(r.is_ok(), "{r:?}");
+    assert!(
+        eventually(Duration::from_secs(3), || !zombie(before[0])),
+        "the dead worker stayed a zombie"
+    );
+    let after = s.workers();
+    assert_eq!(after.len(), 1);
+    assert!(!after.contains(&before[0]));
+}
+
+#[test]
+fn a_frozen_worker_is_killed_after_its_budget_and_the_error_says_timeout() {
+    let s = Server::start(&["--workers", "1", "--max-solve-ms", "500"]);
+    let url = s.url();
+    let before = s.workers();
+    let t0 = Instant::now();
+    let r = rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        let call = tokio::spawn(async move {
+            c.plan_trajectory(client::plan_request(pb::ScenarioRef {
+                horizon: Some(1200),
+                ..client::r1()
+            }))
+            .await
+        });
+        tokio::time::sleep(Duration::from_millis(200)).await;
+        kill("-STOP", before[0]);
+        call.await.unwrap()
+    });
+    let e = r.expect_err("a frozen worker cannot answer");
+    assert_eq!(e.code(), Code::DeadlineExceeded, "{e}");
+    assert!(e.message().contains("timeout"), "{}", e.message());
+    // The budget (0.5 s) plus the grace (2 s), not the old 10 s.
+    assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
+    assert!(plan_ok(&url).is_ok());
+    let after = s.workers();
+    assert_eq!(after.len(), 1);
+    assert!(!after.contains(&before[0]));
+}
+
+#[test]
+fn cancelled_calls_are_counted_and_live_workers_are_a_gauge() {
+    let metrics = common::server::free_addr();
+    let s = Server::start(&["--workers", "2", "--metrics", &metrics]);
+    let url = s.url();
+    rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        let abandoned =
+            tokio::time::timeout(Duration::from_millis(300), c.plan_trajectory(slow_plan())).await;
+        assert!(abandoned.is_err(), "the slow plan must still be running");
+    });
+    let line = r#"tactool_requests_total{method="PlanTrajectory",code="Cancelled"} 1"#;
+    let mut body = String::new();
+    let found = eventually(Duration::from_secs(3), || {
+        body = common::http_get(&metrics, "/metrics");
+        body.lines().any(|l| l == line)
+    });
+    assert!(found, "{line} not in\n{body}");
+    assert!(
+        body.lines().any(|l| l == "tactool_workers_live 2"),
+        "{body}"
+    );
+}
