@@ -12,8 +12,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for p in protos {
         println!("cargo:rerun-if-changed={p}");
     }
+    // One descriptor set per server, so that each one's reflection lists
+    // only its own service (the worker protocol is internal, beside the
+    // planner's messages it carries).
     tonic_prost_build::configure()
-        .file_descriptor_set_path(out.join("tactool_descriptor.bin"))
-        .compile_protos(&protos, &["proto"])?;
+        .file_descriptor_set_path(out.join("planner_descriptor.bin"))
+        .compile_protos(&protos[..2], &["proto"])?;
+    tonic_prost_build::configure()
+        .file_descriptor_set_path(out.join("robot_descriptor.bin"))
+        .compile_protos(&protos[2..], &["proto"])?;
     Ok(())
 }

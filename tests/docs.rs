@@ -32,3 +32,15 @@ fn the_readme_table_of_input_ranges_is_the_code_s() {
     let rows: String = block.lines().skip(2).map(|l| format!("{l}\n")).collect();
     assert_eq!(rows, tactool::model::limits::table());
 }
+
+#[test]
+fn the_proto_states_the_same_ranges() {
+    let proto = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("proto/tactool/v1/planner.proto"),
+    )
+    .expect("planner.proto");
+    for l in tactool::model::limits::ALL {
+        let line = format!("//   {} ({}): {}", l.what, l.fields, l.range());
+        assert!(proto.contains(&line), "planner.proto lacks {line:?}");
+    }
+}

@@ -2,7 +2,8 @@
 //! extreme values (1e308, subnormals, NaN, ±inf, random polygons): every
 //! request gets a clear INVALID_ARGUMENT naming a field, or is accepted
 //! with every value in its physical range, and nothing panics.
-use tactool::model::{Scenario, SolveOptions};
+mod common;
+use tactool::model::{Outcome, Scenario, SolveOptions};
 use tactool::service::client;
 use tactool::service::pb;
 use tactool::wire::planner;
@@ -282,4 +283,58 @@ fn random_extreme_mpc_inputs_are_refused_clearly() {
             }
         }
     }
+}
+
+#[test]
+fn accepted_random_scenarios_solve_correctly_or_end_with_a_status_in_time() {
+    // Mild changes (within the ranges) of R1's masses, friction and goal on
+    // a short horizon: each is accepted, then planned with a deadline. A
+    // solved plan must satisfy MODEL.md (the independent check); any other
+    // outcome must come back, in time, as a status.
+    let mut rng = Rng(2024);
+    let mut solved = 0;
+    for case in 0..24 {
+        let mut spec = r1_spec();
+        let o = spec.object.as_mut().unwrap();
+        o.mass = rng.uniform(0.02, 0.4);
+        let f = spec.friction.as_mut().unwrap();
+        f.mu_a = rng.uniform(0.2, 1.2);
+        f.mu_b = rng.uniform(0.2, 1.2);
+        let task = spec.task.as_mut().unwrap();
+        task.horizon = 100;
+        task.goal = rng.uniform(0.02, 0.3);
+        let what = format!("case {case}: {spec:?}");
+        let input = planner::plan_input(&request(spec), SolveOptions::default())
+            .unwrap_or_else(|e| panic!("{what}: refused: {e}"));
+        let sc = input.scenario;
+        let opts = SolveOptions {
+            deadline: Some(std::time::Instant::now() + std::time::Duration::from_secs(3)),
+            ..SolveOptions::default()
+        };
+        let t0 = std::time::Instant::now();
+        let p = tactool::model::plan::plan(&sc, &opts).unwrap_or_else(|e| panic!("{what}: {e}"));
+        assert!(
+            t0.elapsed().as_secs_f64() < 5.0,
+            "{what}: {:?}",
+            t0.elapsed()
+        );
+        let r = &p.report;
+        if r.outcome == Outcome::Solved {
+            let res = common::residuals(&sc, &r.trajectory, sc.start, Some(sc.goal));
+            assert!(
+                res.max_eq < 1e-6 && res.min_ineq > -1e-6,
+                "{what}: residuals {} {}",
+                res.max_eq,
+                res.min_ineq
+            );
+            solved += 1;
+        } else {
+            assert!(
+                p.reason.is_some(),
+                "{what}: {:?} without a reason",
+                r.outcome
+            );
+        }
+    }
+    assert!(solved >= 5, "only {solved} of 24 solved");
 }

@@ -61,6 +61,8 @@ fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
     };
     let (ok, list) = run(&[&robot.addr, "list"]);
     assert!(ok && list.contains("tactool.robot.v1.Robot"), "{list}");
+    // Each server's reflection lists its own service only.
+    assert!(!list.contains("tactool.v1.Planner"), "{list}");
     let (ok, state) = run(&[&robot.addr, "tactool.robot.v1.Robot/GetState"]);
     assert!(
         ok && state.contains("pS") && state.contains("truth"),

@@ -39,6 +39,10 @@ fn grpcurl_lists_describes_and_calls() {
     ] {
         assert!(out.lines().any(|l| l == svc), "{svc} not in {out}");
     }
+    assert!(
+        !out.contains("tactool.robot.v1.Robot"),
+        "the robot's service: {out}"
+    );
     let (ok, out, _) = grpcurl_call(&s, &[a, "describe", "tactool.v1.Planner"]);
     assert!(
         ok && out.contains("rpc PlanTrajectory") && out.contains("rpc SolveMpcStep"),
@@ -727,4 +731,61 @@ fn metrics_count_requests_and_worker_restarts() {
         assert!(body.lines().any(|l| l == line), "{line} not in\n{body}");
     }
     assert!(body.contains("tactool_solve_seconds_bucket"));
+}
+
+#[test]
+fn an_oversized_request_is_resource_exhausted() {
+    let s = Server::start(&["--workers", "1", "--max-message-bytes", "4096"]);
+    let url = s.url();
+    rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        let mut spec = spec();
+        spec.name = "n".repeat(8192);
+        let e = c
+            .plan_trajectory(client::plan_request(pb::ScenarioRef {
+                source: Some(pb::scenario_ref::Source::Spec(spec)),
+                ..Default::default()
+            }))
+            .await
+            .expect_err("over the limit");
+        assert_eq!(e.code(), Code::ResourceExhausted, "{e}");
+        // Under the limit, the same server answers.
+        assert!(c
+            .plan_trajectory(client::plan_request(client::r1()))
+            .await
+            .is_ok());
+    });
+}
+
+#[test]
+fn a_failed_mpc_step_says_why_before_ipopt_s_status() {
+    let s = Server::start(&["--workers", "1"]);
+    let url = s.url();
+    rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        // θ_T at the start is far outside what the statics allow with θ_G:
+        // no trajectory from there.
+        let req = client::mpc_request(
+            pb::ScenarioRef {
+                horizon: Some(10),
+                ..client::r1()
+            },
+            [0.0, 3.0, 1.7],
+            vec![0.0, 0.01, 0.02],
+            0,
+            None,
+            0,
+        );
+        let e = c.solve_mpc_step(req).await.expect_err("no trajectory");
+        assert!(
+            matches!(e.code(), Code::FailedPrecondition | Code::Aborted),
+            "{e}"
+        );
+        let m = e.message();
+        let before = m.split("[Ipopt:").next().unwrap_or("").trim();
+        assert!(
+            !before.is_empty() && before != "solver failed:",
+            "no reason before Ipopt's status: {m:?}"
+        );
+    });
 }

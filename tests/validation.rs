@@ -212,3 +212,37 @@ fn a_bad_argument_is_invalid_input() {
     assert_eq!(code, EXIT_INVALID, "{stderr}");
     assert!(stderr.contains("-1"), "{stderr}");
 }
+
+#[test]
+fn an_out_path_that_is_a_file_is_refused_before_solving() {
+    let file = std::env::temp_dir().join(format!("tactool-out-{}", std::process::id()));
+    std::fs::write(&file, "").unwrap();
+    let (code, stdout, stderr) = plan_with(R1, &["--out", &file.to_string_lossy()]);
+    std::fs::remove_file(&file).ok();
+    assert_eq!(code, EXIT_INVALID, "{stderr}");
+    assert!(stdout.is_empty(), "solved before refusing: {stdout}");
+    assert!(stderr.contains(&*file.to_string_lossy()), "{stderr}");
+}
+
+#[test]
+fn an_option_ipopt_refuses_is_invalid_input_with_ipopt_s_reason() {
+    let (code, _, stderr) = plan_with(
+        R1,
+        &["--linear-solver", "mumps", "--ipopt", "linear_solver=ma27"],
+    );
+    assert_eq!(code, EXIT_INVALID, "{stderr}");
+    // Ipopt's own words: it could not load MA27 (no HSL library here).
+    assert!(stderr.contains("MA27"), "{stderr}");
+}
+
+#[test]
+fn ipopt_s_log_goes_to_stderr_and_json_stays_clean() {
+    let (code, stdout, stderr) = plan_with(R1, &["--print-level", "3"]);
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("stdout is one JSON object");
+    assert_eq!(v["status"], "solved");
+    assert!(
+        stderr.contains("Total number of variables"),
+        "Ipopt's log is not on stderr: {stderr:.300}"
+    );
+}

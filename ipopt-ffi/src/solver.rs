@@ -806,3 +806,21 @@ unsafe extern "C" fn intermediate(
         })
     }
 }
+
+#[cfg(test)]
+mod error_log_tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    #[test]
+    fn the_error_files_live_in_a_private_directory_made_once() {
+        let dir = private_dir().expect("a private directory");
+        assert_eq!(private_dir(), Some(dir));
+        let meta = std::fs::symlink_metadata(dir).unwrap();
+        assert!(meta.is_dir() && !meta.file_type().is_symlink());
+        assert_eq!(meta.permissions().mode() & 0o777, 0o700);
+        let (a, b) = (ErrorLog::new(), ErrorLog::new());
+        assert!(a.file.starts_with(dir) && b.file.starts_with(dir));
+        assert_ne!(a.file, b.file);
+    }
+}

@@ -60,6 +60,7 @@ struct Output {
 
 pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
     super::arg_ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
+    super::check_out_dir(a.out.as_deref())?;
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
     }

@@ -59,6 +59,7 @@ fn url(addr: &str) -> String {
 }
 
 pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
+    super::check_out_dir(a.output.out.as_deref())?;
     let sc = a.scenario.load()?;
     if let Some(r) = a.rate {
         super::arg_ensure!(

@@ -224,7 +224,8 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
 
 /// The step log as CSV and JSON, and the plots.
 pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
     let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,holding\n");
     for l in &r.log {
         csv += &format!(

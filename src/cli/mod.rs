@@ -33,6 +33,18 @@ macro_rules! arg_ensure {
 }
 pub(crate) use arg_ensure;
 
+/// `--out DIR`, checked before any work: an existing path must be a
+/// directory (it is created otherwise).
+pub fn check_out_dir(dir: Option<&std::path::Path>) -> Result<(), InvalidArg> {
+    match dir {
+        Some(d) if d.exists() && !d.is_dir() => Err(InvalidArg(format!(
+            "--out {}: exists and is not a directory",
+            d.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// Exit statuses (README, "Commands"): 0 success, 1 a failed solve or
 /// episode or any other failure, 2 infeasible, 3 invalid input.
 pub const EXIT_FAILED: i32 = 1;

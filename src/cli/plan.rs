@@ -26,6 +26,7 @@ pub struct PlanArgs {
 }
 
 pub fn run(a: &PlanArgs) -> anyhow::Result<i32> {
+    super::check_out_dir(a.out.as_deref())?;
     let mut sc = a.scenario.load()?;
     if let Some(h) = a.horizon {
         sc = sc.with_horizon(h)?;

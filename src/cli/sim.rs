@@ -34,6 +34,7 @@ pub struct SimArgs {
 }
 
 pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
+    super::check_out_dir(a.output.out.as_deref())?;
     let plant = a.scenario.load()?;
     let planner_sc = match a.planner_mass_kg {
         // What the planner believes, checked like any scenario.

@@ -23,7 +23,8 @@ pub fn cone_margins(sc: &Scenario, t: &Trajectory, k: usize) -> [f64; 8] {
 /// Writes `trajectory.csv`, `angles`, `forces`, `cone_margins` and `scene`
 /// (each `.png` and `.svg`) into `dir`.
 pub fn write_plan(dir: &Path, sc: &Scenario, t: &Trajectory) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir)?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
     write_csv(&dir.join("trajectory.csv"), sc, t)?;
     let time: Vec<f64> = (0..t.knots()).map(|k| k as f64 * sc.dt).collect();
     let series = |name: &'static str, f: &dyn Fn(usize) -> f64| Series {

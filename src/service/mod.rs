@@ -12,7 +12,7 @@ pub mod worker;
 pub use pool::{Pool, PoolConfig};
 
 pub use crate::wire::pb;
-use crate::wire::{wpb, FILE_DESCRIPTOR_SET};
+use crate::wire::{wpb, PLANNER_DESCRIPTOR_SET};
 
 use std::net::SocketAddr;
 use std::time::Duration;
@@ -64,7 +64,7 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     });
     let reflection = || {
         tonic_reflection::server::Builder::configure()
-            .register_encoded_file_descriptor_set(FILE_DESCRIPTOR_SET)
+            .register_encoded_file_descriptor_set(PLANNER_DESCRIPTOR_SET)
             .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
             .register_encoded_file_descriptor_set(tonic_reflection::pb::v1::FILE_DESCRIPTOR_SET)
             .register_encoded_file_descriptor_set(

@@ -37,4 +37,6 @@ pub use proto::tactool::v1 as pb;
 pub use proto::tactool::worker::v1 as wpb;
 
 /// The descriptor set served by reflection.
-pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("tactool_descriptor");
+pub const PLANNER_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("planner_descriptor");
+/// The robot protocol's descriptors (the mock robot's reflection).
+pub const ROBOT_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("robot_descriptor");

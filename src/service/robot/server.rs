@@ -213,7 +213,7 @@ pub async fn serve(robot: SimRobot, listen: SocketAddr, clock: ClockMode) -> any
     let (health_reporter, health) = tonic_health::server::health_reporter();
     health_reporter.set_serving::<RobotServer<Service>>().await;
     let reflection = tonic_reflection::server::Builder::configure()
-        .register_encoded_file_descriptor_set(crate::service::FILE_DESCRIPTOR_SET)
+        .register_encoded_file_descriptor_set(crate::wire::ROBOT_DESCRIPTOR_SET)
         .build_v1()?;
     let listener = tokio::net::TcpListener::bind(listen).await?;
     let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
