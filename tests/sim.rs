@@ -161,6 +161,54 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     }
 }
 
+#[test]
+fn two_replicas_balance_the_steps_and_one_stopped_mid_episode_costs_nothing() {
+    // Two servers; the controller spreads its steps over both and, when the
+    // first is killed at step 40, goes on with the second.
+    let metrics = common::server::free_addr();
+    let mut a = Server::start(&["--workers", "1"]);
+    let b = Server::start(&["--workers", "1", "--metrics", &metrics]);
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig::default();
+    let mut planner = GrpcPlanner::connect(&format!("{},{}", a.addr, b.addr)).unwrap();
+    assert_eq!(planner.replicas().len(), 2);
+    let mut robot = robot(&sc, 0.0, cfg.seed);
+    let r = tactool::daemon::run_episode_with(&sc, &cfg, &mut planner, &mut robot, &mut |l| {
+        if l.knot == 40 {
+            let _ = a.child.kill();
+            let _ = a.child.wait();
+        }
+    })
+    .unwrap();
+    let local = episode(Controller::Closed, 0.0, cfg.seed);
+    assert!(r.success, "{:?}", r.failure);
+    // The stateless service gives the same episode whichever replica
+    // answers each step, and no step was lost to the stopped one.
+    assert_eq!(r.steps, local.steps);
+    assert!((r.final_theta_o - local.final_theta_o).abs() < 1e-9);
+    for (x, y) in r.log.iter().zip(&local.log) {
+        assert_eq!(x.theta_o_est, y.theta_o_est, "step {}", x.knot);
+        // Over gRPC a step the solver could not finish is an error status,
+        // without iterations; the answered ones are the in-process ones.
+        if x.iterations > 0 {
+            assert_eq!(x.iterations, y.iterations, "step {}", x.knot);
+        }
+    }
+    let solved = r.log.iter().filter(|l| l.iterations > 0).count();
+    // B answered every step after the kill and about half of those before.
+    let body = common::http_get(&metrics, "/metrics");
+    let served: usize = body
+        .lines()
+        .find(|l| l.starts_with(r#"tactool_requests_total{method="SolveMpcStep",code="Ok"}"#))
+        .and_then(|l| l.rsplit(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    assert!(
+        served > solved - 40 && served < solved - 10,
+        "B served {served} of {solved} steps"
+    );
+}
+
 /// A planner whose MPC steps take far longer than a knot.
 struct Stalled(InProcess);
 

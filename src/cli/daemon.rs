@@ -15,8 +15,11 @@ use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct DaemonArgs {
-    /// The Planner service (`tactool serve`), e.g. http://127.0.0.1:50051.
-    #[arg(long, value_name = "URL")]
+    /// The Planner service (`tactool serve`), e.g. 127.0.0.1:50051; several
+    /// replicas comma-separated, or a name that resolves to several (calls
+    /// go round-robin, a step is retried on another replica when one is
+    /// unavailable).
+    #[arg(long, value_name = "ADDR[,ADDR…]")]
     pub server: String,
     /// `sim`: the simulator in this process; otherwise a robot's gRPC
     /// address (host:port or URL), e.g. a `tactool mock-robot`.
@@ -94,7 +97,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         history: a.estimator_history,
         ..EpisodeConfig::default()
     });
-    let mut planner = GrpcPlanner::connect(&url(&a.server))
+    let mut planner = GrpcPlanner::connect(&a.server)
         .with_context(|| format!("cannot reach the planner at {}", a.server))?;
     planner.mpc_max_iter = a.mpc.mpc_max_iter;
     let quiet = a.quiet || a.output.json;

@@ -22,9 +22,9 @@ pub struct SimArgs {
     pub planner_mass_kg: Option<f64>,
     #[command(flatten)]
     pub output: OutputArgs,
-    /// Ask this Planner service (e.g. http://127.0.0.1:50051) instead of
-    /// solving in this process.
-    #[arg(long, value_name = "URL")]
+    /// Ask this Planner service (e.g. 127.0.0.1:50051; several replicas
+    /// comma-separated, as for `daemon`) instead of solving in this process.
+    #[arg(long, value_name = "ADDR[,ADDR…]")]
     pub server: Option<String>,
     #[command(flatten)]
     pub mpc: MpcLoopArgs,

@@ -1,5 +1,6 @@
 //! A small Rust client for the Planner service, and the daemon's planner
 //! over it ([`GrpcPlanner`]).
+pub use super::balance::Replicas;
 use crate::daemon::{Planner, Step};
 use crate::model::mpc::MpcStep;
 use crate::model::{Scenario, Trajectory};
@@ -54,36 +55,46 @@ pub fn mpc_request(
     }
 }
 
-/// The daemon's [`Planner`] as a client of a `tactool serve`.
+/// The daemon's [`Planner`] as a client of one or more `tactool serve`
+/// replicas ([`Replicas`]: round-robin, a step retried on another replica
+/// when one is unavailable).
 pub struct GrpcPlanner {
     rt: tokio::runtime::Runtime,
-    client: PlannerClient<Channel>,
+    replicas: Replicas,
     /// Bounds each MPC step's iterations (a real-time iteration scheme).
     pub mpc_max_iter: Option<u32>,
 }
 
 impl GrpcPlanner {
-    pub fn connect(url: &str) -> anyhow::Result<Self> {
+    /// `servers`: `host:port` or URLs, comma-separated; a name resolving to
+    /// several addresses gives a replica each.
+    pub fn connect(servers: &str) -> anyhow::Result<Self> {
         let rt = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .build()?;
-        let client = rt.block_on(connect(url))?;
+        let replicas = rt.block_on(Replicas::resolve(servers))?;
         Ok(Self {
             rt,
-            client,
+            replicas,
             mpc_max_iter: None,
         })
+    }
+
+    /// The replicas' addresses.
+    pub fn replicas(&self) -> Vec<&str> {
+        self.replicas.addresses()
     }
 }
 
 impl Planner for GrpcPlanner {
     fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
+        let req = plan_request(planner::spec_ref(sc));
         let r = self
             .rt
-            .block_on(
-                self.client
-                    .plan_trajectory(plan_request(planner::spec_ref(sc))),
-            )?
+            .block_on(self.replicas.call(None, |_, mut c, _| {
+                let req = req.clone();
+                async move { c.plan_trajectory(req).await }
+            }))?
             .into_inner();
         Ok((
             planner::trajectory(&r.knots),
@@ -92,13 +103,16 @@ impl Planner for GrpcPlanner {
     }
 
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
-        let mut req = tonic::Request::new(planner::step_request(step, self.mpc_max_iter));
-        if let Some(b) = budget {
-            req.set_timeout(b);
-        }
+        let msg = planner::step_request(step, self.mpc_max_iter);
         let r = self
             .rt
-            .block_on(self.client.solve_mpc_step(req))?
+            .block_on(self.replicas.call(budget, |_, mut c, left| {
+                let mut req = tonic::Request::new(msg.clone());
+                if let Some(l) = left {
+                    req.set_timeout(l);
+                }
+                async move { c.solve_mpc_step(req).await }
+            }))?
             .into_inner();
         Ok(planner::step(r))
     }

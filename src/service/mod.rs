@@ -1,6 +1,7 @@
 //! The gRPC service `tactool.v1.Planner` (tonic): a thin handler over the
 //! model, solves in worker processes, reflection and health, Prometheus
 //! metrics, graceful shutdown.
+pub mod balance;
 pub mod bench;
 pub mod client;
 mod frame;
