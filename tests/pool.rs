@@ -100,6 +100,16 @@ fn a_worker_that_cannot_start_is_retried_and_health_follows() {
             == ServingStatus::NotServing),
         "health stayed SERVING with no worker"
     );
+    // `tactool health` (the container's HEALTHCHECK) says so by its exit status.
+    let check = || {
+        Command::new(env!("CARGO_BIN_EXE_tactool"))
+            .args(["health", "--server", &s.addr])
+            .output()
+            .unwrap()
+    };
+    let out = check();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("NOT_SERVING"));
     // Back: the retries (back-off at most 5 s) start a worker again.
     std::fs::rename(&hidden, &exe).unwrap();
     assert!(
@@ -111,7 +121,20 @@ fn a_worker_that_cannot_start_is_retried_and_health_follows() {
     assert_eq!(after.len(), 1, "{after:?}");
     assert_ne!(after, before);
     assert!(plan_ok(&url).is_ok());
+    assert_eq!(check().status.code(), Some(0));
     drop(s);
+    // Nobody listening: unreachable, exit status 1.
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args([
+            "health",
+            "--server",
+            &common::server::free_addr(),
+            "--timeout-secs",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{out:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -5,6 +5,7 @@ pub mod bench_realtime;
 pub mod calibrate;
 pub mod daemon;
 pub mod episode;
+pub mod health;
 pub mod json;
 pub mod mock_robot;
 pub mod mpc_step;
@@ -110,6 +111,8 @@ pub enum CliCommand {
     MockRobot(mock_robot::MockRobotArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),
+    /// Ask a running server's health service (exit status 0: SERVING).
+    Health(health::HealthArgs),
     /// A solver process of `serve` (started by the server, not by hand).
     #[command(hide = true)]
     Worker(serve::WorkerArgs),
@@ -204,6 +207,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         CliCommand::Library => library(),
         CliCommand::Bench(a) => bench::run(&a),
         CliCommand::Serve(a) => serve::run(&a),
+        CliCommand::Health(a) => health::run(&a),
         CliCommand::BenchGrpc(a) => bench_grpc::run(&a),
         CliCommand::Calibrate(a) => calibrate::run(&a),
         CliCommand::Sim(a) => sim::run_cli(&a),
