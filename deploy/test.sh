@@ -29,8 +29,9 @@ GRPCURL=$(command -v grpcurl || echo "$(go env GOPATH 2>/dev/null)/bin/grpcurl")
 export CONTAINERS_CONF=$ROOT/deploy/container/containers.conf
 # A build that fetches crates over HTTPS needs the host's CA bundle on a
 # machine behind an intercepting proxy; it is harmless elsewhere.
-CA=/etc/ssl/certs/ca-certificates.crt
-CA_MOUNT=(-v "$CA:$CA:ro")
+# Mounted beside the image's own bundle (which apt's ca-certificates writes).
+CA=/run/host-ca.crt
+CA_MOUNT=(-v "/etc/ssl/certs/ca-certificates.crt:$CA:ro")
 
 log() { echo "deploy/test.sh: $*"; }
 fail() { echo "deploy/test.sh: FAILED: $*" >&2; exit 1; }
@@ -58,7 +59,7 @@ EOF
 images() {
   for s in "${SUITES[@]}"; do
     log "building localhost/tactool:$s"
-    podman build --format docker "${CA_MOUNT[@]}" -f deploy/container/Dockerfile \
+    podman build --format docker "${CA_MOUNT[@]}" --build-arg HOST_CA="$CA" -f deploy/container/Dockerfile \
       --build-arg SUITE="$s" --build-arg IPOPT_RUNTIME="${IPOPT_RUNTIME[$s]}" \
       -t "localhost/tactool:$s" . >"/tmp/tactool-build-$s.log" 2>&1 \
       || { tail -30 "/tmp/tactool-build-$s.log"; fail "build $s (log: /tmp/tactool-build-$s.log)"; }
@@ -105,10 +106,11 @@ suite() {
   # The build stage has the toolchain and the sources; Python's grpc for the
   # example client's test, grpcurl from the host (a static Go binary).
   log "the test suite in Debian 13 (Ipopt 3.14)"
-  podman build --format docker "${CA_MOUNT[@]}" -f deploy/container/Dockerfile \
+  podman build --format docker "${CA_MOUNT[@]}" --build-arg HOST_CA="$CA" -f deploy/container/Dockerfile \
     --build-arg SUITE=trixie --target build -t localhost/tactool-build:trixie . >/tmp/tactool-build-suite.log 2>&1 \
     || fail "build stage (log: /tmp/tactool-build-suite.log)"
   podman run --rm "${CA_MOUNT[@]}" -v "$GRPCURL:/usr/local/bin/grpcurl:ro" -e PIP_CERT="$CA" \
+    -e CARGO_HTTP_CAINFO="$CA" \
     localhost/tactool-build:trixie bash -c '
       set -e
       apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null

@@ -9,6 +9,9 @@ ARG SUITE=bookworm
 ARG BASE=localhost/debian:${SUITE}-slim
 
 FROM ${BASE} AS build
+# A CA bundle for crates.io mounted by the build (deploy/test.sh does, for a
+# machine behind an intercepting proxy); empty: the image's own.
+ARG HOST_CA=
 # rustc-web/cargo-web: Debian's current Rust (plain rustc in Debian 12 is too
 # old for the dependencies).
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
@@ -26,13 +29,13 @@ COPY kkt/Cargo.toml kkt/
 COPY hsl/Cargo.toml hsl/
 RUN mkdir -p src ipopt-ffi/src kkt/src hsl/src \
     && echo 'fn main() {}' > src/main.rs && touch src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
-    && cargo build --release --locked --bin tactool \
+    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool \
     && rm -rf src ipopt-ffi/src kkt/src hsl/src
 # Our code; stripped: the binary with debug info is 92 MB, without 11 MB.
 COPY . .
 RUN touch src/main.rs src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
     && CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_RELEASE_STRIP=true \
-       cargo build --release --locked --bin tactool
+       ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool
 
 FROM ${BASE}
 ARG IPOPT_RUNTIME=coinor-libipopt1v5
