@@ -246,3 +246,11 @@ fn ipopt_s_log_goes_to_stderr_and_json_stays_clean() {
         "Ipopt's log is not on stderr: {stderr:.300}"
     );
 }
+
+#[test]
+fn a_huge_line_that_does_not_parse_is_not_echoed_whole() {
+    let junk = format!("{R1}\nname2 = {}\n", "x".repeat(100_000));
+    let (code, _, stderr) = plan_with(&junk, &[]);
+    assert_eq!(code, EXIT_INVALID, "{}", &stderr[..stderr.len().min(500)]);
+    assert!(stderr.len() < 2000, "{} bytes of message", stderr.len());
+}

@@ -19,6 +19,9 @@ RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-ins
       protobuf-compiler pkg-config ca-certificates \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
+# One profile for both layers (else the second rebuilds the dependencies):
+# no debug info, stripped (the binary with debug info is 92 MB, without 11 MB).
+ENV CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_RELEASE_STRIP=true
 # Dependencies first, in their own layer: the manifests, the build scripts
 # and the protos, with empty sources; a change of our code does not rebuild
 # them.
@@ -31,11 +34,10 @@ RUN mkdir -p src ipopt-ffi/src kkt/src hsl/src \
     && echo 'fn main() {}' > src/main.rs && touch src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
     && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool \
     && rm -rf src ipopt-ffi/src kkt/src hsl/src
-# Our code; stripped: the binary with debug info is 92 MB, without 11 MB.
+# Our code.
 COPY . .
 RUN touch src/main.rs src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
-    && CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_RELEASE_STRIP=true \
-       ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool
+    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool
 
 FROM ${BASE}
 ARG IPOPT_RUNTIME=coinor-libipopt1v5

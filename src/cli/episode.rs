@@ -103,8 +103,8 @@ impl From<ControllerArg> for ControllerKind {
 /// `--mpc-async`: where the MPC runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MpcAsync {
-    /// The loop waits for each step (measured: 10 of 10 real-time episodes
-    /// after a 10° slip on this machine).
+    /// The loop waits for each step (measured at 10 Hz: 10 of 10 real-time
+    /// episodes after a 10° slip and 10 of 10 without, on this machine).
     Off,
     /// In its own thread; the loop never waits (experimental: see README).
     On,

@@ -384,7 +384,13 @@ impl Scenario {
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
         let f: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             origin: origin.to_owned(),
-            message: e.to_string(),
+            // toml quotes the offending line: bounded, as every echo.
+            message: e
+                .to_string()
+                .lines()
+                .map(limits::echo)
+                .collect::<Vec<_>>()
+                .join("\n"),
         })?;
         Self::try_from(f.into_spec(&Library::embedded()?)?)
     }
