@@ -14,7 +14,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
-SUITES=(bookworm trixie)
+# DEPLOY_SUITES="bookworm" limits the steps to some suites.
+read -r -a SUITES <<<"${DEPLOY_SUITES:-bookworm trixie}"
 declare -A IPOPT_RUNTIME=([bookworm]=coinor-libipopt1v5 [trixie]=coinor-libipopt3)
 # R1's objective, as `tactool plan` gives it (README).
 R1_OBJECTIVE=3.45616
@@ -73,7 +74,10 @@ run_one() {
   local s=$1 name=tactool-test-$1 port
   port=$(free_port)
   podman rm -f "$name" >/dev/null 2>&1 || true
-  podman run -d --name "$name" -p "127.0.0.1:$port:50051" "localhost/tactool:$s" --workers 1 >/dev/null
+  # (Without systemd podman logs that it cannot schedule periodic
+  # healthchecks; `podman healthcheck run` below runs one.)
+  podman run -d --name "$name" -p "127.0.0.1:$port:50051" "localhost/tactool:$s" --workers 1 \
+    >/dev/null 2>"/tmp/$name-run.log"
   local addr=127.0.0.1:$port
   for _ in $(seq 50); do "$GRPCURL" -plaintext "$addr" list >/dev/null 2>&1 && break; sleep 0.2; done
   "$GRPCURL" -plaintext "$addr" list | grep -qx tactool.v1.Planner || fail "$s: reflection does not list tactool.v1.Planner"
@@ -96,7 +100,7 @@ run_one() {
   local code
   code=$(podman wait "$name")
   [ "$code" = 0 ] || fail "$s: exit status $code after SIGTERM"
-  podman rm "$name" >/dev/null
+  podman rm "$name" >/dev/null 2>&1
   log "$s: list, health, objective $obj, uid 65534, HEALTHCHECK, SIGTERM drain: ok"
 }
 
@@ -116,10 +120,13 @@ suite() {
       apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null
       pip3 install -q --break-system-packages -r examples/python/requirements.txt
       echo "Ipopt $(pkg-config --modversion ipopt)"
-      cargo test --release --workspace --locked 2>&1 | tail -n 40
+      cargo test --release --workspace --locked --no-fail-fast 2>&1 \
+        | grep -E "^test result|FAILED|panicked|skipped|^     Running|^error" || true
       cargo run --release --quiet -- bench solver --no-peers --runs 3
     ' | tee /tmp/tactool-suite-trixie.log
-  grep -q "test result: FAILED" /tmp/tactool-suite-trixie.log && fail "tests in Debian 13 (log: /tmp/tactool-suite-trixie.log)"
+  if grep -qE "test result: FAILED|^error" /tmp/tactool-suite-trixie.log; then
+    fail "tests in Debian 13 (log: /tmp/tactool-suite-trixie.log)"
+  fi
   log "suite in Debian 13: ok (log: /tmp/tactool-suite-trixie.log)"
 }
 

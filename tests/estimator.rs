@@ -105,6 +105,10 @@ fn slipping_contacts_make_the_estimate_invalid() {
 
 #[test]
 fn our_linear_solver_fits_as_mumps_does() {
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        return;
+    }
     // The estimator's least squares (no constraints: plain LDLᵀ, no
     // regularisation) with both KKT solvers, on a noisy history.
     let (sc, t) = r1_plan();

@@ -33,6 +33,10 @@ fn assert_alike(what: &str, mumps: &Report, ldl: &Report) {
 
 #[test]
 fn r1_m1_m2_match_mumps() {
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        return;
+    }
     let sc = Scenario::r1().unwrap();
     let [mumps, ldl] = LinearSolver::ALL.map(|ls| {
         let p = plan(&sc, &opts(ls)).unwrap().report;
@@ -59,6 +63,10 @@ fn r1_m1_m2_match_mumps() {
 
 #[test]
 fn library_combinations_match_mumps() {
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        return;
+    }
     for (name, sc) in common::library_scenarios() {
         let [mumps, ldl] = LinearSolver::ALL.map(|ls| plan(&sc, &opts(ls)).unwrap().report);
         assert_alike(&name, &mumps, &ldl);
@@ -67,6 +75,10 @@ fn library_combinations_match_mumps() {
 
 #[test]
 fn infeasible_plan_is_infeasible_with_both() {
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        return;
+    }
     let sc = Scenario::r1().unwrap().with_horizon(40).unwrap();
     let [mumps, ldl] = LinearSolver::ALL.map(|ls| plan(&sc, &opts(ls)).unwrap().report);
     assert_eq!(mumps.outcome, ldl.outcome);

@@ -58,6 +58,18 @@ impl Default for LinearSolver {
 impl LinearSolver {
     pub const ALL: [Self; 2] = [Self::Mumps, Self::Ldl];
 
+    /// Whether this build can use it: `Ldl` reaches Ipopt through
+    /// `LSL_setMA27` (HSLLoader.h, Ipopt 3.11); with Ipopt 3.14 it is the
+    /// `tactool-hsl` library instead, loaded by Ipopt's `hsllib` option.
+    pub fn is_available(self) -> bool {
+        self != Self::Ldl || ma27::AVAILABLE
+    }
+
+    /// The solvers of [`Self::ALL`] this build can use.
+    pub fn available() -> Vec<Self> {
+        Self::ALL.into_iter().filter(|s| s.is_available()).collect()
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Mumps => "mumps",

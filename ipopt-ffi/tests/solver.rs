@@ -220,6 +220,10 @@ fn two_threads_solving_at_once_both_get_the_optimum() {
 
 #[test]
 fn both_linear_solvers_reach_the_optimum_alike() {
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        return;
+    }
     let mut runs = Vec::new();
     for ls in ipopt_ffi::LinearSolver::ALL {
         let sol = Solver::new()
@@ -237,6 +241,10 @@ fn both_linear_solvers_reach_the_optimum_alike() {
 
 #[test]
 fn nan_or_panic_in_our_linear_solver_ends_the_solve_with_its_reason() {
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        return;
+    }
     let p = Hs071 {
         nan_hessian: true,
         ..Hs071::default()

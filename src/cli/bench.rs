@@ -304,10 +304,11 @@ fn solver(a: &SolverBenchArgs) -> anyhow::Result<i32> {
     let peers = ["ipopt", "fatrop"];
     let n_peers = if a.no_peers { 0 } else { peers.len() };
     let mut progress =
-        Progress::new(LinearSolver::ALL.len() * (a.runs + a.horizons.len()) + n_peers);
+        Progress::new(LinearSolver::available().len() * (a.runs + a.horizons.len()) + n_peers);
     let mut ours_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
     let mut order = Vec::new();
-    for ls in LinearSolver::ALL {
+    // Our LDLᵀ needs LSL (Ipopt 3.11); with another Ipopt its column is empty.
+    for ls in LinearSolver::available() {
         let opts = SolveOptions {
             linear_solver: ls,
             ..base.clone()
@@ -409,7 +410,7 @@ fn solver(a: &SolverBenchArgs) -> anyhow::Result<i32> {
         print_table(&out);
     }
     if a.ipopt_timing {
-        for ls in LinearSolver::ALL {
+        for ls in LinearSolver::available() {
             let mut o = base.clone();
             o.linear_solver = ls;
             o.print_level = o.print_level.max(3);
