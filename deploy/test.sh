@@ -108,7 +108,8 @@ run() { for s in "${SUITES[@]}"; do run_one "$s"; done; }
 
 suite() {
   # The build stage has the toolchain and the sources; Python's grpc for the
-  # example client's test, grpcurl from the host (a static Go binary).
+  # example client's test, procps for the tests' kill, grpcurl from the host
+  # (a static Go binary).
   log "the test suite in Debian 13 (Ipopt 3.14)"
   podman build --format docker "${CA_MOUNT[@]}" --build-arg HOST_CA="$CA" -f deploy/container/Dockerfile \
     --build-arg SUITE=trixie --target build -t localhost/tactool-build:trixie . >/tmp/tactool-build-suite.log 2>&1 \
@@ -117,7 +118,7 @@ suite() {
     -e CARGO_HTTP_CAINFO="$CA" \
     localhost/tactool-build:trixie bash -c '
       set -e
-      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip >/dev/null
+      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip procps >/dev/null
       pip3 install -q --break-system-packages -r examples/python/requirements.txt
       echo "Ipopt $(pkg-config --modversion ipopt)"
       cargo test --release --workspace --locked --no-fail-fast 2>&1 \

@@ -260,6 +260,10 @@ fn ipopt_checker(horizon: usize, break_hessian: bool) -> String {
     solver
         .int_option("max_iter", 0)
         .str_option("derivative_test", "second-order")
+        // Ipopt 3.14's finite differences flag entries of 5e-4 at a relative
+        // 4e-4 (3.11's pass at the default 1e-4); a wrong entry is off by
+        // far more, and the test below still finds one.
+        .num_option("derivative_test_tol", 1e-3)
         .str_option("output_file", &log.display().to_string())
         .int_option("file_print_level", 5);
     let problem: &dyn Problem = if break_hessian { &Wrong(&nlp) } else { &nlp };

@@ -140,6 +140,12 @@ fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
     // loop must keep commanding at its rate (one step per knot, 0.1 s) and
     // end the episode. No timing figure and no verdict are asserted: under
     // a loaded CI machine the control may suffer, the loop must not stall.
+    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
+        // With MUMPS an MPC step takes longer than a knot (116–190 ms here):
+        // real time needs our LDLᵀ, which needs LSL (Ipopt 3.11).
+        eprintln!("skipped: real time needs our LDLᵀ; this Ipopt has no LSL_setMA27");
+        return;
+    }
     let planner = Server::start(&["--workers", "1"]);
     let robot = Server::mock_robot(&["--clock", "realtime"]);
     let t0 = std::time::Instant::now();

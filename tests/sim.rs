@@ -267,6 +267,8 @@ struct BadClock {
     from: f64,
     /// Readings made since the fault began.
     reads_after: usize,
+    /// The stalled clock's time: the first faulty reading's.
+    stalled_at: Option<f64>,
     fault: ClockFault,
     commands: Vec<tactool::robot::GripperCommand>,
 }
@@ -296,7 +298,7 @@ impl tactool::robot::Robot for BadClock {
             self.reads_after += 1;
             r.t = match self.fault {
                 ClockFault::Jump(by) => r.t + by,
-                ClockFault::Stall => self.from,
+                ClockFault::Stall => *self.stalled_at.get_or_insert(r.t),
             };
         }
         Ok(r)
@@ -326,6 +328,7 @@ fn a_robot_clock_that_jumps_or_stalls_stops_the_loop_with_a_firm_hold() {
             start: std::time::Instant::now(),
             from: 1.0,
             reads_after: 0,
+            stalled_at: None,
             fault,
             commands: Vec::new(),
         };

@@ -231,8 +231,9 @@ fn an_option_ipopt_refuses_is_invalid_input_with_ipopt_s_reason() {
         &["--linear-solver", "mumps", "--ipopt", "linear_solver=ma27"],
     );
     assert_eq!(code, EXIT_INVALID, "{stderr}");
-    // Ipopt's own words: it could not load MA27 (no HSL library here).
-    assert!(stderr.contains("MA27"), "{stderr}");
+    // Ipopt's own words: it could not load MA27 from the HSL library (3.11
+    // names MA27, 3.14 the library).
+    assert!(stderr.to_lowercase().contains("hsl"), "{stderr}");
 }
 
 #[test]
