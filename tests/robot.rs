@@ -141,9 +141,10 @@ fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
     // end the episode. No timing figure and no verdict are asserted: under
     // a loaded CI machine the control may suffer, the loop must not stall.
     if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        // With MUMPS an MPC step takes longer than a knot (116–190 ms here):
-        // real time needs our LDLᵀ, which needs LSL (Ipopt 3.11).
-        eprintln!("skipped: real time needs our LDLᵀ; this Ipopt has no LSL_setMA27");
+        // Without our LDLᵀ (it needs LSL: Ipopt 3.11) the MPC runs on MUMPS:
+        // 116–190 ms a step with 3.11's; with 3.14's (48 ms) this test
+        // failed in Debian 13's image, the loop falling behind its rate.
+        eprintln!("skipped: real time is measured with our LDLᵀ; this Ipopt has no LSL_setMA27");
         return;
     }
     let planner = Server::start(&["--workers", "1"]);
