@@ -35,6 +35,19 @@ CA=/run/host-ca.crt
 CA_MOUNT=(-v "/etc/ssl/certs/ca-certificates.crt:$CA:ro")
 
 log() { echo "deploy/test.sh: $*"; }
+size() { podman image inspect --format '{{.Size}}' "$1" | awk '{printf "%.0f MB", $1/1e6}'; }
+
+# build SUITE TAG [podman build options...]: the Dockerfile for SUITE, its
+# log in /tmp/tactool-build-<tag>.log.
+build() {
+  local suite=$1 tag=$2 file
+  shift 2
+  file=/tmp/tactool-build-${tag//[:\/]/-}.log
+  podman build --format docker "${CA_MOUNT[@]}" --build-arg HOST_CA="$CA" -f deploy/container/Dockerfile \
+    --build-arg SUITE="$suite" --build-arg IPOPT_RUNTIME="${IPOPT_RUNTIME[$suite]}" "$@" \
+    -t "$tag" . >"$file" 2>&1 \
+    || { tail -30 "$file"; fail "build $tag (log: $file)"; }
+}
 fail() { echo "deploy/test.sh: FAILED: $*" >&2; exit 1; }
 
 base() {
@@ -54,17 +67,14 @@ EOF
     "$dir"/var/cache/apt/*.bin "$dir"/var/log/*
   tar -C "$dir" -c . | podman import - "$image" >/dev/null
   rm -rf "$dir"
-  log "$image: $(podman image inspect --format '{{.Size}}' "$image" | awk '{printf "%.0f MB", $1/1e6}')"
+  log "$image: $(size "$image")"
 }
 
 images() {
   for s in "${SUITES[@]}"; do
     log "building localhost/tactool:$s"
-    podman build --format docker "${CA_MOUNT[@]}" --build-arg HOST_CA="$CA" -f deploy/container/Dockerfile \
-      --build-arg SUITE="$s" --build-arg IPOPT_RUNTIME="${IPOPT_RUNTIME[$s]}" \
-      -t "localhost/tactool:$s" . >"/tmp/tactool-build-$s.log" 2>&1 \
-      || { tail -30 "/tmp/tactool-build-$s.log"; fail "build $s (log: /tmp/tactool-build-$s.log)"; }
-    log "localhost/tactool:$s: $(podman image inspect --format '{{.Size}}' "localhost/tactool:$s" | awk '{printf "%.0f MB", $1/1e6}')"
+    build "$s" "localhost/tactool:$s"
+    log "localhost/tactool:$s: $(size "localhost/tactool:$s")"
   done
 }
 
@@ -111,9 +121,7 @@ suite() {
   # example client's test, procps for the tests' kill, grpcurl from the host
   # (a static Go binary).
   log "the test suite in Debian 13 (Ipopt 3.14)"
-  podman build --format docker "${CA_MOUNT[@]}" --build-arg HOST_CA="$CA" -f deploy/container/Dockerfile \
-    --build-arg SUITE=trixie --target build -t localhost/tactool-build:trixie . >/tmp/tactool-build-suite.log 2>&1 \
-    || fail "build stage (log: /tmp/tactool-build-suite.log)"
+  build trixie localhost/tactool-build:trixie --target build
   podman run --rm "${CA_MOUNT[@]}" -v "$GRPCURL:/usr/local/bin/grpcurl:ro" -e PIP_CERT="$CA" \
     -e CARGO_HTTP_CAINFO="$CA" \
     localhost/tactool-build:trixie bash -c '

@@ -52,15 +52,6 @@ pub struct DaemonArgs {
     pub output: OutputArgs,
 }
 
-/// `host:port` becomes `http://host:port`.
-fn url(addr: &str) -> String {
-    if addr.contains("://") {
-        addr.to_string()
-    } else {
-        format!("http://{addr}")
-    }
-}
-
 pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
     super::check_out_dir(a.output.out.as_deref())?;
     let sc = a.scenario.load()?;
@@ -83,7 +74,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
             d.slip == 0.0 && d.pushes.is_empty(),
             "--slip-deg and --push-at are for --robot sim; a served robot has its own (tactool mock-robot --slip-deg …)"
         );
-        Box::new(RemoteRobot::connect(&url(&a.robot))?)
+        Box::new(RemoteRobot::connect(&crate::service::url(&a.robot))?)
     };
     let tactile_model = match &a.tactile_model {
         Some(p) => Some(SlipRegression::load(p)?),

@@ -23,11 +23,7 @@ pub fn run(a: &HealthArgs) -> anyhow::Result<i32> {
         "--timeout-secs = {}: must be > 0",
         a.timeout_secs
     );
-    let url = if a.server.contains("://") {
-        a.server.clone()
-    } else {
-        format!("http://{}", a.server)
-    };
+    let url = crate::service::url(&a.server);
     let timeout = std::time::Duration::from_secs_f64(a.timeout_secs);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()

@@ -15,15 +15,6 @@ pub struct Replicas {
     next: usize,
 }
 
-/// `http://host:port` for `host:port` (a scheme is kept).
-fn with_scheme(addr: &str) -> String {
-    if addr.contains("://") {
-        addr.to_owned()
-    } else {
-        format!("http://{addr}")
-    }
-}
-
 impl Replicas {
     /// The replicas `spec` names: comma-separated `host:port` (or URLs),
     /// each host resolved to all its addresses (a Kubernetes headless
@@ -32,7 +23,7 @@ impl Replicas {
     pub async fn resolve(spec: &str) -> anyhow::Result<Self> {
         let mut urls = Vec::new();
         for part in spec.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let url = with_scheme(part);
+            let url = super::url(part);
             let uri: http::Uri = url
                 .parse()
                 .map_err(|e| anyhow::anyhow!("planner address {part:?}: {e}"))?;

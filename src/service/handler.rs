@@ -67,16 +67,64 @@ fn record(method: &'static str, started: Instant, o: &Logged, message: &str) {
     );
 }
 
-/// Logs and counts a call whose future was dropped before it finished: the
-/// client cancelled it or its deadline passed (tonic drops the handler).
-struct Unfinished {
+/// One call, logged and counted exactly once: by [`Call::finish`], or, when
+/// tonic dropped the handler before that (the client cancelled, or its
+/// deadline passed), on drop.
+struct Call {
     method: &'static str,
     started: Instant,
+    /// The client's deadline (grpc-timeout).
     deadline: Option<Duration>,
     done: bool,
 }
 
-impl Drop for Unfinished {
+impl Call {
+    fn begin<T>(method: &'static str, req: &Request<T>) -> Self {
+        Self {
+            method,
+            started: Instant::now(),
+            deadline: grpc_timeout(req),
+            done: false,
+        }
+    }
+
+    /// Maps a finished solve to OK or the status its summary calls for,
+    /// logs and counts it.
+    fn finish<T>(
+        mut self,
+        result: Result<T, Status>,
+        summary: impl Fn(&T) -> Option<&pb::SolveSummary>,
+    ) -> Result<Response<T>, Status> {
+        self.done = true;
+        let (result, iterations, solve_ms) = match result {
+            Ok(v) => {
+                let (it, ms, st) = match summary(&v) {
+                    Some(s) => (s.iterations, s.solve_ms, planner::status_of(s)),
+                    None => (0, 0.0, Err(Status::internal("the worker sent no summary"))),
+                };
+                (st.map(|()| v), it, ms)
+            }
+            Err(e) => (Err(e), 0, 0.0),
+        };
+        let code = result
+            .as_ref()
+            .map_or_else(|e| e.code(), |_| tonic::Code::Ok);
+        let message = result
+            .as_ref()
+            .err()
+            .map(|e| e.message().to_owned())
+            .unwrap_or_default();
+        let o = Logged {
+            code,
+            iterations,
+            solve_ms,
+        };
+        record(self.method, self.started, &o, &message);
+        result.map(Response::new)
+    }
+}
+
+impl Drop for Call {
     fn drop(&mut self) {
         if self.done {
             return;
@@ -138,88 +186,29 @@ impl planner_server::Planner for PlannerService {
         &self,
         req: Request<pb::PlanRequest>,
     ) -> Result<Response<pb::PlanResponse>, Status> {
-        let started = Instant::now();
-        let deadline = grpc_timeout(&req);
-        let mut guard = Unfinished {
-            method: "PlanTrajectory",
-            started,
-            deadline,
-            done: false,
+        let call = Call::begin("PlanTrajectory", &req);
+        let job = wpb::job::Request::Plan(req.into_inner());
+        let result = match self.run(job, call.deadline).await {
+            Ok(wpb::reply::Result::Plan(p)) => Ok(p),
+            Ok(_) => Err(Status::internal("the worker answered another method")),
+            Err(e) => Err(e),
         };
-        let msg = req.into_inner();
-        let result = async {
-            match self.run(wpb::job::Request::Plan(msg), deadline).await? {
-                wpb::reply::Result::Plan(p) => Ok(p),
-                _ => Err(Status::internal("the worker answered another method")),
-            }
-        }
-        .await;
-        guard.done = true;
-        finish(guard.method, started, result, |p| p.summary.as_ref())
+        call.finish(result, |p| p.summary.as_ref())
     }
 
     async fn solve_mpc_step(
         &self,
         req: Request<pb::MpcRequest>,
     ) -> Result<Response<pb::MpcResponse>, Status> {
-        let started = Instant::now();
-        let deadline = grpc_timeout(&req);
-        let mut guard = Unfinished {
-            method: "SolveMpcStep",
-            started,
-            deadline,
-            done: false,
+        let call = Call::begin("SolveMpcStep", &req);
+        let job = wpb::job::Request::Mpc(req.into_inner());
+        let result = match self.run(job, call.deadline).await {
+            Ok(wpb::reply::Result::Mpc(m)) => Ok(m),
+            Ok(_) => Err(Status::internal("the worker answered another method")),
+            Err(e) => Err(e),
         };
-        let msg = req.into_inner();
-        let result = async {
-            match self.run(wpb::job::Request::Mpc(msg), deadline).await? {
-                wpb::reply::Result::Mpc(m) => Ok(m),
-                _ => Err(Status::internal("the worker answered another method")),
-            }
-        }
-        .await;
-        guard.done = true;
-        finish(guard.method, started, result, |m| m.summary.as_ref())
+        call.finish(result, |m| m.summary.as_ref())
     }
-}
-
-/// Maps a finished solve to OK or the status its summary calls for, logs
-/// and counts it.
-fn finish<T>(
-    method: &'static str,
-    started: Instant,
-    result: Result<T, Status>,
-    summary: impl Fn(&T) -> Option<&pb::SolveSummary>,
-) -> Result<Response<T>, Status> {
-    let (result, iterations, solve_ms) = match result {
-        Ok(v) => {
-            let (it, ms, st) = match summary(&v) {
-                Some(s) => (s.iterations, s.solve_ms, planner::status_of(s)),
-                None => (0, 0.0, Err(Status::internal("the worker sent no summary"))),
-            };
-            (st.map(|()| v), it, ms)
-        }
-        Err(e) => (Err(e), 0, 0.0),
-    };
-    let code = result
-        .as_ref()
-        .map_or_else(|e| e.code(), |_| tonic::Code::Ok);
-    let message = result
-        .as_ref()
-        .err()
-        .map(|e| e.message().to_owned())
-        .unwrap_or_default();
-    record(
-        method,
-        started,
-        &Logged {
-            code,
-            iterations,
-            solve_ms,
-        },
-        &message,
-    );
-    result.map(Response::new)
 }
 
 #[cfg(test)]

@@ -18,6 +18,16 @@ use crate::wire::{wpb, PLANNER_DESCRIPTOR_SET};
 use std::net::SocketAddr;
 use std::time::Duration;
 
+/// A server address as a URL: `host:port` becomes `http://host:port`; a URL
+/// is kept (every client of this crate takes either).
+pub fn url(addr: &str) -> String {
+    if addr.contains("://") {
+        addr.to_owned()
+    } else {
+        format!("http://{addr}")
+    }
+}
+
 /// How `tactool serve` runs.
 #[derive(Debug, Clone)]
 pub struct ServeConfig {
