@@ -147,7 +147,13 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     };
     let mut planner = GrpcPlanner::connect(&server.url()).unwrap();
     let remote = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, cfg.seed)).unwrap();
-    let local = episode(Controller::Closed, 0.0, cfg.seed);
+    assert_is_the_in_process_episode(&remote, cfg.seed);
+}
+
+/// `remote` (planned over gRPC) succeeded and is, step for step, the
+/// in-process closed-loop episode of `seed`.
+fn assert_is_the_in_process_episode(remote: &EpisodeResult, seed: u64) {
+    let local = episode(Controller::Closed, 0.0, seed);
     assert!(remote.success, "{:?}", remote.failure);
     assert_eq!(remote.steps, local.steps);
     assert!((remote.final_theta_o - local.final_theta_o).abs() < 1e-9);
@@ -180,20 +186,9 @@ fn two_replicas_balance_the_steps_and_one_stopped_mid_episode_costs_nothing() {
         }
     })
     .unwrap();
-    let local = episode(Controller::Closed, 0.0, cfg.seed);
-    assert!(r.success, "{:?}", r.failure);
     // The stateless service gives the same episode whichever replica
     // answers each step, and no step was lost to the stopped one.
-    assert_eq!(r.steps, local.steps);
-    assert!((r.final_theta_o - local.final_theta_o).abs() < 1e-9);
-    for (x, y) in r.log.iter().zip(&local.log) {
-        assert_eq!(x.theta_o_est, y.theta_o_est, "step {}", x.knot);
-        // Over gRPC a step the solver could not finish is an error status,
-        // without iterations; the answered ones are the in-process ones.
-        if x.iterations > 0 {
-            assert_eq!(x.iterations, y.iterations, "step {}", x.knot);
-        }
-    }
+    assert_is_the_in_process_episode(&r, cfg.seed);
     let solved = r.log.iter().filter(|l| l.iterations > 0).count();
     // B answered every step after the kill and about half of those before.
     let body = common::http_get(&metrics, "/metrics");
