@@ -18,6 +18,17 @@ use crate::wire::{wpb, PLANNER_DESCRIPTOR_SET};
 use std::net::SocketAddr;
 use std::time::Duration;
 
+/// Sets the Planner's health to SERVING or NOT_SERVING.
+async fn report_health(reporter: &tonic_health::server::HealthReporter, serving: bool) {
+    type Planner = pb::planner_server::PlannerServer<handler::PlannerService>;
+    if serving {
+        reporter.set_serving::<Planner>().await;
+    } else {
+        tracing::error!("no worker is live: health NOT_SERVING");
+        reporter.set_not_serving::<Planner>().await;
+    }
+}
+
 /// A server address as a URL: `host:port` becomes `http://host:port`; a URL
 /// is kept (every client of this crate takes either).
 pub fn url(addr: &str) -> String {
@@ -56,21 +67,16 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     }
     let pool = Pool::start(cfg.pool.clone()).await?;
     let (health_reporter, health) = tonic_health::server::health_reporter();
-    // Health follows the pool: NOT_SERVING while no worker is live.
+    // Health follows the pool: NOT_SERVING while no worker is live. The
+    // first status is set before the server listens, so that a health
+    // check right after start-up finds the service.
     let mut serving = pool.serving();
+    report_health(&health_reporter, *serving.borrow_and_update()).await;
     let reporter = health_reporter.clone();
     let follow = tokio::spawn(async move {
-        loop {
-            type Planner = pb::planner_server::PlannerServer<handler::PlannerService>;
-            if *serving.borrow_and_update() {
-                reporter.set_serving::<Planner>().await;
-            } else {
-                tracing::error!("no worker is live: health NOT_SERVING");
-                reporter.set_not_serving::<Planner>().await;
-            }
-            if serving.changed().await.is_err() {
-                return;
-            }
+        while serving.changed().await.is_ok() {
+            let now = *serving.borrow_and_update();
+            report_health(&reporter, now).await;
         }
     });
     let reflection = || {
