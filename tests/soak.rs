@@ -1,7 +1,8 @@
 //! A bounded soak: a few thousand mixed valid and invalid calls from eight
 //! concurrent clients while workers are killed under them. Every answer is
-//! checked (a valid step gets the in-process answer, or UNAVAILABLE when its
-//! worker was killed; an invalid one gets INVALID_ARGUMENT), and the pool is
+//! checked (a valid step gets the in-process answer, an invalid one
+//! INVALID_ARGUMENT; either gets UNAVAILABLE when the worker holding it was
+//! killed, three requests at most), and the pool is
 //! back at full size and SERVING at the end. The answers are what is checked,
 //! so the clients are tonic's rather than ghz (which counts status codes).
 mod common;
@@ -105,7 +106,9 @@ fn thousands_of_mixed_calls_with_workers_killed_get_no_wrong_answer() {
                             );
                             ok.fetch_add(1, Ordering::Relaxed);
                         }
-                        (false, Err(e)) if e.code() == Code::Unavailable => {
+                        // The worker holding the request was killed: valid or
+                        // not (a worker checks the request), it fails whole.
+                        (_, Err(e)) if e.code() == Code::Unavailable => {
                             unavailable.fetch_add(1, Ordering::Relaxed);
                         }
                         (true, Err(e)) if e.code() == Code::InvalidArgument => {
@@ -136,9 +139,13 @@ fn thousands_of_mixed_calls_with_workers_killed_get_no_wrong_answer() {
         refused.load(Ordering::Relaxed),
     );
     assert_eq!(ok + unavailable + refused, clients * per_client);
-    assert_eq!(refused, clients * per_client / 2);
-    // A killed worker costs at most the one request it was solving.
+    // A killed worker costs at most the one request it held: 3 in all.
     assert!(unavailable <= 3, "{unavailable} UNAVAILABLE");
+    let half = clients * per_client / 2;
+    assert!(
+        (half - unavailable..=half).contains(&refused),
+        "{refused} of {half} invalid requests refused"
+    );
     // Back at full size.
     let back = (0..100).any(|_| {
         std::thread::sleep(Duration::from_millis(50));
