@@ -11,6 +11,7 @@ pub mod daemon;
 pub mod estimator;
 pub mod model;
 pub mod nlp;
+pub mod paper;
 pub mod report;
 pub mod robot;
 pub mod service;

@@ -27,7 +27,10 @@ fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
 
 fn robot(sc: &Scenario, slip_deg: f64, seed: u64) -> SimRobot {
     let d = Disturbances {
-        slip: slip_deg.to_radians(),
+        start: tactool::sim::Start {
+            slip: slip_deg.to_radians(),
+            ..Default::default()
+        },
         ..Disturbances::default()
     };
     SimRobot::new(sc, &d, seed, 30.0)
@@ -58,6 +61,7 @@ fn after_a_forced_contact_loss_the_estimator_flags_itself_invalid() {
             at: 3.0,
             duration: 0.2,
             force: [-1.0, 0.0],
+            point: None,
         }],
         ..Disturbances::default()
     };

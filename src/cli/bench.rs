@@ -18,6 +18,8 @@ pub enum BenchCommand {
     Solver(SolverBenchArgs),
     /// Closed-loop episodes with planner, real-time mock robot and daemon as three processes.
     Realtime(super::bench_realtime::RealtimeBenchArgs),
+    /// The paper's Tables I and II and its estimator figure, from randomized trials on the plant.
+    Paper(super::bench_paper::PaperBenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -131,7 +133,7 @@ struct Target {
 }
 
 /// Progress on stderr: one line redrawn on a terminal, else one per item.
-struct Progress {
+pub(super) struct Progress {
     done: usize,
     total: usize,
     tty: bool,
@@ -139,7 +141,7 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(total: usize) -> Self {
+    pub(super) fn new(total: usize) -> Self {
         Self {
             done: 0,
             total,
@@ -147,17 +149,20 @@ impl Progress {
             t0: std::time::Instant::now(),
         }
     }
-    fn step(&mut self, what: &str) {
+    pub(super) fn step(&mut self, what: &str) {
         self.done += 1;
         let width = 30;
-        let fill = width * self.done / self.total.max(1);
+        let fill = width * self.done.min(self.total) / self.total.max(1);
+        let elapsed = self.t0.elapsed().as_secs_f64();
+        // The time left at the mean pace so far.
+        let eta = elapsed / self.done as f64 * self.total.saturating_sub(self.done) as f64;
         let line = format!(
-            "[{}{}] {}/{} {:>5.1}s {what}",
+            "[{}{}] {}/{} {elapsed:>5.1}s, ETA {:.0}s: {what}",
             "#".repeat(fill),
             ".".repeat(width - fill),
             self.done,
             self.total,
-            self.t0.elapsed().as_secs_f64()
+            eta
         );
         let mut e = std::io::stderr();
         if self.tty {
@@ -175,6 +180,7 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<i32> {
     match cmd {
         BenchCommand::Solver(a) => solver(a),
         BenchCommand::Realtime(a) => super::bench_realtime::run(a),
+        BenchCommand::Paper(a) => super::bench_paper::run(a),
     }
 }
 

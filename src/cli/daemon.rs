@@ -71,7 +71,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
     } else {
         let d = a.sim.disturbances(None)?;
         super::arg_ensure!(
-            d.slip == 0.0 && d.pushes.is_empty(),
+            d == crate::robot::Disturbances::default(),
             "--slip-deg and --push-at are for --robot sim; a served robot has its own (tactool mock-robot --slip-deg …)"
         );
         Box::new(RemoteRobot::connect(&crate::service::url(&a.robot))?)

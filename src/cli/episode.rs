@@ -5,25 +5,38 @@ use crate::daemon::{ControllerKind, EpisodeConfig, EpisodeResult, StepLog};
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
-use crate::sim::Push;
+use crate::sim::{Push, SlipAt, Start};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The simulated robot: the plant's disturbances, the pads' rate and noise.
 #[derive(Debug, clap::Args)]
 pub struct SimRobotArgs {
-    /// The tool's slip in the grasp at t = 0, degrees (its tip starts off B).
+    /// The tool's slip in the grasp at t = 0, degrees.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub slip_deg: f64,
+    /// When the slip happened: before contact (the tool's tip starts off B)
+    /// or after it (the slipped tool's face touches B: the paper's Table I).
+    #[arg(long, value_enum, default_value_t = SlipAtArg::Before)]
+    pub slip_at: SlipAtArg,
     /// Push the object at these times (s), for --push-duration with --push-force.
     #[arg(long = "push-at", value_name = "SECONDS")]
     pub push_at: Vec<f64>,
     /// How long each push lasts (s).
     #[arg(long, default_value_t = 0.2)]
     pub push_duration: f64,
-    /// Push force (N, world x) at the object's centre of mass.
+    /// Push force (N, world x).
     #[arg(long, default_value_t = -0.5, allow_negative_numbers = true)]
     pub push_force: f64,
+    /// Where the push acts, in the object's frame (m from the pivot A;
+    /// default: the centre of mass).
+    #[arg(
+        long,
+        value_name = "X,Y",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
+    pub push_point: Option<Vec<f64>>,
     /// Seed of the tactile noise (and of the regression's calibration run).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -65,11 +78,31 @@ impl SimRobotArgs {
             "--push-force = {}: must be finite",
             self.push_force
         );
+        let point = match self.push_point.as_deref() {
+            None => None,
+            Some(&[x, y]) => {
+                super::arg_ensure!(
+                    x.is_finite() && y.is_finite() && x.hypot(y) <= 1.0,
+                    "--push-point = {x},{y}: must be within 1 m of the pivot"
+                );
+                Some([x, y])
+            }
+            Some(other) => {
+                let n = other.len();
+                return Err(
+                    super::InvalidArg(format!("--push-point: two numbers X,Y, got {n}")).into(),
+                );
+            }
+        };
         if let Some(m) = plant_mass {
             super::arg_ensure!(m.is_finite() && m > 0.0, "object mass {m} kg: must be > 0");
         }
         Ok(Disturbances {
-            slip: self.slip_deg.to_radians(),
+            start: Start {
+                slip: self.slip_deg.to_radians(),
+                slip_at: self.slip_at.into(),
+                ..Start::default()
+            },
             pushes: self
                 .push_at
                 .iter()
@@ -77,10 +110,28 @@ impl SimRobotArgs {
                     at,
                     duration: self.push_duration,
                     force: [self.push_force, 0.0],
+                    point,
                 })
                 .collect(),
             plant_mass,
+            ..Disturbances::default()
         })
+    }
+}
+
+/// `--slip-at`: when the grasp slipped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SlipAtArg {
+    Before,
+    Contact,
+}
+
+impl From<SlipAtArg> for SlipAt {
+    fn from(s: SlipAtArg) -> Self {
+        match s {
+            SlipAtArg::Before => Self::Before,
+            SlipAtArg::Contact => Self::Contact,
+        }
     }
 }
 
@@ -168,6 +219,7 @@ struct Summary<'a> {
     controller: ControllerKind,
     success: bool,
     failure: &'a Option<String>,
+    cause: &'a Option<crate::daemon::Cause>,
     final_theta_o: f64,
     max_estimator_error_deg: f64,
     mpc_median_ms: f64,
@@ -187,6 +239,7 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
             controller: r.controller,
             success: r.success,
             failure: &r.failure,
+            cause: &r.cause,
             final_theta_o: r.final_theta_o,
             max_estimator_error_deg: r.max_estimator_error_deg,
             mpc_median_ms: r.mpc_median_ms,

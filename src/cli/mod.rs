@@ -1,7 +1,8 @@
 //! The `tactool` command line: argument parsing and one module per command.
 pub mod bench;
 pub mod bench_grpc;
-pub mod bench_realtime;
+pub mod bench_paper;
+mod bench_realtime;
 pub mod calibrate;
 pub mod daemon;
 pub mod episode;

@@ -6,7 +6,8 @@ use super::planner::{Planner, Step, Warm};
 use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConfig};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
-use crate::model::geometry::{add, rot_c};
+use crate::model::geometry::{add, rot_c, sub};
+
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::{Scenario, Trajectory};
@@ -161,14 +162,20 @@ pub fn controller<'p>(
     mpc: MpcLink<'p>,
 ) -> Box<dyn Controller + 'p> {
     match kind {
-        ControllerKind::Open => Box::new(OpenLoop),
+        ControllerKind::Open => Box::new(OpenLoop { anchor: None }),
         ControllerKind::Closed => Box::new(ClosedLoop::new(setup, mpc)),
     }
 }
 
-/// Replays the plan with the pivot grip, commanding the knot one control
-/// step ahead.
-pub struct OpenLoop;
+/// Replays the plan with the pivot grip, commanding the knot
+/// `lead_knots` ahead (as the closed loop commands its MPC's), from where
+/// the gripper starts: the plan's gripper motion is offset by where the
+/// encoders put S at t = 0 against the plan's start (a robot replaying a
+/// trajectory does not re-localise; after a slip in the grasp this offset
+/// is the slipped tool's).
+pub struct OpenLoop {
+    anchor: Option<[f64; 2]>,
+}
 
 impl Controller for OpenLoop {
     fn kind(&self) -> ControllerKind {
@@ -177,10 +184,13 @@ impl Controller for OpenLoop {
 
     fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
         let knot = s.knot(tick.t);
-        let next = s.knot(tick.t + s.period);
+        let next = (knot + s.lead_knots).min(s.last());
         let x = s.plan.state(next);
+        let anchor = *self
+            .anchor
+            .get_or_insert_with(|| sub(tick.reading.p_s, kinematics(s.sc, s.plan.state(0)).p_s));
         Action {
-            p_g: s.gripper_position(x, s.plan.w_g[knot]),
+            p_g: add(s.gripper_position(x, s.plan.w_g[knot]), anchor),
             theta_g: s.plan.theta_g[next],
             w_g: s.plan.w_g[knot],
             grip: Grip::Pivot,
@@ -266,7 +276,7 @@ impl Tracker {
             warm: self.warm.clone(),
         };
         let answer = planner.step(step, s.budget);
-        let (x, w_g, solve_ms, iterations) = match answer {
+        let (p_g, theta_g, w_g, solve_ms, iterations, held) = match answer {
             Ok(step) if s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
@@ -274,25 +284,55 @@ impl Tracker {
                     .trajectory
                     .state(s.lead_knots.clamp(1, step.trajectory.knots() - 1));
                 self.held = (x1, step.trajectory.w_g[0]);
-                (x1, self.held.1, step.solve_ms, step.iterations)
+                let w = self.held.1;
+                (
+                    s.gripper_position(x1, w),
+                    x1[2],
+                    w,
+                    step.solve_ms,
+                    step.iterations,
+                    false,
+                )
             }
-            // No answer within the step's budget: hold the last command.
+            // No answer within the step's budget, or a failed one: count the
+            // miss, keep the gripper where it was sent, and turn it so that
+            // the grasp's angle θ_T − θ_G goes back towards the plan's at this
+            // knot, at the rate limit. Holding the last answer instead kept
+            // failing: after a contact the MPC had let the grasp turn to
+            // θ_T − θ_G ≈ 54° (the plan keeps it within 27°), where no step
+            // from x̂ could be solved, and the loop held a stale force until
+            // the end (measured on R1 with a 0.5 N contact for 1.5 s).
             other => {
+                self.stats.misses += 1;
                 self.restart_from_plan(s, k);
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
-                (self.held.0, self.held.1, ms, its)
+                let target = x_hat[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
+                let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
+                let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
+                (
+                    tick.command.0,
+                    tick.command.1 + turn,
+                    self.held.1,
+                    ms,
+                    its,
+                    true,
+                )
             }
         };
         Action {
-            p_g: s.gripper_position(x, w_g),
-            theta_g: x[2],
+            p_g,
+            theta_g,
             w_g,
             grip: Grip::Pivot,
             ref_knot: k,
             contact: true,
             solve_ms,
             iterations,
-            rt: RealTimeLog::default(),
+            rt: RealTimeLog {
+                misses: self.stats.misses,
+                holding: held,
+                ..RealTimeLog::default()
+            },
         }
     }
 }

@@ -8,7 +8,7 @@ use super::controller::{
 };
 use super::planner::Planner;
 use super::realtime::{solver_thread, RealTimeConfig};
-use super::verdict::Verdict;
+use super::verdict::{Cause, CauseKind, Verdict};
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
 use crate::model::transcription::Layout;
 use crate::model::Scenario;
@@ -116,6 +116,8 @@ pub struct EpisodeResult {
     pub success: bool,
     /// Which contact failed and when, or the final angle's miss.
     pub failure: Option<String>,
+    /// The same, as data.
+    pub cause: Option<Cause>,
     pub final_theta_o: f64,
     pub goal: f64,
     pub max_estimator_error_deg: f64,
@@ -138,15 +140,16 @@ pub struct EpisodeResult {
 
 /// The θ_S regression of an episode.
 fn tactile_model(cfg: &EpisodeConfig) -> anyhow::Result<SlipRegression> {
-    if let Some(m) = &cfg.tactile_model {
-        return Ok(m.clone());
+    match &cfg.tactile_model {
+        Some(m) => Ok(m.clone()),
+        None => calibrated_regression(cfg.seed),
     }
-    let samples = calibration_run(
-        &GelModel::default(),
-        cfg.seed ^ 0xCA11,
-        400,
-        60f64.to_radians(),
-    );
+}
+
+/// The θ_S regression fitted on a calibration run of the default pads
+/// (seeded from `seed`): what an episode uses without a tactile model.
+pub fn calibrated_regression(seed: u64) -> anyhow::Result<SlipRegression> {
+    let samples = calibration_run(&GelModel::default(), seed ^ 0xCA11, 400, 60f64.to_radians());
     Ok(SlipRegression::fit(&samples, 5, 5)?.0)
 }
 
@@ -240,6 +243,10 @@ pub fn run_episode_with(
             .as_ref()
             .map(|s| format!("stopped: {s}"))
             .or(verdict.failure),
+        cause: match &stopped {
+            Some(_) => Some(Cause::new(CauseKind::Stopped, None)),
+            None => verdict.cause,
+        },
         final_theta_o: verdict.final_theta_o,
         goal: sc.goal,
         max_estimator_error_deg: max_err.to_degrees(),

@@ -11,6 +11,8 @@ pub mod realtime;
 pub mod verdict;
 
 pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};
-pub use episode::{run_episode, run_episode_with, EpisodeConfig, EpisodeResult, StepLog};
+pub use episode::{
+    calibrated_regression, run_episode, run_episode_with, EpisodeConfig, EpisodeResult, StepLog,
+};
 pub use planner::{InProcess, Planner, Step, Warm};
-pub use verdict::Verdict;
+pub use verdict::{Cause, CauseKind, Verdict};

@@ -9,7 +9,68 @@ pub struct Verdict {
     pub success: bool,
     /// Which contact failed and when, or the final angle's miss.
     pub failure: Option<String>,
+    /// The same, as data.
+    pub cause: Option<Cause>,
     pub final_theta_o: f64,
+}
+
+/// Why an episode failed, as data: what failed and when (the paper's
+/// failure is a broken contact: B lost, or A sliding).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Cause {
+    pub kind: CauseKind,
+    /// The contact that broke ("A" or "B"; `None` for the other kinds).
+    pub contact: Option<&'static str>,
+    /// When (s; the contact-loss or slide time), `None` when it has none.
+    pub t: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(into = "&'static str")]
+pub enum CauseKind {
+    /// Contact B lost for longer than allowed after it was made.
+    BLost,
+    /// Contact B never made.
+    BNeverMade,
+    /// Contact A slid.
+    ASlid,
+    /// The contacts held but θ_O ended away from the goal.
+    Goal,
+    /// The loop stopped early (the robot's clock).
+    Stopped,
+    /// No ground truth to judge by.
+    NotJudged,
+}
+
+impl CauseKind {
+    /// Its name in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BLost => "b_lost",
+            Self::BNeverMade => "b_never_made",
+            Self::ASlid => "a_slid",
+            Self::Goal => "goal",
+            Self::Stopped => "stopped",
+            Self::NotJudged => "not_judged",
+        }
+    }
+}
+
+impl From<CauseKind> for &'static str {
+    fn from(k: CauseKind) -> Self {
+        k.name()
+    }
+}
+
+impl Cause {
+    pub fn new(kind: CauseKind, t: Option<f64>) -> Self {
+        let contact = match kind {
+            CauseKind::BLost | CauseKind::BNeverMade => Some("B"),
+            CauseKind::ASlid => Some("A"),
+            _ => None,
+        };
+        Self { kind, contact, t }
+    }
 }
 
 /// How far contact A may slide, and B's contact point may lie from the
@@ -19,10 +80,11 @@ const SLIDE: f64 = 5e-3;
 const GOAL_TOLERANCE_DEG: f64 = 2.0;
 
 impl Verdict {
-    fn fail(why: String, final_theta_o: f64) -> Self {
+    fn fail(cause: Cause, why: String, final_theta_o: f64) -> Self {
         Self {
             success: false,
             failure: Some(why),
+            cause: Some(cause),
             final_theta_o,
         }
     }
@@ -30,6 +92,7 @@ impl Verdict {
     /// A robot without ground truth (hardware) is not judged.
     pub fn not_judged() -> Self {
         Self::fail(
+            Cause::new(CauseKind::NotJudged, None),
             "not judged: the robot reports no ground truth".into(),
             f64::NAN,
         )
@@ -53,6 +116,7 @@ impl Verdict {
                 .map(|t| t.slide_b)
                 .fold(f64::INFINITY, f64::min);
             return Self::fail(
+                Cause::new(CauseKind::BNeverMade, None),
                 format!(
                     "contact B never made (the tool's face came within {:.1} mm of B)",
                     closest * 1e3
@@ -64,6 +128,7 @@ impl Verdict {
         for (i, t) in truth.iter().enumerate() {
             if t.slide_a > SLIDE {
                 return Self::fail(
+                    Cause::new(CauseKind::ASlid, Some(t.t)),
                     format!(
                         "contact A slid {:.1} mm at t = {:.2} s",
                         t.slide_a * 1e3,
@@ -76,6 +141,7 @@ impl Verdict {
                 (false, None) => lost_since = Some(t.t),
                 (false, Some(s)) if t.t - s > max_b_loss => {
                     return Self::fail(
+                        Cause::new(CauseKind::BLost, Some(s)),
                         format!("contact B lost at t = {s:.2} s for over {max_b_loss} s"),
                         final_theta_o,
                     );
@@ -87,6 +153,7 @@ impl Verdict {
         let miss = (final_theta_o - goal).abs();
         if miss > GOAL_TOLERANCE_DEG.to_radians() {
             return Self::fail(
+                Cause::new(CauseKind::Goal, None),
                 format!(
                     "θ_O ended at {:.2}°, {:.2}° from the goal",
                     final_theta_o.to_degrees(),
@@ -98,6 +165,7 @@ impl Verdict {
         Self {
             success: true,
             failure: None,
+            cause: None,
             final_theta_o,
         }
     }
@@ -164,6 +232,9 @@ mod tests {
         assert!(!v.success);
         let why = v.failure.unwrap();
         assert!(why.contains("contact B lost at t = 4.00 s"), "{why}");
+        let c = v.cause.unwrap();
+        assert_eq!((c.kind, c.contact), (CauseKind::BLost, Some("B")));
+        assert!((c.t.unwrap() - 4.0).abs() < 1e-9);
         // A 0.2 s loss is tolerated.
         let truth = run(|t| sample(t, 2.0 * t, (4.0..4.2).contains(&t), 0.0));
         assert!(Verdict::judge(GOAL.to_radians(), &truth, 0.3).success);
@@ -185,6 +256,9 @@ mod tests {
     fn a_sliding_pivot_fails_first() {
         let truth = run(|t| sample(t, 2.0 * t, false, if t > 3.005 { 0.006 } else { 0.0 }));
         let v = Verdict::judge(GOAL.to_radians(), &truth, 0.3);
+        let c = v.cause.unwrap();
+        assert_eq!((c.kind, c.contact), (CauseKind::ASlid, Some("A")));
+        assert!((c.t.unwrap() - 3.01).abs() < 1e-9);
         assert!(v
             .failure
             .unwrap()

@@ -10,6 +10,27 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
 }
 
+/// A shaded band between two curves: (x, low, high).
+pub struct Band {
+    pub name: &'static str,
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// A vertical line at `x` (an event: a disturbance, a contact loss).
+#[derive(Debug, Clone)]
+pub struct Mark {
+    pub name: String,
+    pub x: f64,
+}
+
+/// What one chart shows.
+#[derive(Default)]
+pub struct Plot<'a> {
+    pub series: &'a [Series],
+    pub bands: &'a [Band],
+    pub marks: &'a [Mark],
+}
+
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Registers the embedded font, so that no system font is needed.
@@ -35,6 +56,26 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series],
 ) -> anyhow::Result<()> {
+    chart(
+        dir,
+        stem,
+        title,
+        y_label,
+        &Plot {
+            series,
+            ..Plot::default()
+        },
+    )
+}
+
+/// [`line_chart`] with bands and marks: `dir/stem.png` and `dir/stem.svg`.
+pub fn chart(
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    y_label: &str,
+    plot: &Plot,
+) -> anyhow::Result<()> {
     register_font()?;
     let png = dir.join(format!("{stem}.png"));
     let svg = dir.join(format!("{stem}.svg"));
@@ -42,21 +83,29 @@ pub fn line_chart(
         BitMapBackend::new(&png, (900, 520)).into_drawing_area(),
         title,
         y_label,
-        series,
+        plot,
     )?;
     draw(
         SVGBackend::new(&svg, (900, 520)).into_drawing_area(),
         title,
         y_label,
-        series,
+        plot,
     )?;
     Ok(())
 }
 
-fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
-    let pts = series.iter().flat_map(|s| s.points.iter());
+fn bounds(plot: &Plot) -> ((f64, f64), (f64, f64)) {
+    let bands = plot
+        .bands
+        .iter()
+        .flat_map(|b| b.points.iter().flat_map(|&(x, lo, hi)| [(x, lo), (x, hi)]));
+    let pts = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .chain(bands);
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+    for (x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
         (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
     }
     if x0 > x1 {
@@ -70,10 +119,10 @@ fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
     y_label: &str,
-    series: &[Series],
+    plot: &Plot,
 ) -> anyhow::Result<()> {
     root.fill(&WHITE).map_err(draw_err)?;
-    let ((x0, x1), (y0, y1)) = bounds(series);
+    let ((x0, x1), (y0, y1)) = bounds(plot);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 22))
         .margin(12)
@@ -87,7 +136,34 @@ fn draw<DB: DrawingBackend>(
         .y_desc(y_label)
         .draw()
         .map_err(draw_err)?;
-    for (i, s) in series.iter().enumerate() {
+    for (i, b) in plot.bands.iter().enumerate() {
+        let color = Palette99::pick(i).mix(0.25);
+        let ok = |v: &&(f64, f64, f64)| v.1.is_finite() && v.2.is_finite();
+        let upper = b.points.iter().filter(ok).map(|&(x, _, hi)| (x, hi));
+        let lower = b.points.iter().filter(ok).rev().map(|&(x, lo, _)| (x, lo));
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                upper.chain(lower).collect::<Vec<_>>(),
+                color.filled(),
+            )))
+            .map_err(draw_err)?
+            .label(b.name)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled()));
+    }
+    for (i, m) in plot.marks.iter().enumerate() {
+        let color = Palette99::pick(i + 5).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                [(m.x, y0), (m.x, y1)],
+                color.stroke_width(1),
+            ))
+            .map_err(draw_err)?
+            .label(m.name.clone())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(1))
+            });
+    }
+    for (i, s) in plot.series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         chart
             .draw_series(LineSeries::new(

@@ -9,7 +9,7 @@ use crate::nlp::Block;
 use std::io::Write;
 use std::path::Path;
 
-pub use chart::{line_chart, Series};
+pub use chart::{chart, line_chart, Band, Mark, Plot, Series};
 
 /// The eight cone margins (A±, B±, C±, V±) at knot k, from the model's own
 /// block: what the plan keeps >= 0.

@@ -3,17 +3,30 @@
 //! over each command's duration (as an arm driver follows a segment).
 use super::{GripperCommand, Reading, Robot, RobotError};
 use crate::model::Scenario;
-use crate::sim::{Push, Sim, SimConfig, Truth};
+use crate::sim::{Push, Sim, SimConfig, Start, Truth};
 use crate::tactile::{GelModel, Noise, TactileFrame};
 
 /// What happens to the plant that the planner does not know.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Disturbances {
-    /// The tool's slip in the grasp at t = 0 (rad): its tip starts off B.
-    pub slip: f64,
+    /// The grasp's slip and the object's pose at t = 0.
+    pub start: Start,
     pub pushes: Vec<Push>,
     /// The object's mass in the plant, when it differs from the scenario's.
     pub plant_mass: Option<f64>,
+    /// The plant's μ_A and μ_B as multiples of the scenario's.
+    pub friction_scale: [f64; 2],
+}
+
+impl Default for Disturbances {
+    fn default() -> Self {
+        Self {
+            start: Start::default(),
+            pushes: Vec::new(),
+            plant_mass: None,
+            friction_scale: [1.0, 1.0],
+        }
+    }
 }
 
 /// A gripper pose: position and angle.
@@ -54,9 +67,10 @@ impl SimRobot {
     pub fn new(sc: &Scenario, d: &Disturbances, seed: u64, tactile_hz: f64) -> Self {
         let cfg = SimConfig {
             object_mass: d.plant_mass,
+            friction_scale: d.friction_scale,
             ..SimConfig::default()
         };
-        let mut sim = Sim::new(sc, cfg, d.slip);
+        let mut sim = Sim::new(sc, cfg, d.start);
         d.pushes.iter().for_each(|p| sim.add_push(*p));
         let gel = GelModel::default();
         let mut noise = Noise::new(seed);

@@ -43,6 +43,8 @@ pub struct SimConfig {
     pub pivot_torque_limit: f64,
     /// The object's mass in the plant (the planner may believe another).
     pub object_mass: Option<f64>,
+    /// The plant's μ_A and μ_B as multiples of the scenario's.
+    pub friction_scale: [f64; 2],
 }
 
 impl Default for SimConfig {
@@ -56,6 +58,7 @@ impl Default for SimConfig {
             hold_torque_limit: 0.08,
             pivot_torque_limit: 0.02,
             object_mass: None,
+            friction_scale: [1.0, 1.0],
         }
     }
 }
@@ -92,13 +95,43 @@ pub enum Grip {
     Pivot,
 }
 
-/// An external push on the object.
+/// An external push on the object: an unexpected contact.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Push {
     pub at: f64,
     pub duration: f64,
-    /// Force (N) in W, applied at the object's centre of mass.
+    /// Force (N) in W.
     pub force: [f64; 2],
+    /// Where it acts, in the object's frame (origin A; `None`: the centre
+    /// of mass).
+    pub point: Option<[f64; 2]>,
+}
+
+/// When the tool slipped in the grasp, relative to touching B.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SlipAt {
+    /// After contact (the paper's failure case 1: too much force at B turned
+    /// the tool): the tool touches B with θ_S slipped, the gripper where the
+    /// slipped tool's face meets B.
+    Contact,
+    /// Before contact: the gripper at the plan's start pose, the slipped
+    /// tool's tip off B (3 cm for 10° on R1).
+    #[default]
+    Before,
+}
+
+/// How the scene starts, against what the planner believes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Start {
+    /// θ_S at t = 0 (rad).
+    pub slip: f64,
+    pub slip_at: SlipAt,
+    /// The object's displacement along the table (m, +x) and its tilt about
+    /// A (rad, ≥ 0: the table holds it from going below) from where the
+    /// planner believes it. The tool is set up on the object's actual B.
+    pub object_shift: f64,
+    pub object_tilt: f64,
 }
 
 /// rapier's sets and pipeline: the physics world, stepped as one.
@@ -171,14 +204,18 @@ fn unwrap_near(angle: f64, near: f64) -> f64 {
 }
 
 impl Sim {
-    /// A scene at the scenario's start with the tool turned by `slip` in
-    /// the grasp (the gripper at the plan's start pose; with a slip the
-    /// tool's tip is off B).
-    pub fn new(sc: &Scenario, cfg: SimConfig, slip: f64) -> Self {
+    /// A scene at the scenario's start, the object and the tool's grasp as
+    /// `start` says.
+    pub fn new(sc: &Scenario, cfg: SimConfig, start: Start) -> Self {
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
-        let mu = sc.friction;
-        let p_a = sc.object.p_a;
+        let mu = crate::model::scenario::Friction {
+            mu_a: sc.friction.mu_a * cfg.friction_scale[0],
+            mu_b: sc.friction.mu_b * cfg.friction_scale[1],
+            ..sc.friction
+        };
+        let p_a = add(sc.object.p_a, [start.object_shift, 0.0]);
+        let tilt = start.object_tilt.max(0.0);
         // Table.
         let table = bodies
             .insert(RigidBodyBuilder::fixed().translation(Vector::new(p_a[0], p_a[1] - 0.05)));
@@ -197,6 +234,7 @@ impl Sim {
         let object = bodies.insert(
             RigidBodyBuilder::dynamic()
                 .translation(v(p_a))
+                .rotation(tilt)
                 .additional_mass_properties(MassProperties::new(
                     v(sc.r_o_o()),
                     mass,
@@ -210,15 +248,19 @@ impl Sim {
             .friction(10.0)
             .friction_combine_rule(CoefficientCombineRule::Min);
         let object_collider = colliders.insert_with_parent(hull, object, &mut bodies);
-        // Tool, origin at S: the gripper is where the plan starts (its tip
-        // face 0.2 mm into B, so that the contact exists from the start);
-        // a slip turns the tool about S, moving its tip off B.
-        let theta_t = sc.start[1] + slip;
-        let p_b = add(p_a, sc.r_b_o());
-        let planned = sc.start[1];
+        // Tool, origin at S: its tip face 0.2 mm into B (so that the
+        // contact exists from the start) at the plan's tool angle, or at the
+        // slipped one when the slip came after contact; a slip before
+        // contact turns the tool about S, moving its tip off B.
+        let theta_t = sc.start[1] + start.slip;
+        let p_b = add(p_a, rot_c(tilt, sc.r_b_o()));
+        let touching = match start.slip_at {
+            SlipAt::Contact => theta_t,
+            SlipAt::Before => sc.start[1],
+        };
         let p_s = sub(
-            sub(p_b, rot_c(planned, sc.tool.tip)),
-            rot_c(planned, [0.0, -2e-4]),
+            sub(p_b, rot_c(touching, sc.tool.tip)),
+            rot_c(touching, [0.0, -2e-4]),
         );
         let tip = sc.tool.tip;
         let len = tip[1].abs().max(1e-3);
@@ -352,15 +394,26 @@ impl Sim {
             b.add_force_at_point(v(f), v(p_s), true);
             b.add_torque(torque, true);
         }
-        let push: [f64; 2] = self
-            .pushes
-            .iter()
-            .filter(|p| self.t >= p.at && self.t < p.at + p.duration)
-            .fold([0.0; 2], |acc, p| add(acc, p.force));
         {
             let b = &mut self.world.bodies[self.object];
             b.reset_forces(true);
-            b.add_force(v(push), true);
+            b.reset_torques(true);
+            for p in self
+                .pushes
+                .iter()
+                .filter(|p| self.t >= p.at && self.t < p.at + p.duration)
+            {
+                match p.point {
+                    None => b.add_force(v(p.force), true),
+                    Some(r) => {
+                        let at = add(
+                            [b.translation().x, b.translation().y],
+                            rot_c(b.rotation().angle(), r),
+                        );
+                        b.add_force_at_point(v(p.force), v(at), true);
+                    }
+                }
+            }
         }
         self.world.step();
         self.t += self.cfg.step;

@@ -1,0 +1,212 @@
+//! `tactool bench paper`: the paper's Tables I and II (and harder cells)
+//! from seeded, randomized trials on the rapier2d plant, the paper's numbers
+//! beside ours, and its estimator figure and Fig. mpc_result.
+use super::bench::Progress;
+use crate::daemon::InProcess;
+use crate::model::Scenario;
+use crate::paper::{cells, figures, run_cells, CellResult, Group, Protocol};
+use ipopt_ffi::LinearSolver;
+use serde_json::{json, Map, Value};
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct PaperBenchArgs {
+    /// Trials per cell (the paper ran 5), each with the open and the closed loop.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub trials: u32,
+    /// Cells to run, comma-separated: d1:5, d1:10, d1:15 (Table I,
+    /// disturbance 1), d2:40, d2:150 (disturbance 2), mass:0.015, mass:0.2,
+    /// mass:1.0 (Table II), x:slip20, x:before10, x:every30, x:mu-30,
+    /// x:mu+30, x:trapezoid, x:spatula (harder); a prefix (d1, d2, mass, x)
+    /// takes its group. Default: all.
+    #[arg(long, value_name = "LIST", default_value = "all")]
+    pub cells: String,
+    /// The unexpected contact's force (N; disturbance 2: the object's left
+    /// face at mid-height pressed towards the tool for 0.3 s). The default
+    /// is where the contact at knot 40 breaks the open loop's contact B
+    /// (README, "The paper's experiments").
+    #[arg(long, default_value_t = crate::paper::CONTACT_FORCE, value_name = "N")]
+    pub contact_force: f64,
+    /// Trial i is seeded with SEED + i (the same in every cell).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print one JSON object instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Also run the figures' episodes and write the estimator figure,
+    /// Fig. mpc_result (PNG, SVG, CSV) and results.json into DIR.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// The KKT solver.
+    #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
+}
+
+pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
+    let selected = cells::select(&a.cells).map_err(super::InvalidArg)?;
+    super::arg_ensure!(
+        a.contact_force.is_finite() && (0.0..=20.0).contains(&a.contact_force),
+        "--contact-force = {}: must be within [0, 20] N",
+        a.contact_force
+    );
+    super::check_out_dir(a.out.as_deref())?;
+    let trials = a.trials as usize;
+    let r1 = Scenario::r1()?;
+    let protocol = Protocol::new(a.contact_force, a.seed)?;
+    let mut planner = InProcess {
+        linear_solver: a.linear_solver,
+        mpc_max_iter: None,
+    };
+    let figure_episodes = if a.out.is_some() { 3 * trials } else { 0 };
+    let mut progress = Progress::new(selected.len() * trials * 2 + figure_episodes);
+    let mut tick = |_: usize, _: usize, what: &str| progress.step(what);
+    let results = run_cells(&selected, trials, &r1, &protocol, &mut planner, &mut tick);
+    let figures = match &a.out {
+        Some(dir) => figures::write(dir, trials, &r1, &protocol, &mut planner, &mut tick)?,
+        None => Vec::new(),
+    };
+    let out = output(&results, &figures, a, r1.object.mass);
+    if let Some(dir) = &a.out {
+        std::fs::write(
+            dir.join("results.json"),
+            serde_json::to_string_pretty(&out)?,
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        print_tables(&results, a, r1.object.mass);
+        for f in &figures {
+            println!("wrote {}", f.display());
+        }
+    }
+    // 0 when every closed-loop trial succeeded (the paper's claim).
+    Ok(if results.iter().all(|r| r.closed == r.trials) {
+        0
+    } else {
+        1
+    })
+}
+
+/// `{"disturbance1": {"5": cell, …}, "disturbance2": …, "mass": …,
+/// "harder": …, "figures": [paths], "protocol": …}`.
+fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant_kg: f64) -> Value {
+    let mut top = Map::new();
+    for r in results {
+        let group = top
+            .entry(r.cell.group.json_key())
+            .or_insert_with(|| Value::Object(Map::new()));
+        if let Value::Object(g) = group {
+            g.insert(r.cell.key.to_owned(), json!(r));
+        }
+    }
+    top.insert("figures".into(), json!(figures));
+    top.insert(
+        "protocol".into(),
+        json!({
+            "trials": a.trials,
+            "seed": a.seed,
+            "contact": {
+                "force_n": a.contact_force,
+                "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
+                "direction": "+x (towards the tool)",
+                "duration_s": crate::paper::trial::CONTACT_DURATION,
+            },
+            "table2_planner": {
+                "f_max_n": crate::paper::trial::MASS_F_MAX,
+                "mu_c": crate::paper::trial::MASS_MU_C,
+                "plant_mass_kg": plant_kg,
+            },
+            "randomized": "pad noise; disturbance size and timing ±10 %; μ_A, μ_B ±10 %; object shift ±1 mm, tilt 0–0.5°",
+        }),
+    );
+    Value::Object(top)
+}
+
+/// One "k/n" or "N/A".
+fn frac(k: Option<u32>, n: usize) -> String {
+    k.map_or("N/A".into(), |k| format!("{k}/{n}"))
+}
+
+fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
+    let mass_title = format!(
+        "Table II: believed mass (plant {:.0} g; planner F_max {} N, μ_C {})",
+        plant_kg * 1e3,
+        crate::paper::trial::MASS_F_MAX,
+        crate::paper::trial::MASS_MU_C
+    );
+    println!(
+        "Successes over {} trials (paper's over 5 in brackets). Failures are the paper's: a broken contact (B lost, A sliding), or θ_O off the goal by > 2°.",
+        a.trials
+    );
+    for (title, groups) in [
+        (
+            "Table I: disturbances",
+            &[Group::Disturbance1, Group::Disturbance2][..],
+        ),
+        (mass_title.as_str(), &[Group::Mass][..]),
+        ("Harder cells (not in the paper)", &[Group::Harder][..]),
+    ] {
+        let row: Vec<&CellResult> = results
+            .iter()
+            .filter(|r| groups.contains(&r.cell.group))
+            .collect();
+        if row.is_empty() {
+            continue;
+        }
+        println!("\n{title}");
+        print!("{:<12}", "");
+        for r in &row {
+            print!(" {:>22}", r.cell.label);
+        }
+        println!();
+        for (name, ours, paper) in [
+            ("open loop", &|r: &CellResult| r.open, &|p: (
+                Option<u32>,
+                u32,
+            )| p.0),
+            ("closed loop", &|r: &CellResult| r.closed, &|p: (
+                Option<u32>,
+                u32,
+            )| {
+                Some(p.1)
+            }),
+        ]
+            as [(
+                &str,
+                &dyn Fn(&CellResult) -> usize,
+                &dyn Fn((Option<u32>, u32)) -> Option<u32>,
+            ); 2]
+        {
+            print!("{name:<12}");
+            for r in &row {
+                let p = r
+                    .cell
+                    .paper
+                    .map_or(String::new(), |p| format!(" [{}]", frac(paper(p), 5)));
+                print!(" {:>22}", format!("{}/{}{p}", ours(r), r.trials));
+            }
+            println!();
+        }
+    }
+    let failures: Vec<_> = results
+        .iter()
+        .flat_map(|r| r.failures.iter().map(move |f| (r, f)))
+        .collect();
+    if !failures.is_empty() {
+        println!("\nFailures:");
+        for (r, f) in failures {
+            print!(
+                "  {} trial {} {:?}: {}",
+                r.cell.id(),
+                f.trial,
+                f.controller,
+                f.why
+            );
+            match f.kind {
+                "goal" => println!(),
+                _ => println!(" (θ_O ended at {:.2}°)", f.final_theta_o_deg),
+            }
+        }
+    }
+}

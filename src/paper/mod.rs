@@ -1,0 +1,159 @@
+//! The paper's experiments on the rapier2d plant (`tactool bench paper`):
+//! Table I (a slip in the grasp, unexpected contacts), Table II (a wrong
+//! believed mass), harder cells it did not try, and the estimator figure
+//! and Fig. mpc_result. Each cell is a number of seeded, randomized trials
+//! ([`trial::Draw`]), each run with the open and the closed loop.
+pub mod cells;
+pub mod figures;
+pub mod trial;
+
+use crate::daemon::{ControllerKind, EpisodeResult, Planner};
+use crate::model::Scenario;
+pub use cells::{Cell, Group, Kind};
+use serde::Serialize;
+pub use trial::{Draw, Protocol, CONTACT_FORCE};
+
+/// A failed trial: which controller, which contact broke, when, and where
+/// θ_O ended.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrialFailure {
+    pub controller: ControllerKind,
+    /// 1-based, as the progress bar counts.
+    pub trial: usize,
+    pub seed: u64,
+    /// "A" or "B" for a broken contact; `None` otherwise (the goal missed,
+    /// or the episode could not run: `kind` "error").
+    pub contact: Option<&'static str>,
+    pub kind: &'static str,
+    pub t: Option<f64>,
+    pub final_theta_o_deg: f64,
+    pub why: String,
+}
+
+/// One cell's outcome.
+#[derive(Debug, Clone, Serialize)]
+pub struct CellResult {
+    #[serde(skip)]
+    pub cell: Cell,
+    pub open: usize,
+    pub closed: usize,
+    pub trials: usize,
+    pub failures: Vec<TrialFailure>,
+    /// The paper's successes out of 5 (open: null for "N/A").
+    pub paper: Option<PaperCell>,
+    /// Final θ_O of every trial (degrees), open and closed.
+    pub final_theta_o_deg: FinalAngles,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PaperCell {
+    pub open: Option<u32>,
+    pub closed: u32,
+}
+
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct FinalAngles {
+    pub open: Vec<f64>,
+    pub closed: Vec<f64>,
+}
+
+/// What happened in one episode, for a cell's tally.
+pub struct Outcome {
+    pub success: bool,
+    pub failure: Option<TrialFailure>,
+    pub final_theta_o_deg: f64,
+    pub episode: Option<EpisodeResult>,
+}
+
+/// Runs trial `i` of `cell` with `controller`: an episode that cannot run
+/// (its plan fails) is a failure of kind "error", not an abort.
+pub fn run_trial(
+    cell: &Cell,
+    i: usize,
+    controller: ControllerKind,
+    r1: &Scenario,
+    p: &Protocol,
+    planner: &mut (dyn Planner + Send),
+) -> Outcome {
+    let d = Draw::new(p.seed + i as u64);
+    let fail = |kind, contact, t, final_deg: f64, why: String| TrialFailure {
+        controller,
+        trial: i + 1,
+        seed: d.seed,
+        contact,
+        kind,
+        t,
+        final_theta_o_deg: final_deg,
+        why,
+    };
+    match trial::run(cell, &d, controller, r1, p, planner) {
+        Ok(r) => {
+            let deg = r.final_theta_o.to_degrees();
+            let failure = (!r.success).then(|| {
+                let c = r.cause;
+                fail(
+                    c.map_or("unknown", |c| c.kind.name()),
+                    c.and_then(|c| c.contact),
+                    c.and_then(|c| c.t),
+                    deg,
+                    r.failure.clone().unwrap_or_default(),
+                )
+            });
+            Outcome {
+                success: r.success,
+                failure,
+                final_theta_o_deg: deg,
+                episode: Some(r),
+            }
+        }
+        Err(e) => Outcome {
+            success: false,
+            failure: Some(fail("error", None, None, f64::NAN, format!("{e:#}"))),
+            final_theta_o_deg: f64::NAN,
+            episode: None,
+        },
+    }
+}
+
+/// Runs `trials` trials of every cell, open and closed, calling `progress`
+/// after each episode with (episodes done, episodes in all, what ran).
+pub fn run_cells(
+    cells: &[Cell],
+    trials: usize,
+    r1: &Scenario,
+    p: &Protocol,
+    planner: &mut (dyn Planner + Send),
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Vec<CellResult> {
+    let total = cells.len() * trials * 2;
+    let mut done = 0;
+    cells
+        .iter()
+        .map(|cell| {
+            let mut r = CellResult {
+                cell: cell.clone(),
+                open: 0,
+                closed: 0,
+                trials,
+                failures: Vec::new(),
+                paper: cell.paper.map(|(open, closed)| PaperCell { open, closed }),
+                final_theta_o_deg: FinalAngles::default(),
+            };
+            for i in 0..trials {
+                for c in [ControllerKind::Open, ControllerKind::Closed] {
+                    let o = run_trial(cell, i, c, r1, p, planner);
+                    let (wins, finals) = match c {
+                        ControllerKind::Open => (&mut r.open, &mut r.final_theta_o_deg.open),
+                        ControllerKind::Closed => (&mut r.closed, &mut r.final_theta_o_deg.closed),
+                    };
+                    *wins += usize::from(o.success);
+                    finals.push(o.final_theta_o_deg);
+                    r.failures.extend(o.failure);
+                    done += 1;
+                    progress(done, total, &format!("{} trial {} {c:?}", cell.id(), i + 1));
+                }
+            }
+            r
+        })
+        .collect()
+}

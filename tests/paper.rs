@@ -1,0 +1,238 @@
+//! The paper's experiments (`tactool bench paper`): the slipped start of
+//! Table I, and single trials of its cells on the rapier2d plant.
+use std::process::Command;
+use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess};
+use tactool::model::geometry::{add, rot_c};
+use tactool::model::Scenario;
+use tactool::paper::{cells, run_trial, Protocol, CONTACT_FORCE};
+use tactool::robot::{Disturbances, Robot, SimRobot};
+use tactool::sim::{SlipAt, Start};
+
+/// The bench's default protocol.
+fn protocol() -> Protocol {
+    Protocol::new(CONTACT_FORCE, 1).unwrap()
+}
+
+/// Where the tool's tip and the object's vertex B are, from the ground
+/// truth and the scenario's geometry (not from the simulator's own
+/// `slide_b`).
+fn tip_and_b(sc: &Scenario, robot: &mut SimRobot) -> ([f64; 2], [f64; 2], f64) {
+    let r = robot.read().unwrap();
+    let t = r.truth.unwrap();
+    let tip = add(t.p_s, rot_c(t.theta_t, sc.tool.tip));
+    let b = add(sc.object.p_a, rot_c(t.theta_o, sc.r_b_o()));
+    (tip, b, t.theta_s)
+}
+
+#[test]
+fn a_slip_after_contact_starts_with_the_slipped_tool_face_on_b_and_the_pads_show_it() {
+    let sc = Scenario::r1().unwrap();
+    let p = protocol();
+    for slip_deg in [5.0, 10.0, 15.0] {
+        let d = Disturbances {
+            start: Start {
+                slip: f64::to_radians(slip_deg),
+                slip_at: SlipAt::Contact,
+                ..Start::default()
+            },
+            ..Disturbances::default()
+        };
+        let mut robot = SimRobot::new(&sc, &d, 3, 30.0);
+        let (tip, b, theta_s) = tip_and_b(&sc, &mut robot);
+        // The face is set 0.2 mm into B, along its normal: the tip is 0.2 mm
+        // from B, and the contact exists.
+        let gap = (tip[0] - b[0]).hypot(tip[1] - b[1]);
+        assert!((gap - 2e-4).abs() < 1e-6, "{slip_deg}°: tip {gap} m from B");
+        // θ_S is the slip, and the pads' frame gives it back through the
+        // regression (fitted on another calibration run) within 0.5°.
+        assert!((theta_s.to_degrees() - slip_deg).abs() < 1e-9, "{theta_s}");
+        let frame = robot.read().unwrap().frame;
+        let seen = p
+            .tactile
+            .predict(&frame, &robot.tactile_reference().unwrap());
+        assert!(
+            (seen.to_degrees() - slip_deg).abs() < 0.5,
+            "pads say {}°",
+            seen.to_degrees()
+        );
+        // After a step of the plant, B is touched (rapier's contact).
+        robot.wait(0.05).unwrap();
+        assert!(
+            robot.read().unwrap().truth.unwrap().contact_b,
+            "{slip_deg}°"
+        );
+    }
+}
+
+#[test]
+fn a_slip_before_contact_leaves_the_tip_off_b_by_the_chord_of_the_slip() {
+    // Turning the 18 cm tool by θ about S moves its tip along a chord of
+    // 2 · 0.18 · sin(θ/2): 3.14 cm for 10°.
+    let sc = Scenario::r1().unwrap();
+    let d = Disturbances {
+        start: Start {
+            slip: 10f64.to_radians(),
+            slip_at: SlipAt::Before,
+            ..Start::default()
+        },
+        ..Disturbances::default()
+    };
+    let mut robot = SimRobot::new(&sc, &d, 3, 30.0);
+    let (tip, b, _) = tip_and_b(&sc, &mut robot);
+    let chord = 2.0 * 0.18 * 5f64.to_radians().sin();
+    let gap = (tip[0] - b[0]).hypot(tip[1] - b[1]);
+    assert!((gap - chord).abs() < 3e-4, "{gap} against {chord}");
+}
+
+fn cell(id: &str) -> cells::Cell {
+    cells::select(id).unwrap().remove(0)
+}
+
+#[test]
+fn one_trial_of_a_ten_degree_slip_the_closed_loop_recovers_the_open_loop_loses_b_after_touching_it()
+{
+    let (sc, p) = (Scenario::r1().unwrap(), protocol());
+    let c = cell("d1:10");
+    let mut planner = InProcess::default();
+    let closed = run_trial(&c, 0, ControllerKind::Closed, &sc, &p, &mut planner);
+    assert!(closed.success, "{:?}", closed.failure);
+    let open = run_trial(&c, 0, ControllerKind::Open, &sc, &p, &mut planner);
+    let f = open.failure.expect("the open loop fails");
+    // B was touched from the start and lost later: not "never made".
+    assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
+    assert!(f.t.unwrap() > 0.5, "{f:?}");
+}
+
+#[test]
+fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_began() {
+    let (sc, p) = (Scenario::r1().unwrap(), protocol());
+    let c = cell("d2:40");
+    let mut planner = InProcess::default();
+    let open = run_trial(&c, 0, ControllerKind::Open, &sc, &p, &mut planner);
+    let f = open.failure.expect("the open loop fails");
+    assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
+    // The contact begins at knot 40 (4 s, ±10 % in timing).
+    assert!(f.t.unwrap() >= 3.6, "{f:?}");
+    let closed = run_trial(&c, 0, ControllerKind::Closed, &sc, &p, &mut planner);
+    if let Some(f) = closed.failure {
+        // A failure report names the broken contact, or says the goal was missed.
+        match f.kind {
+            "b_lost" => assert_eq!(f.contact, Some("B")),
+            "a_slid" => assert_eq!(f.contact, Some("A")),
+            kind => assert_eq!((kind, f.contact), ("goal", None)),
+        }
+    }
+}
+
+/// What the paper's Table I and II say of the closed loop, which ours does
+/// not do yet (README, "The paper's experiments": the MPC's gripper drift).
+#[test]
+#[ignore = "the closed loop fails these cells today (issue 11)"]
+fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_the_closed_loop_succeeds() {
+    let (sc, p) = (Scenario::r1().unwrap(), protocol());
+    let mut planner = InProcess::default();
+    for id in ["d2:40", "mass:0.2"] {
+        let closed = run_trial(&cell(id), 0, ControllerKind::Closed, &sc, &p, &mut planner);
+        assert!(closed.success, "{id}: {:?}", closed.failure);
+    }
+}
+
+#[test]
+fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args([
+            "bench",
+            "paper",
+            "--trials",
+            "1",
+            "--cells",
+            "d1:15,mass:1.0",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cell = &v["disturbance1"]["15"];
+    assert_eq!(cell["trials"], 1);
+    let wins = cell["open"].as_u64().unwrap() + cell["closed"].as_u64().unwrap();
+    let failures = cell["failures"].as_array().unwrap();
+    assert_eq!(wins as usize + failures.len(), 2, "{cell}");
+    for f in failures
+        .iter()
+        .chain(v["mass"]["1.0"]["failures"].as_array().unwrap())
+    {
+        assert!(
+            f["kind"].is_string() && f["final_theta_o_deg"].is_number(),
+            "{f}"
+        );
+    }
+    assert!(v["disturbance2"].is_null() && v["figures"].as_array().unwrap().is_empty());
+    // The exit status says whether every closed-loop trial succeeded.
+    let all_closed = [&v["disturbance1"]["15"], &v["mass"]["1.0"]]
+        .iter()
+        .all(|c| c["closed"] == c["trials"]);
+    assert_eq!(out.status.code(), Some(if all_closed { 0 } else { 1 }));
+}
+
+#[test]
+fn bench_paper_refuses_an_unknown_cell_naming_the_known_ones() {
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args(["bench", "paper", "--cells", "d1:7"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("unknown cell \"d1:7\"") && err.contains("d2:150"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_open_loop_commands_the_plans_gripper_angle_lead_knots_ahead() {
+    let sc = Scenario::r1().unwrap();
+    let plan = tactool::model::plan::plan(&sc, &tactool::model::SolveOptions::default())
+        .unwrap()
+        .report
+        .trajectory;
+    let cfg = EpisodeConfig {
+        controller: ControllerKind::Open,
+        ..EpisodeConfig::default()
+    };
+    let mut robot = SimRobot::new(&sc, &Disturbances::default(), 1, 30.0);
+    let r = run_episode(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
+    let n = sc.horizon;
+    let steps: Vec<_> = r.log.iter().filter(|s| s.knot < n).collect();
+    assert!(steps.len() >= n - 1, "{} steps", steps.len());
+    for s in steps {
+        let want = plan.theta_g[(s.knot + cfg.lead_knots).min(n)];
+        assert!(
+            (s.theta_g_cmd - want).abs() < 1e-6,
+            "knot {}: {} against {want}",
+            s.knot,
+            s.theta_g_cmd
+        );
+    }
+}
+
+/// Table II's planner limits: R1's F_max = 5 N cannot carry a 1000 g object
+/// (E_y ≥ m_O g = 9.81 N at A alone), 16 N is the least whole newton that
+/// plans it; R1's μ_C = 0.8 cannot plan 15 g whatever F_max, 0.9 can; the
+/// bench's choice (20 N, 1.0) plans every believed mass.
+#[test]
+fn table_two_needs_the_force_limit_and_pad_friction_the_bench_chooses() {
+    use tactool::model::plan::plan;
+    use tactool::model::{Outcome, SolveOptions};
+    use tactool::paper::trial::{MASS_F_MAX, MASS_MU_C};
+    let plans = |kg: f64, f_max: f64, mu_c: f64| {
+        let mut spec = Scenario::r1().unwrap().spec().clone();
+        (spec.object.mass, spec.f_max, spec.friction.mu_c) = (kg, f_max, mu_c);
+        let sc = Scenario::try_from(spec).unwrap();
+        plan(&sc, &SolveOptions::default()).unwrap().report.outcome == Outcome::Solved
+    };
+    assert!(!plans(1.0, 5.0, 0.8) && !plans(1.0, 15.0, 0.8) && plans(1.0, 16.0, 0.8));
+    assert!(!plans(0.015, 5.0, 0.8) && !plans(0.015, MASS_F_MAX, 0.8) && plans(0.015, 5.0, 0.9));
+    for kg in [0.015, 0.2, 1.0] {
+        assert!(plans(kg, MASS_F_MAX, MASS_MU_C), "{kg} kg");
+    }
+}
