@@ -130,7 +130,7 @@ fn frac(k: Option<u32>, n: usize) -> String {
 
 fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
     let mass_title = format!(
-        "Table II: believed mass (plant {:.0} g; planner F_max {} N, μ_C {})",
+        "Table II: believed mass (plant {:.0} g; planner F_max {:.0} N, μ_C {:.1})",
         plant_kg * 1e3,
         crate::paper::trial::MASS_F_MAX,
         crate::paper::trial::MASS_MU_C
