@@ -2,7 +2,7 @@
 //! from seeded, randomized trials on the rapier2d plant, the paper's numbers
 //! beside ours, and its estimator figure and Fig. mpc_result.
 use super::bench::Progress;
-use crate::daemon::InProcess;
+use crate::daemon::{ControllerKind, InProcess};
 use crate::model::Scenario;
 use crate::paper::{cells, figures, run_cells, CellResult, Group, Protocol};
 use ipopt_ffi::LinearSolver;
@@ -117,7 +117,7 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant
                 "mu_c": crate::paper::trial::MASS_MU_C,
                 "plant_mass_kg": plant_kg,
             },
-            "randomized": "pad noise; disturbance size and timing ±10 %; μ_A, μ_B ±10 %; object shift ±1 mm, tilt 0–0.5°",
+            "randomized": crate::paper::trial::RANDOMIZED,
         }),
     );
     Value::Object(top)
@@ -160,31 +160,18 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
             print!(" {:>22}", r.cell.label);
         }
         println!();
-        for (name, ours, paper) in [
-            ("open loop", &|r: &CellResult| r.open, &|p: (
-                Option<u32>,
-                u32,
-            )| p.0),
-            ("closed loop", &|r: &CellResult| r.closed, &|p: (
-                Option<u32>,
-                u32,
-            )| {
-                Some(p.1)
-            }),
-        ]
-            as [(
-                &str,
-                &dyn Fn(&CellResult) -> usize,
-                &dyn Fn((Option<u32>, u32)) -> Option<u32>,
-            ); 2]
-        {
+        for c in [ControllerKind::Open, ControllerKind::Closed] {
+            let name = match c {
+                ControllerKind::Open => "open loop",
+                ControllerKind::Closed => "closed loop",
+            };
             print!("{name:<12}");
             for r in &row {
                 let p = r
                     .cell
                     .paper
-                    .map_or(String::new(), |p| format!(" [{}]", frac(paper(p), 5)));
-                print!(" {:>22}", format!("{}/{}{p}", ours(r), r.trials));
+                    .map_or(String::new(), |p| format!(" [{}]", frac(p.wins(c), 5)));
+                print!(" {:>22}", format!("{}/{}{p}", r.wins(c), r.trials));
             }
             println!();
         }

@@ -7,7 +7,6 @@ use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConf
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c, sub};
-
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::{Scenario, Trajectory};

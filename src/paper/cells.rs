@@ -1,5 +1,6 @@
 //! The cells of the paper's Tables I and II, and harder ones it did not
 //! try: what each disturbs, its key (`d1:10`), and the paper's numbers.
+use crate::daemon::ControllerKind;
 
 /// The table a cell belongs to, with its key in the JSON output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -64,15 +65,32 @@ pub enum Kind {
     },
 }
 
-/// One cell: its table, key and disturbance, and the paper's successes out
-/// of 5 (open, closed; `None`: not run in the paper, "N/A").
+/// The paper's successes out of 5 in a cell.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct PaperCell {
+    /// `None`: "N/A" (not run in the paper).
+    pub open: Option<u32>,
+    pub closed: u32,
+}
+
+impl PaperCell {
+    pub fn wins(self, c: ControllerKind) -> Option<u32> {
+        match c {
+            ControllerKind::Open => self.open,
+            ControllerKind::Closed => Some(self.closed),
+        }
+    }
+}
+
+/// One cell: its table, key and disturbance, and the paper's numbers
+/// (`None` for the cells it did not try).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cell {
     pub group: Group,
     /// The key within its group (`"10"`, `"40"`, `"0.2"`, `"slip20"`).
     pub key: &'static str,
     pub kind: Kind,
-    pub paper: Option<(Option<u32>, u32)>,
+    pub paper: Option<PaperCell>,
     /// What the column shows, for the printed table.
     pub label: &'static str,
 }
@@ -88,11 +106,11 @@ impl Cell {
 pub fn all() -> Vec<Cell> {
     use Group::*;
     use Kind::*;
-    let cell = |group, key, kind, paper, label| Cell {
+    let cell = |group, key, kind, paper: Option<(Option<u32>, u32)>, label| Cell {
         group,
         key,
         kind,
-        paper,
+        paper: paper.map(|(open, closed)| PaperCell { open, closed }),
         label,
     };
     vec![
@@ -241,7 +259,7 @@ mod tests {
     #[test]
     fn the_paper_numbers_are_tables_one_and_two() {
         let paper: Vec<_> = all().iter().filter_map(|c| c.paper).collect();
-        let open: Vec<_> = paper.iter().map(|p| p.0).collect();
+        let open: Vec<_> = paper.iter().map(|p| p.open).collect();
         assert_eq!(
             open,
             [
@@ -255,6 +273,6 @@ mod tests {
                 Some(0)
             ]
         );
-        assert!(paper.iter().all(|p| p.1 == 5));
+        assert!(paper.iter().all(|p| p.closed == 5));
     }
 }

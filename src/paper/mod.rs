@@ -9,7 +9,7 @@ pub mod trial;
 
 use crate::daemon::{ControllerKind, EpisodeResult, Planner};
 use crate::model::Scenario;
-pub use cells::{Cell, Group, Kind};
+pub use cells::{Cell, Group, Kind, PaperCell};
 use serde::Serialize;
 pub use trial::{Draw, Protocol, CONTACT_FORCE};
 
@@ -45,16 +45,20 @@ pub struct CellResult {
     pub final_theta_o_deg: FinalAngles,
 }
 
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct PaperCell {
-    pub open: Option<u32>,
-    pub closed: u32,
-}
-
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct FinalAngles {
     pub open: Vec<f64>,
     pub closed: Vec<f64>,
+}
+
+impl CellResult {
+    /// Successes of controller `c`.
+    pub fn wins(&self, c: ControllerKind) -> usize {
+        match c {
+            ControllerKind::Open => self.open,
+            ControllerKind::Closed => self.closed,
+        }
+    }
 }
 
 /// What happened in one episode, for a cell's tally.
@@ -136,7 +140,7 @@ pub fn run_cells(
                 closed: 0,
                 trials,
                 failures: Vec::new(),
-                paper: cell.paper.map(|(open, closed)| PaperCell { open, closed }),
+                paper: cell.paper,
                 final_theta_o_deg: FinalAngles::default(),
             };
             for i in 0..trials {

@@ -50,7 +50,12 @@ impl Protocol {
     }
 }
 
-/// What trial `seed` randomizes, drawn once per trial.
+/// [`Draw`]'s ranges, as the bench's JSON states them.
+pub const RANDOMIZED: &str =
+    "pad noise; disturbance size and timing ±10 %; μ_A, μ_B ±10 %; object shift ±1 mm, tilt 0–0.5°";
+
+/// What trial `seed` randomizes, drawn once per trial (the ranges
+/// [`RANDOMIZED`] states).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Draw {
     pub seed: u64,

@@ -108,8 +108,7 @@ pub struct Push {
 }
 
 /// When the tool slipped in the grasp, relative to touching B.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SlipAt {
     /// After contact (the paper's failure case 1: too much force at B turned
     /// the tool): the tool touches B with θ_S slipped, the gripper where the
