@@ -93,95 +93,107 @@ fn blocks_match_finite_differences() {
 /// the values (Jacobian) and of the exact first derivatives (Hessian).
 #[test]
 fn assembled_nlp_matches_finite_differences() {
-    let sc = Scenario::r1().unwrap().with_horizon(3).unwrap();
-    let layout = Layout::new(3);
-    let costs: Vec<KnotCost> = (0..4)
-        .map(|k| KnotCost {
-            q: [1.0, 0.01 * k as f64, 0.02],
-            target: [0.3, 2.3, 2.4],
-            r: [0.01, 0.02],
-        })
-        .collect();
-    let nlp = build(
-        &sc,
-        layout,
-        Ends {
-            x0: sc.start,
-            theta_o_final: Some(0.01),
-        },
-        &costs,
-    );
-    let (n, m) = (nlp.num_variables(), nlp.num_constraints());
-    let mut rng = Rng(11);
-    let x: Vec<f64> = initial_guess(&sc)
-        .iter()
-        .map(|v| v + 0.1 * (rng.next() - 0.5))
-        .collect();
-    let lambda: Vec<f64> = (0..m).map(|_| rng.next() - 0.5).collect();
-    let sigma = 0.7;
-
-    let dense_jac = |x: &[f64]| {
-        let pat = nlp.jacobian_structure();
-        let mut v = vec![0.0; pat.len()];
-        assert!(nlp.jacobian_values(x, &mut v));
-        let mut d = vec![0.0; m * n];
-        pat.iter()
-            .zip(&v)
-            .for_each(|(&(r, c), v)| d[r * n + c] += v);
-        d
-    };
-    let grad_lag = |x: &[f64]| {
-        let mut g = vec![0.0; n];
-        assert!(nlp.gradient(x, &mut g));
-        let j = dense_jac(x);
-        (0..n)
-            .map(|c| sigma * g[c] + (0..m).map(|r| lambda[r] * j[r * n + c]).sum::<f64>())
-            .collect::<Vec<_>>()
-    };
-
-    let mut g = vec![0.0; n];
-    assert!(nlp.gradient(&x, &mut g));
-    let j = dense_jac(&x);
-    let h = 1e-6;
-    for c in 0..n {
-        let (mut xp, mut xm) = (x.clone(), x.clone());
-        xp[c] += h;
-        xm[c] -= h;
-        let fd = (nlp.objective_value(&xp) - nlp.objective_value(&xm)) / (2.0 * h);
-        assert!((fd - g[c]).abs() < 1e-7, "∂f/∂x{c}: {} vs {fd}", g[c]);
-        let (gp, gm) = (nlp.constraint_values(&xp), nlp.constraint_values(&xm));
-        for r in 0..m {
-            let fd = (gp[r] - gm[r]) / (2.0 * h);
-            assert!(
-                (fd - j[r * n + c]).abs() < 1e-7,
-                "∂g{r}/∂x{c}: {} vs {fd}",
-                j[r * n + c]
-            );
+    // Also with a hand-over knot (a hierarchical plan's segment end, held
+    // by the next pivot too: the peg's head corner).
+    let peg = Scenario::r1()
+        .unwrap()
+        .with_goal_deg(15.0)
+        .unwrap()
+        .with_parts(Some("peg"), None, None)
+        .unwrap();
+    for handover in [None, Some(peg.segment(1, peg.start, 3).unwrap())] {
+        let sc = Scenario::r1().unwrap().with_horizon(3).unwrap();
+        let layout = Layout::new(3);
+        let costs: Vec<KnotCost> = (0..4)
+            .map(|k| KnotCost {
+                q: [1.0, 0.01 * k as f64, 0.02],
+                target: [0.3, 2.3, 2.4],
+                r: [0.01, 0.02],
+            })
+            .collect();
+        let nlp = build(
+            &sc,
+            layout,
+            Ends {
+                x0: sc.start,
+                theta_o_final: Some(0.01),
+            },
+            &costs,
+            handover.as_ref(),
+        );
+        let (n, m) = (nlp.num_variables(), nlp.num_constraints());
+        let mut rng = Rng(11);
+        let mut guess = initial_guess(&sc);
+        if handover.is_some() {
+            guess.extend(guess[guess.len() - 9..].to_vec());
         }
-    }
-    let pat = nlp.hessian_structure();
-    assert!(
-        pat.iter().all(|&(r, c)| r >= c),
-        "Hessian entries must be in the lower triangle"
-    );
-    let mut hv = vec![0.0; pat.len()];
-    assert!(nlp.hessian_values(&x, sigma, &lambda, &mut hv));
-    let mut hd = vec![0.0; n * n];
-    pat.iter()
-        .zip(&hv)
-        .for_each(|(&(r, c), v)| hd[r * n + c] += v);
-    for c in 0..n {
-        let (mut xp, mut xm) = (x.clone(), x.clone());
-        xp[c] += h;
-        xm[c] -= h;
-        let (lp, lm) = (grad_lag(&xp), grad_lag(&xm));
-        for r in c..n {
-            let fd = (lp[r] - lm[r]) / (2.0 * h);
-            assert!(
-                (fd - hd[r * n + c]).abs() < 1e-6,
-                "H[{r},{c}]: {} vs {fd}",
-                hd[r * n + c]
-            );
+        let x: Vec<f64> = guess.iter().map(|v| v + 0.1 * (rng.next() - 0.5)).collect();
+        let lambda: Vec<f64> = (0..m).map(|_| rng.next() - 0.5).collect();
+        let sigma = 0.7;
+
+        let dense_jac = |x: &[f64]| {
+            let pat = nlp.jacobian_structure();
+            let mut v = vec![0.0; pat.len()];
+            assert!(nlp.jacobian_values(x, &mut v));
+            let mut d = vec![0.0; m * n];
+            pat.iter()
+                .zip(&v)
+                .for_each(|(&(r, c), v)| d[r * n + c] += v);
+            d
+        };
+        let grad_lag = |x: &[f64]| {
+            let mut g = vec![0.0; n];
+            assert!(nlp.gradient(x, &mut g));
+            let j = dense_jac(x);
+            (0..n)
+                .map(|c| sigma * g[c] + (0..m).map(|r| lambda[r] * j[r * n + c]).sum::<f64>())
+                .collect::<Vec<_>>()
+        };
+
+        let mut g = vec![0.0; n];
+        assert!(nlp.gradient(&x, &mut g));
+        let j = dense_jac(&x);
+        let h = 1e-6;
+        for c in 0..n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[c] += h;
+            xm[c] -= h;
+            let fd = (nlp.objective_value(&xp) - nlp.objective_value(&xm)) / (2.0 * h);
+            assert!((fd - g[c]).abs() < 1e-7, "∂f/∂x{c}: {} vs {fd}", g[c]);
+            let (gp, gm) = (nlp.constraint_values(&xp), nlp.constraint_values(&xm));
+            for r in 0..m {
+                let fd = (gp[r] - gm[r]) / (2.0 * h);
+                assert!(
+                    (fd - j[r * n + c]).abs() < 1e-7,
+                    "∂g{r}/∂x{c}: {} vs {fd}",
+                    j[r * n + c]
+                );
+            }
+        }
+        let pat = nlp.hessian_structure();
+        assert!(
+            pat.iter().all(|&(r, c)| r >= c),
+            "Hessian entries must be in the lower triangle"
+        );
+        let mut hv = vec![0.0; pat.len()];
+        assert!(nlp.hessian_values(&x, sigma, &lambda, &mut hv));
+        let mut hd = vec![0.0; n * n];
+        pat.iter()
+            .zip(&hv)
+            .for_each(|(&(r, c), v)| hd[r * n + c] += v);
+        for c in 0..n {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[c] += h;
+            xm[c] -= h;
+            let (lp, lm) = (grad_lag(&xp), grad_lag(&xm));
+            for r in c..n {
+                let fd = (lp[r] - lm[r]) / (2.0 * h);
+                assert!(
+                    (fd - hd[r * n + c]).abs() < 1e-6,
+                    "H[{r},{c}]: {} vs {fd}",
+                    hd[r * n + c]
+                );
+            }
         }
     }
 }
@@ -245,6 +257,7 @@ fn ipopt_checker(horizon: usize, break_hessian: bool) -> String {
             theta_o_final: None,
         },
         &costs,
+        None,
     );
     let mut rng = Rng(3);
     // A generic point (not the statics guess), so that no term vanishes.
@@ -320,7 +333,7 @@ fn a_non_finite_value_is_an_evaluation_failure_never_a_number_for_ipopt() {
         x0: sc.start,
         theta_o_final: Some(0.01),
     };
-    let nlp = build(&sc, Layout::new(3), ends, &costs);
+    let nlp = build(&sc, Layout::new(3), ends, &costs, None);
     let (n, m) = (nlp.num_variables(), nlp.num_constraints());
     let good = initial_guess(&sc);
     let (jac, hess) = (

@@ -20,6 +20,8 @@ pub enum BenchCommand {
     Realtime(super::bench_realtime::RealtimeBenchArgs),
     /// The paper's Tables I and II and its estimator figure, from randomized trials on the plant.
     Paper(super::bench_paper::PaperBenchArgs),
+    /// Every library object × tool × surface: plan, then open and closed loop on the plant.
+    Library(super::bench_library::LibraryBenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -181,6 +183,7 @@ pub fn run(cmd: &BenchCommand) -> anyhow::Result<i32> {
         BenchCommand::Solver(a) => solver(a),
         BenchCommand::Realtime(a) => super::bench_realtime::run(a),
         BenchCommand::Paper(a) => super::bench_paper::run(a),
+        BenchCommand::Library(a) => super::bench_library::run(a),
     }
 }
 

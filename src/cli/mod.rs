@@ -1,6 +1,7 @@
 //! The `tactool` command line: argument parsing and one module per command.
 pub mod bench;
 pub mod bench_grpc;
+pub mod bench_library;
 pub mod bench_paper;
 mod bench_realtime;
 pub mod calibrate;
@@ -134,6 +135,11 @@ pub struct ScenarioArg {
     /// Swap in a library surface (friction set).
     #[arg(long, value_name = "NAME")]
     pub surface: Option<String>,
+    /// Start the tool and the gripper at this angle, degrees (θ_T,s = θ_G,s;
+    /// R1: 135). An object R1's angle cannot hold needs another (`tactool
+    /// library` prints one that holds each object).
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    pub start_tool_deg: Option<f64>,
 }
 
 impl ScenarioArg {
@@ -142,11 +148,15 @@ impl ScenarioArg {
             Some(p) => Scenario::load(p)?,
             None => Scenario::r1()?,
         };
-        sc.with_parts(
+        let sc = sc.with_parts(
             self.object.as_deref(),
             self.tool.as_deref(),
             self.surface.as_deref(),
-        )
+        )?;
+        match self.start_tool_deg {
+            Some(d) => sc.with_start_tool(d.to_radians()),
+            None => Ok(sc),
+        }
     }
 }
 
@@ -219,19 +229,46 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
 }
 
 fn library() -> anyhow::Result<i32> {
+    use crate::model::plan::{hold_margin, holding_tool_angle};
     let lib = crate::model::scenario::Library::embedded()?;
+    let task = Scenario::r1()?.with_goal_deg(LIBRARY_GOAL_DEG)?;
+    println!("objects (with R1's stick, wood and task at a {LIBRARY_GOAL_DEG}° goal: the pivot sequence; the start tool angle that holds it):");
     for o in lib.objects.keys() {
-        println!("object  {o}");
-    }
-    for t in lib.tools.keys() {
-        println!("tool    {t}");
-    }
-    for (name, f) in &lib.surfaces {
+        let sc = task.clone().with_parts(Some(o), None, None)?;
+        let seq: Vec<String> = sc
+            .pivots()
+            .iter()
+            .map(|p| format!("{} from {:.2}°", p.vertex, p.from.to_degrees()))
+            .collect();
+        let start = if hold_margin(&sc, sc.start) > 0.0 {
+            "R1's 135°".to_owned()
+        } else {
+            holding_tool_angle(&sc).map_or("none".into(), |a| format!("{:.1}°", a.to_degrees()))
+        };
         println!(
-            "surface {name} (mu_a {}, mu_b {}, mu_c {})",
-            f.mu_a, f.mu_b, f.mu_c
+            "  {o:<13} {}\n                pivots {}; start tool {start}",
+            lib.describe("object", o),
+            seq.join(", then ")
         );
     }
-    println!("use: tactool plan --object NAME --tool NAME --surface NAME [--goal-deg 15]");
+    println!("tools:");
+    for t in lib.tools.keys() {
+        println!("  {t:<13} {}", lib.describe("tool", t));
+    }
+    println!("surfaces (mu_a, mu_b, mu_c):");
+    for (name, f) in &lib.surfaces {
+        println!(
+            "  {name:<13} {} ({}, {}, {})",
+            lib.describe("surface", name),
+            f.mu_a,
+            f.mu_b,
+            f.mu_c
+        );
+    }
+    println!("use: tactool plan --object NAME --tool NAME --surface NAME [--goal-deg 15] [--start-tool-deg D]");
     Ok(0)
 }
+
+/// The goal `tactool library` and `bench library` pivot the library's
+/// objects to (tall ones tip over their pivot before R1's 20°).
+pub const LIBRARY_GOAL_DEG: f64 = 15.0;

@@ -8,6 +8,7 @@ use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c, sub};
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
+use crate::model::pivots;
 use crate::model::transcription::{kinematics, Layout};
 use crate::model::{Scenario, Trajectory};
 use crate::robot::Reading;
@@ -20,6 +21,16 @@ use std::time::{Duration, Instant};
 pub enum ControllerKind {
     Open,
     Closed,
+}
+
+impl ControllerKind {
+    /// As serialized: "open" or "closed".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Open => "open",
+            Self::Closed => "closed",
+        }
+    }
 }
 
 /// What every control law knows for the whole episode.
@@ -49,6 +60,17 @@ impl Setup<'_> {
     /// The knot at `t` seconds.
     fn knot(&self, t: f64) -> usize {
         ((t / self.sc.dt).round() as usize).min(self.last())
+    }
+
+    /// The segment's scenario an MPC step from θ_O solves (`None`: the
+    /// episode's, one pivot). A hand-over counts as reached a little before
+    /// its angle ([`pivots::segment_reached`]).
+    fn segment(&self, theta_o: f64) -> Option<Scenario> {
+        if self.sc.pivots().len() == 1 {
+            return None;
+        }
+        let i = pivots::segment_reached(self.sc.pivots(), theta_o);
+        self.sc.segment_for(i, theta_o).ok()
     }
 
     /// Whether an MPC answer can be used: solved, with this layout's sizes.
@@ -268,8 +290,9 @@ impl Tracker {
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         self.move_warm_to(s, k);
         self.stats.since.get_or_insert_with(Instant::now);
+        let segment = s.segment(x_hat[0]);
         let step = MpcStep {
-            scenario: s.sc,
+            scenario: segment.as_ref().unwrap_or(s.sc),
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
@@ -464,6 +487,7 @@ impl Tracker {
                 warm: self.warm.clone(),
                 knot: k_then,
                 budget: s.budget,
+                segment: s.segment(x_pred[0]),
             };
             self.stats.since.get_or_insert_with(Instant::now);
             link.in_flight = link.jobs.send((job, Instant::now())).is_ok();

@@ -10,6 +10,7 @@ use super::planner::Planner;
 use super::realtime::{solver_thread, RealTimeConfig};
 use super::verdict::{Cause, CauseKind, Verdict};
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
+use crate::model::pivots;
 use crate::model::transcription::Layout;
 use crate::model::Scenario;
 use crate::robot::{GripperCommand, Robot};
@@ -216,6 +217,7 @@ pub fn run_episode_with(
         reference_frame: &reference_frame,
         duration,
         clock: ClockWatch::new(cfg.clock, robot.real_time()),
+        segment: 0,
         stopped: None,
     };
     let (log, max_err, stats, kind) = if asynchronous {
@@ -293,6 +295,8 @@ struct LoopState<'a> {
     /// The episode's length on the robot's clock (s).
     duration: f64,
     clock: ClockWatch,
+    /// The pivot segment the estimator fits.
+    segment: usize,
     /// Why the loop stopped early.
     stopped: Option<String>,
 }
@@ -339,6 +343,14 @@ fn control_loop(
             theta_s: theta_s_est,
         };
         let update = ctx.estimator.update(obs);
+        // A hand-over: the estimator fits the next pivot's circle.
+        let segment = pivots::segment_reached(setup.sc.pivots(), update.theta_o);
+        if segment != ctx.segment {
+            if let Ok(seg) = setup.sc.segment_for(segment, update.theta_o) {
+                ctx.estimator.switch(EstimatorConfig::for_scenario(&seg));
+                ctx.segment = segment;
+            }
+        }
         let truth_o = now.truth.map_or(f64::NAN, |tr| tr.theta_o);
         if truth_o.is_finite() {
             max_err = max_err.max((update.theta_o - truth_o).abs());

@@ -48,6 +48,9 @@ pub struct Job {
     /// The plan knot the step's knot 0 stands for.
     pub knot: usize,
     pub budget: Option<Duration>,
+    /// The segment's scenario when the object hands its pivot over (`None`:
+    /// the episode's).
+    pub segment: Option<Scenario>,
 }
 
 /// An answer of the solver thread.
@@ -67,7 +70,7 @@ pub fn solver_thread(
 ) {
     for (job, posted) in jobs {
         let step = MpcStep {
-            scenario: sc,
+            scenario: job.segment.as_ref().unwrap_or(sc),
             x_hat: job.x_hat,
             reference: &job.reference,
             warm: job.warm,

@@ -50,6 +50,16 @@ impl SlidingEstimator {
         &self.config
     }
 
+    /// Fits another model from now on (the object handed its pivot over):
+    /// the history restarts, from the last valid angle.
+    pub fn switch(&mut self, config: EstimatorConfig) {
+        self.config = EstimatorConfig {
+            theta_o0: self.last_valid,
+            ..config
+        };
+        self.history.clear();
+    }
+
     /// Adds `obs` and refits.
     pub fn update(&mut self, obs: Observation) -> Update {
         self.history.push(obs);

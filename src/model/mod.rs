@@ -4,6 +4,7 @@ pub mod blocks;
 pub mod geometry;
 pub mod limits;
 pub mod mpc;
+pub mod pivots;
 pub mod plan;
 pub mod scenario;
 pub mod solve;

@@ -110,7 +110,7 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
         x0: step.x_hat,
         theta_o_final: None,
     };
-    let nlp = build(sc, layout, ends, &mpc_costs(sc, step.reference));
+    let nlp = build(sc, layout, ends, &mpc_costs(sc, step.reference), None);
     let (mut x, multipliers) = match &step.warm {
         Some(WarmStart(w)) if w.x.len() == layout.num_variables() => {
             (w.x.clone(), w.multipliers.clone())

@@ -6,6 +6,7 @@
 //! `object`, `tool` and `friction` may be inline tables or the name of an
 //! entry of the embedded library (`scenarios/library.toml`).
 use super::limits;
+use super::pivots::{self, Pivot};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -235,32 +236,81 @@ impl ScenarioFile {
     }
 }
 
+type Table = std::collections::BTreeMap<String, toml::Table>;
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct LibraryFile {
-    object: std::collections::BTreeMap<String, ObjectSpec>,
-    tool: std::collections::BTreeMap<String, ToolSpec>,
-    surface: std::collections::BTreeMap<String, Friction>,
+    object: Table,
+    tool: Table,
+    surface: Table,
 }
 
-/// The embedded library of objects, tools and surfaces (friction sets).
+/// The embedded library of objects, tools and surfaces (friction sets), and
+/// each entry's one-line description.
 pub struct Library {
     pub objects: std::collections::BTreeMap<String, ObjectSpec>,
     pub tools: std::collections::BTreeMap<String, ToolSpec>,
     pub surfaces: std::collections::BTreeMap<String, Friction>,
+    /// "object.box" → its description.
+    pub descriptions: std::collections::BTreeMap<String, String>,
 }
 
 impl Library {
     pub fn embedded() -> Result<Self, ScenarioError> {
-        let f: LibraryFile = toml::from_str(LIBRARY_TOML).map_err(|e| ScenarioError::Parse {
+        let parse = |message: String| ScenarioError::Parse {
             origin: "library.toml".into(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        let f: LibraryFile = toml::from_str(LIBRARY_TOML).map_err(|e| parse(e.to_string()))?;
+        let mut descriptions = std::collections::BTreeMap::new();
+        // Each entry is its spec plus a `description` (kept out of the spec,
+        // whose fields a scenario file and the gRPC API share).
+        let mut entries = |kind: &str, table: Table| {
+            table
+                .into_iter()
+                .map(|(name, mut t)| {
+                    if let Some(toml::Value::String(d)) = t.remove("description") {
+                        descriptions.insert(format!("{kind}.{name}"), d);
+                    }
+                    (name, t)
+                })
+                .collect::<Vec<_>>()
+        };
+        fn specs<T: serde::de::DeserializeOwned>(
+            kind: &str,
+            entries: Vec<(String, toml::Table)>,
+        ) -> Result<std::collections::BTreeMap<String, T>, ScenarioError> {
+            entries
+                .into_iter()
+                .map(|(name, t)| {
+                    t.try_into()
+                        .map(|v| (name.clone(), v))
+                        .map_err(|e| ScenarioError::Parse {
+                            origin: "library.toml".into(),
+                            message: format!("{kind}.{name}: {e}"),
+                        })
+                })
+                .collect()
+        }
+        let (o, t, s) = (
+            entries("object", f.object),
+            entries("tool", f.tool),
+            entries("surface", f.surface),
+        );
         Ok(Self {
-            objects: f.object,
-            tools: f.tool,
-            surfaces: f.surface,
+            objects: specs("object", o)?,
+            tools: specs("tool", t)?,
+            surfaces: specs("surface", s)?,
+            descriptions,
         })
+    }
+
+    /// An entry's description ("" when it has none).
+    pub fn describe(&self, kind: &str, name: &str) -> &str {
+        self.descriptions
+            .get(&format!("{kind}.{name}"))
+            .map_or("", String::as_str)
     }
 }
 
@@ -335,6 +385,11 @@ pub struct Scenario {
     r_o_o: [f64; 2],
     phi_v: f64,
     rho: f64,
+    /// The pivot sequence from the start to the goal ([`super::pivots`]);
+    /// MODEL.md's single pivot when the object never hands it over, or when
+    /// the polygon does not rest on the table as a sequence needs (MODEL.md
+    /// itself knows no table).
+    pivots: Vec<Pivot>,
 }
 
 impl std::ops::Deref for Scenario {
@@ -355,7 +410,16 @@ impl TryFrom<ScenarioSpec> for Scenario {
         let a = o.polygon[o.pivot];
         let b = o.polygon[o.contact];
         let (phi, rho) = vertex_cone(&o.polygon, o.contact);
+        let pivots = pivots::sequence(o, spec.start[0], spec.goal).unwrap_or_else(|_| {
+            vec![Pivot {
+                vertex: o.pivot,
+                p_a: o.p_a,
+                from: spec.start[0],
+                to: spec.goal,
+            }]
+        });
         let sc = Self {
+            pivots,
             r_b_o: [b[0] - a[0], b[1] - a[1]],
             r_o_o: [o.com[0] - a[0], o.com[1] - a[1]],
             phi_v: o.phi_v_deg.map(f64::to_radians).unwrap_or(phi),
@@ -414,6 +478,67 @@ impl Scenario {
     /// The vertex cone's ρ (tan of its half-angle).
     pub fn rho(&self) -> f64 {
         self.rho
+    }
+
+    /// The pivot sequence from the start to the goal (one segment unless
+    /// the object hands its pivot over to another vertex on the way).
+    pub fn pivots(&self) -> &[Pivot] {
+        &self.pivots
+    }
+
+    /// The scenario of segment `i` of [`Self::pivots`]: the object turning
+    /// about that segment's vertex from `start` to the segment's end, over
+    /// `horizon` knots, θ_O bounded to the segment (beyond it another
+    /// vertex would be in the table). Its own sequence is that one segment.
+    pub fn segment(
+        &self,
+        i: usize,
+        start: [f64; 3],
+        horizon: usize,
+    ) -> Result<Self, ScenarioError> {
+        let p = self.pivots.get(i).ok_or_else(|| {
+            invalid(
+                "segment",
+                i,
+                &format!("the pivot sequence has {}", self.pivots.len()),
+            )
+        })?;
+        let mut spec = self.spec.clone();
+        spec.object = pivots::object_on(&spec.object, p);
+        let b = &mut spec.bounds[0];
+        (b.lo, b.hi) = (b.lo.max(p.from.min(p.to)), b.hi.min(p.from.max(p.to)));
+        // A start from a solve may sit a rounding error outside its bounds.
+        for (s, (v, r)) in spec.start.iter_mut().zip(start.iter().zip(spec.bounds)) {
+            *s = v.clamp(r.lo, r.hi);
+        }
+        (spec.goal, spec.horizon) = (p.to, horizon);
+        let mut sc = Self::try_from(spec)?;
+        sc.pivots = vec![*p];
+        Ok(sc)
+    }
+
+    /// The scenario of the segment θ_O is on (itself when it has one).
+    pub fn segment_at(&self, theta_o: f64) -> Result<Self, ScenarioError> {
+        self.segment_for(pivots::segment_at(&self.pivots, theta_o), theta_o)
+    }
+
+    /// Segment `i`'s scenario for a controller at θ_O (itself when the
+    /// object has one pivot): what its MPC solves and its estimator fits.
+    /// Its θ_O bounds reach [`pivots::SLACK`] past the segment's ends (within
+    /// the scenario's): an estimate near a hand-over is that uncertain, and
+    /// the plant, not a bound, stops the object at the table.
+    pub fn segment_for(&self, i: usize, theta_o: f64) -> Result<Self, ScenarioError> {
+        if self.pivots.len() == 1 {
+            return Ok(self.clone());
+        }
+        let mut sc = self.segment(i, [theta_o, self.start[1], self.start[2]], self.horizon)?;
+        let (b, all) = (&mut sc.spec.bounds[0], self.spec.bounds[0]);
+        (b.lo, b.hi) = (
+            (b.lo - pivots::SLACK).max(all.lo),
+            (b.hi + pivots::SLACK).min(all.hi),
+        );
+        sc.spec.start[0] = theta_o.clamp(b.lo, b.hi);
+        Ok(sc)
     }
 
     /// The same scenario with parts swapped for library entries, checked.
@@ -529,6 +654,16 @@ impl Scenario {
         self.with_goal(goal_deg.to_radians())
     }
 
+    /// The same scenario starting with the tool and the gripper at angle
+    /// `theta` (radians: θ_{T,s} = θ_{G,s}, no grasp offset), checked.
+    pub fn with_start_tool(self, theta: f64) -> Result<Self, ScenarioError> {
+        let [o, _, _] = self.spec.start;
+        Self::try_from(ScenarioSpec {
+            start: [o, theta, theta],
+            ..self.spec
+        })
+    }
+
     /// The same scenario with another goal θ_{O,g} (radians), checked.
     pub fn with_goal(self, goal: f64) -> Result<Self, ScenarioError> {
         Self::try_from(ScenarioSpec { goal, ..self.spec })
@@ -576,6 +711,19 @@ pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
             "object.contact",
             o.contact,
             "must index the polygon and differ from the pivot",
+        ));
+    }
+    // The tool pushes B: a reflex vertex has no cone of directions to push.
+    let (p, b, q) = (
+        o.polygon[(o.contact + n - 1) % n],
+        o.polygon[o.contact],
+        o.polygon[(o.contact + 1) % n],
+    );
+    if (b[0] - p[0]) * (q[1] - b[1]) - (b[1] - p[1]) * (q[0] - b[0]) <= 0.0 {
+        return Err(invalid(
+            "object.contact",
+            o.contact,
+            "must be a convex vertex (interior angle below 180°)",
         ));
     }
     limits::LENGTH.check_all("object.com", &o.com)?;

@@ -4,6 +4,7 @@
 //! constraint rows `14k ..`; the rate limits of interval k follow all knots.
 use super::blocks::{KnotCost, KnotStatics, RateLimit, NZ, N_CONE, N_EQ};
 use super::geometry::{add, rot_c, sub};
+use super::pivots;
 use super::scenario::Scenario;
 use crate::nlp::{Nlp, NlpBuilder};
 use ipopt_ffi::Multipliers;
@@ -87,6 +88,28 @@ impl Layout {
     }
 }
 
+/// Joins solutions of consecutive horizons that share their end and start
+/// knot (the hand-overs of a hierarchical plan) into one horizon's: each
+/// part after the first drops its knot 0, its rate rows follow. Returns the
+/// variables and multipliers in the layout of the summed horizon.
+pub fn stitch(parts: &[(Layout, &[f64], &Multipliers)]) -> (Vec<f64>, Multipliers) {
+    let mut out = (Vec::new(), Multipliers::default());
+    let (x, m) = (&mut out.0, &mut out.1);
+    let mut rates = Vec::new();
+    for (i, (l, xs, ms)) in parts.iter().enumerate() {
+        let first = usize::from(i > 0);
+        let vars = NZ * first..l.num_variables();
+        x.extend_from_slice(&xs[vars.clone()]);
+        m.z_l.extend_from_slice(&ms.z_l[vars.clone()]);
+        m.z_u.extend_from_slice(&ms.z_u[vars]);
+        m.lambda
+            .extend_from_slice(&ms.lambda[l.knot_row(first)..l.rate_row(0)]);
+        rates.extend_from_slice(&ms.lambda[l.rate_row(0)..l.num_constraints()]);
+    }
+    m.lambda.extend(rates);
+    out
+}
+
 /// The forces (w_G, w_E, w_TO) that hold the bodies in equilibrium at the
 /// angles `x`: E3 and E6 are linear in w_TO (a 2x2 system), then E1,E2 give
 /// w_E and E4,E5 give w_G. `None` when the 2x2 system is singular.
@@ -132,7 +155,19 @@ pub struct Ends {
 
 /// Builds the NLP: statics and cones at every knot, rate limits between
 /// knots, `costs[k]` at knot k, bounds and the fixed ends.
-pub fn build(sc: &Scenario, layout: Layout, ends: Ends, costs: &[KnotCost]) -> Nlp {
+///
+/// With `handover` (the next segment of a hierarchical plan), one more knot
+/// follows knot N with knot N's angles (equalities) and its own forces
+/// under the next segment's statics and cones: the hand-over state must be
+/// one both pivots can hold. Its variables and rows come after all others
+/// ([`strip_handover`] removes them).
+pub fn build(
+    sc: &Scenario,
+    layout: Layout,
+    ends: Ends,
+    costs: &[KnotCost],
+    handover: Option<&Scenario>,
+) -> Nlp {
     let n = layout.horizon();
     let mut lo = Vec::with_capacity(layout.num_variables());
     let mut hi = Vec::with_capacity(layout.num_variables());
@@ -148,6 +183,12 @@ pub fn build(sc: &Scenario, layout: Layout, ends: Ends, costs: &[KnotCost]) -> N
         }
         lo.extend([-sc.f_max; 6]);
         hi.extend([sc.f_max; 6]);
+    }
+    if let Some(next) = handover {
+        lo.extend(next.bounds.map(|r| r.lo));
+        hi.extend(next.bounds.map(|r| r.hi));
+        lo.extend([-next.f_max; 6]);
+        hi.extend([next.f_max; 6]);
     }
     let mut b = NlpBuilder::new(lo, hi);
     let statics = KnotStatics::new(sc);
@@ -178,7 +219,30 @@ pub fn build(sc: &Scenario, layout: Layout, ends: Ends, costs: &[KnotCost]) -> N
             .enumerate()
             .map(|(k, c)| (*c, std::array::from_fn(|i| layout.var(k, i)))),
     );
+    if let Some(next) = handover {
+        let extra = Layout::new(n + 1);
+        let vars = std::array::from_fn::<usize, NZ, _>(|i| extra.var(n + 1, i));
+        b.constraints([(KnotStatics::new(next), vars)], &g_lo, &g_hi);
+        let same = std::array::from_fn(|i| {
+            if i < 3 {
+                layout.var(n, i)
+            } else {
+                extra.var(n + 1, i - 3)
+            }
+        });
+        b.constraints([(RateLimit, same)], &[0.0; 3], &[0.0; 3]);
+    }
     b.build()
+}
+
+/// A solution of [`build`] with a hand-over knot, without it: the layout's
+/// variables and multipliers.
+pub fn strip_handover(layout: Layout, x: &mut Vec<f64>, mult: &mut Multipliers) {
+    let n = layout.num_variables();
+    x.truncate(n);
+    mult.z_l.truncate(n);
+    mult.z_u.truncate(n);
+    mult.lambda.truncate(layout.num_constraints());
 }
 
 /// Positions of the bodies at one knot (frame W).
@@ -191,11 +255,15 @@ pub struct Positions {
     pub p_t: [f64; 2],
 }
 
-/// MODEL.md kinematics for the angles `x`.
+/// MODEL.md kinematics for the angles `x`, about the pivot of the segment
+/// θ_O is on ([`Scenario::pivots`]: the scenario's own A unless the object
+/// hands its pivot over).
 pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Positions {
-    let p_a = sc.object.p_a;
-    let p_b = add(p_a, rot_c(x[0], sc.r_b_o()));
-    let p_o = add(p_a, rot_c(x[0], sc.r_o_o()));
+    let o = &sc.object;
+    let p = &sc.pivots()[pivots::segment_at(sc.pivots(), x[0])];
+    let a = o.polygon[p.vertex];
+    let p_b = add(p.p_a, rot_c(x[0], sub(o.polygon[o.contact], a)));
+    let p_o = add(p.p_a, rot_c(x[0], sub(o.com, a)));
     let p_s = sub(p_b, rot_c(x[1], sc.tool.tip));
     let p_t = add(p_s, rot_c(x[1], sc.tool.com));
     Positions { p_b, p_o, p_s, p_t }

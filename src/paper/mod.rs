@@ -5,6 +5,7 @@
 //! ([`trial::Draw`]), each run with the open and the closed loop.
 pub mod cells;
 pub mod figures;
+pub mod library;
 pub mod trial;
 
 use crate::daemon::{ControllerKind, EpisodeResult, Planner};

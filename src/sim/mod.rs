@@ -178,6 +178,11 @@ pub struct Sim {
     object_collider: ColliderHandle,
     tool_collider: ColliderHandle,
     p_a0: [f64; 2],
+    /// The pivot sequence the planner derives ([`Scenario::pivots`]), as
+    /// (θ_O where the segment starts, the vertex from A in the body frame,
+    /// where it rests in W relative to A's start): the judge's reference
+    /// for "A slides" on each segment.
+    pivots: Vec<(f64, [f64; 2], [f64; 2])>,
     /// Commanded gripper pose.
     p_g: [f64; 2],
     theta_g: f64,
@@ -241,7 +246,15 @@ impl Sim {
                 ))
                 .can_sleep(false),
         );
-        let hull = ColliderBuilder::convex_hull(&pts)
+        // A non-convex outline as convex pieces (its edges as the boundary).
+        let n = pts.len() as u32;
+        let edges: Vec<[u32; 2]> = (0..n).map(|i| [i, (i + 1) % n]).collect();
+        let shape = if is_convex(&sc.object.polygon) {
+            ColliderBuilder::convex_hull(&pts)
+        } else {
+            Some(ColliderBuilder::convex_decomposition(&pts, &edges))
+        };
+        let hull = shape
             .unwrap_or_else(|| ColliderBuilder::cuboid(w / 2.0, h / 2.0))
             .density(0.0)
             .friction(10.0)
@@ -312,6 +325,14 @@ impl Sim {
             object_collider,
             tool_collider,
             p_a0: p_a,
+            pivots: sc
+                .pivots()
+                .iter()
+                .map(|p| {
+                    let vtx = sub(sc.object.polygon[p.vertex], a);
+                    (p.from, vtx, sub(p.p_a, sc.object.p_a))
+                })
+                .collect(),
             p_g: p_s,
             theta_g: sc.start[2],
             grip: Grip::Firm,
@@ -442,9 +463,39 @@ impl Sim {
             p_g: self.p_g,
             p_s: [p.x, p.y],
             contact_b,
-            slide_a: (a.x - self.p_a0[0]).hypot(a.y - self.p_a0[1]),
+            slide_a: self.slide_a([a.x, a.y], o.rotation().angle()),
         }
     }
+}
+
+impl Sim {
+    /// How far the pivot of the segment θ_O is on has moved from where it
+    /// rests (A's drift from its start on a single-pivot object).
+    fn slide_a(&self, origin: [f64; 2], theta_o: f64) -> f64 {
+        let turn = match self.pivots.as_slice() {
+            [first, second, ..] if second.0 < first.0 => -1.0,
+            _ => 1.0,
+        };
+        let seg = self
+            .pivots
+            .iter()
+            .rev()
+            .find(|p| turn * (theta_o - p.0) >= 0.0)
+            .or(self.pivots.first());
+        let (vtx, rest) = seg.map_or(([0.0; 2], [0.0; 2]), |p| (p.1, p.2));
+        let at = add(origin, rot_c(theta_o, vtx));
+        let want = add(self.p_a0, rest);
+        (at[0] - want[0]).hypot(at[1] - want[1])
+    }
+}
+
+/// Whether a counter-clockwise polygon is convex (no reflex vertex).
+pub fn is_convex(p: &[[f64; 2]]) -> bool {
+    let n = p.len();
+    (0..n).all(|i| {
+        let (a, b, c) = (p[i], p[(i + 1) % n], p[(i + 2) % n]);
+        (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0]) >= -1e-12
+    })
 }
 
 fn extent(pts: &[Vector]) -> (f64, f64) {

@@ -413,11 +413,21 @@ pub fn plan_input(r: &pb::PlanRequest, base: SolveOptions) -> Result<PlanInput, 
     })
 }
 
-fn knots(sc: &Scenario, rep: &Report) -> Vec<pb::Knot> {
+/// The knots of a solve; `pivot[k]` is knot k's pivot vertex.
+fn knots(sc: &Scenario, rep: &Report, pivot: &[usize]) -> Vec<pb::Knot> {
     let t = &rep.trajectory;
     let v = |a: [f64; 2]| Some(pb::Vec2 { x: a[0], y: a[1] });
+    let at = |k: usize| pivot.get(k).copied().unwrap_or(sc.object.pivot);
+    let p_a = |vertex: usize| {
+        sc.pivots()
+            .iter()
+            .find(|p| p.vertex == vertex)
+            .map_or(sc.object.p_a, |p| p.p_a)
+    };
     (0..t.knots())
         .map(|k| pb::Knot {
+            pivot: at(k) as u32,
+            p_a: v(p_a(at(k))),
             theta_o: t.theta_o[k],
             theta_t: t.theta_t[k],
             theta_g: t.theta_g[k],
@@ -492,7 +502,7 @@ pub fn model_error(e: ModelError) -> Status {
 pub fn plan_response(sc: &Scenario, p: &plan::Plan) -> pb::PlanResponse {
     pb::PlanResponse {
         summary: Some(summary(&p.report, p.reason.clone())),
-        knots: knots(sc, &p.report),
+        knots: knots(sc, &p.report, &p.pivot),
         solution: Some(solution(&p.report)),
     }
 }
@@ -517,7 +527,7 @@ pub fn mpc_response(sc: &Scenario, rep: &Report) -> pb::MpcResponse {
     pb::MpcResponse {
         summary: Some(summary(rep, None)),
         command: Some(command),
-        knots: knots(sc, rep),
+        knots: knots(sc, rep, &[]),
         solution: Some(solution(rep)),
     }
 }

@@ -1,0 +1,192 @@
+//! `tactool bench library`: every library object × tool × surface planned
+//! with R1's task, then run open and closed loop on the plant (the paper's
+//! Fig. openTO sweep), with the failure case per combination.
+use super::bench::Progress;
+use crate::daemon::{calibrated_regression, ControllerKind, InProcess};
+use crate::model::SolveOptions;
+use crate::paper::library::{combos, run_combo, ComboResult, GOAL_DEG};
+use ipopt_ffi::LinearSolver;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct LibraryBenchArgs {
+    /// Objects to run, comma-separated (default: all of `tactool library`).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub objects: Vec<String>,
+    /// Tools to run, comma-separated (default: all).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub tools: Vec<String>,
+    /// Surfaces to run, comma-separated (default: all).
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub surfaces: Vec<String>,
+    /// The loops to run on each plan.
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        default_value = "open,closed"
+    )]
+    pub controllers: Vec<LoopArg>,
+    /// Print one JSON object: {"goal_deg", "combinations": [one record per combination]}.
+    #[arg(long)]
+    pub json: bool,
+    /// Write results.json and each episode's final scenes (DIR/OBJECT-TOOL-SURFACE/LOOP/scene.png, .svg).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// The KKT solver.
+    #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LoopArg {
+    Open,
+    Closed,
+}
+
+pub fn run(a: &LibraryBenchArgs) -> anyhow::Result<i32> {
+    let list =
+        combos(&a.objects, &a.tools, &a.surfaces).map_err(|e| super::InvalidArg(e.to_string()))?;
+    super::check_out_dir(a.out.as_deref())?;
+    let loops: Vec<ControllerKind> = a
+        .controllers
+        .iter()
+        .map(|l| match l {
+            LoopArg::Open => ControllerKind::Open,
+            LoopArg::Closed => ControllerKind::Closed,
+        })
+        .collect();
+    let regression = calibrated_regression(1)?;
+    let mut planner = InProcess {
+        linear_solver: a.linear_solver,
+        mpc_max_iter: None,
+    };
+    let opts = SolveOptions {
+        linear_solver: a.linear_solver,
+        ..SolveOptions::default()
+    };
+    let mut progress = Progress::new(list.len() * loops.len());
+    let mut results = Vec::new();
+    for c in &list {
+        let mut tick = |what: &str| progress.step(what);
+        let r = run_combo(c, &loops, &regression, &mut planner, &opts, &mut tick)?;
+        // A combination without a plan runs no episode: count its slots.
+        if !r.planned {
+            for _ in 1..loops.len() {
+                progress.step(&c.name());
+            }
+        }
+        results.push(r);
+    }
+    if let Some(dir) = &a.out {
+        write_scenes(dir, &results)?;
+    }
+    let out = serde_json::json!({ "goal_deg": GOAL_DEG, "combinations": results });
+    if let Some(dir) = &a.out {
+        std::fs::write(
+            dir.join("results.json"),
+            serde_json::to_string_pretty(&out)?,
+        )?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        print_table(&results);
+    }
+    Ok(0)
+}
+
+/// Each episode's ground truth at five instants, the last the final scene.
+fn write_scenes(dir: &std::path::Path, results: &[ComboResult]) -> anyhow::Result<()> {
+    for r in results {
+        let Some(sc) = &r.scenario else { continue };
+        for e in &r.episodes {
+            let d = dir
+                .join(format!(
+                    "{}-{}-{}",
+                    r.combo.object, r.combo.tool, r.combo.surface
+                ))
+                .join(e.controller.name());
+            std::fs::create_dir_all(&d)?;
+            crate::report::scene::write(&d, sc, &crate::report::scene::truth_poses(sc, &e.truth))?;
+        }
+    }
+    Ok(())
+}
+
+fn print_table(results: &[ComboResult]) {
+    let mark = |r: &Option<crate::paper::library::Run>| match r {
+        None => "-".to_owned(),
+        Some(r) if r.success => format!("ok {:.1}°", r.final_theta_o_deg),
+        Some(r) => format!("FAIL {:.1}°", r.final_theta_o_deg),
+    };
+    println!(
+        "R1's task at a {GOAL_DEG}° goal on the rapier2d plant, no disturbance ({} combinations).",
+        results.len()
+    );
+    println!(
+        "{:<34} {:<14} {:>6} {:<6} {:<11} {:<11} case",
+        "object/tool/surface", "pivots", "tool°", "plan", "open", "closed"
+    );
+    for r in results {
+        let pivots = r
+            .pivots
+            .iter()
+            .map(usize::to_string)
+            .collect::<Vec<_>>()
+            .join("→");
+        let hand = r
+            .hand_overs_deg
+            .iter()
+            .map(|d| format!("{d:.1}°"))
+            .collect::<Vec<_>>()
+            .join(",");
+        let case = match r.case() {
+            None => String::new(),
+            Some(c) => {
+                let why = if r.planned {
+                    [&r.open, &r.closed]
+                        .into_iter()
+                        .flatten()
+                        .find_map(|x| x.failure.clone())
+                        .unwrap_or_default()
+                } else {
+                    r.reason.clone().unwrap_or_default()
+                };
+                format!(
+                    "{}: {why}",
+                    serde_json::to_value(c)
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_owned))
+                        .unwrap_or_default()
+                )
+            }
+        };
+        println!(
+            "{:<34} {:<14} {:>6} {:<6} {:<11} {:<11} {case}",
+            r.combo.name(),
+            if hand.is_empty() {
+                pivots
+            } else {
+                format!("{pivots} @{hand}")
+            },
+            r.start_tool_deg.map_or("-".into(), |d| format!("{d:.1}")),
+            if r.planned { "yes" } else { "no" },
+            mark(&r.open),
+            mark(&r.closed),
+        );
+    }
+    let count = |f: fn(&ComboResult) -> &Option<crate::paper::library::Run>| {
+        results
+            .iter()
+            .filter(|r| f(r).as_ref().is_some_and(|x| x.success))
+            .count()
+    };
+    println!(
+        "planned {}/{n}; open loop succeeded {}/{n}, closed loop {}/{n}",
+        results.iter().filter(|r| r.planned).count(),
+        count(|r| &r.open),
+        count(|r| &r.closed),
+        n = results.len()
+    );
+}
