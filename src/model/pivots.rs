@@ -114,10 +114,7 @@ pub fn sequence(o: &ObjectSpec, start: f64, goal: f64) -> Result<Vec<Pivot>, Piv
 /// The segment θ_O is on: the last one whose range holds it (a hand-over
 /// angle belongs to the segment it starts); outside, the nearest end's.
 pub fn segment_at(seq: &[Pivot], theta_o: f64) -> usize {
-    let turn = match seq.first() {
-        Some(p) if p.to < p.from => -1.0,
-        _ => 1.0,
-    };
+    let turn = direction(seq);
     seq.iter()
         .rposition(|p| turn * (theta_o - p.from) >= 0.0)
         .unwrap_or(0)
@@ -134,11 +131,15 @@ pub const SLACK: f64 = 1.0 * std::f64::consts::PI / 180.0;
 /// The segment a controller at θ_O works on: [`segment_at`] [`REACHED`]
 /// ahead of θ_O.
 pub fn segment_reached(seq: &[Pivot], theta_o: f64) -> usize {
-    let turn = match seq.first() {
+    segment_at(seq, theta_o + direction(seq) * REACHED)
+}
+
+/// +1 when the sequence turns the object counter-clockwise, −1 clockwise.
+fn direction(seq: &[Pivot]) -> f64 {
+    match seq.first() {
         Some(p) if p.to < p.from => -1.0,
         _ => 1.0,
-    };
-    segment_at(seq, theta_o + turn * REACHED)
+    }
 }
 
 /// The object as it turns about `p`: its pivot index and position, so that

@@ -2,7 +2,9 @@
 //! (`tactool bench library`): every object × tool × surface of the library
 //! planned with R1's task at [`GOAL_DEG`], then run with the open and the
 //! closed loop on the rapier2d plant, no disturbance.
-use crate::daemon::{run_episode, ControllerKind, EpisodeConfig, EpisodeResult, Planner};
+use crate::daemon::{
+    run_episode, CauseKind, ControllerKind, EpisodeConfig, EpisodeResult, Planner,
+};
 use crate::model::plan::{hold_margin, holding_tool_angle, plan};
 use crate::model::{Scenario, SolveOptions};
 use crate::robot::{Disturbances, SimRobot};
@@ -55,7 +57,7 @@ impl Run {
     fn of(r: &EpisodeResult) -> Self {
         let case = (!r.success).then(|| {
             let early = r.cause.and_then(|c| c.t).is_some_and(|t| t < 1.0);
-            let never = r.cause.is_some_and(|c| c.kind.name() == "b_never_made");
+            let never = r.cause.is_some_and(|c| c.kind == CauseKind::BNeverMade);
             if early || never {
                 FailureCase::AtTheStart
             } else {

@@ -17,6 +17,7 @@
 //!   (no moment at S).
 
 use crate::model::geometry::{add, rot_c, sub};
+use crate::model::pivots::{self, Pivot};
 use crate::model::Scenario;
 use rapier2d_f64::prelude::*;
 
@@ -178,11 +179,13 @@ pub struct Sim {
     object_collider: ColliderHandle,
     tool_collider: ColliderHandle,
     p_a0: [f64; 2],
-    /// The pivot sequence the planner derives ([`Scenario::pivots`]), as
-    /// (θ_O where the segment starts, the vertex from A in the body frame,
-    /// where it rests in W relative to A's start): the judge's reference
-    /// for "A slides" on each segment.
-    pivots: Vec<(f64, [f64; 2], [f64; 2])>,
+    /// The pivot sequence the planner derives ([`Scenario::pivots`]), and
+    /// each pivot vertex from A in the body frame: the judge's reference for
+    /// "A slides" on each segment.
+    pivots: Vec<Pivot>,
+    pivot_offsets: Vec<[f64; 2]>,
+    /// Where the scenario believes A rests (the pivots' `p_a` are from it).
+    p_a_model: [f64; 2],
     /// Commanded gripper pose.
     p_g: [f64; 2],
     theta_g: f64,
@@ -325,14 +328,13 @@ impl Sim {
             object_collider,
             tool_collider,
             p_a0: p_a,
-            pivots: sc
+            pivots: sc.pivots().to_vec(),
+            pivot_offsets: sc
                 .pivots()
                 .iter()
-                .map(|p| {
-                    let vtx = sub(sc.object.polygon[p.vertex], a);
-                    (p.from, vtx, sub(p.p_a, sc.object.p_a))
-                })
+                .map(|p| sub(sc.object.polygon[p.vertex], a))
                 .collect(),
+            p_a_model: sc.object.p_a,
             p_g: p_s,
             theta_g: sc.start[2],
             grip: Grip::Firm,
@@ -472,17 +474,11 @@ impl Sim {
     /// How far the pivot of the segment θ_O is on has moved from where it
     /// rests (A's drift from its start on a single-pivot object).
     fn slide_a(&self, origin: [f64; 2], theta_o: f64) -> f64 {
-        let turn = match self.pivots.as_slice() {
-            [first, second, ..] if second.0 < first.0 => -1.0,
-            _ => 1.0,
+        let i = pivots::segment_at(&self.pivots, theta_o);
+        let (vtx, rest) = match (self.pivot_offsets.get(i), self.pivots.get(i)) {
+            (Some(v), Some(p)) => (*v, sub(p.p_a, self.p_a_model)),
+            _ => ([0.0; 2], [0.0; 2]),
         };
-        let seg = self
-            .pivots
-            .iter()
-            .rev()
-            .find(|p| turn * (theta_o - p.0) >= 0.0)
-            .or(self.pivots.first());
-        let (vtx, rest) = seg.map_or(([0.0; 2], [0.0; 2]), |p| (p.1, p.2));
         let at = add(origin, rot_c(theta_o, vtx));
         let want = add(self.p_a0, rest);
         (at[0] - want[0]).hypot(at[1] - want[1])
