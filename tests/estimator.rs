@@ -130,3 +130,41 @@ fn our_linear_solver_fits_as_mumps_does() {
     }
     assert!((mumps.r_o - ldl.r_o).abs() <= 1e-9 && (mumps.rms - ldl.rms).abs() <= 1e-9);
 }
+
+#[test]
+fn after_a_hand_over_the_estimate_starts_from_the_new_pivots_geometry() {
+    use tactool::estimator::SlidingEstimator;
+    // The peg turns about vertex 0, then (from 7.59°) about its head's
+    // corner, vertex 6. The estimator has followed segment 0 to 5°; the
+    // plant is then at 9° on segment 1. After the switch, the first
+    // observation's tip about vertex 6's resting point gives 9°.
+    let sc = Scenario::r1()
+        .and_then(|s| s.with_goal_deg(15.0))
+        .and_then(|s| s.with_parts(Some("peg"), None, None))
+        .unwrap();
+    let (seg0, seg1) = (
+        sc.segment_for(0, 0.0).unwrap(),
+        // As the loop builds it: from the estimate (the old circle's 5°).
+        sc.segment_for(1, 5f64.to_radians()).unwrap(),
+    );
+    let at = |seg: &Scenario, deg: f64| {
+        let x = [deg.to_radians(), sc.start[1], sc.start[2]];
+        Observation {
+            p_s: kinematics(seg, x).p_s,
+            theta_g: x[2],
+            theta_s: 0.0,
+        }
+    };
+    let mut est = SlidingEstimator::new(EstimatorConfig::for_scenario(&seg0), 10, 0.0);
+    for k in 0..=10 {
+        est.update(at(&seg0, 0.5 * k as f64));
+    }
+    est.switch(EstimatorConfig::for_scenario(&seg1));
+    let u = est.update(at(&seg1, 9.0));
+    assert!(u.valid(), "{:?}", u.estimate);
+    assert!(
+        (u.theta_o.to_degrees() - 9.0).abs() < 0.01,
+        "{}",
+        u.theta_o.to_degrees()
+    );
+}

@@ -3,7 +3,7 @@
 //! the independent residuals), a convex object through the new path, and
 //! the plant's hand-over.
 mod common;
-use tactool::model::pivots::{sequence, PivotError};
+use tactool::model::pivots::{segment_tracked, sequence, PivotError};
 use tactool::model::plan::{hold_margin, plan, plan_segments, split_horizon};
 use tactool::model::scenario::{Library, ObjectSpec};
 use tactool::model::{Outcome, Scenario, SolveOptions};
@@ -38,6 +38,23 @@ fn the_pegs_head_takes_over_where_its_corner_meets_the_table() {
         "{:?}",
         seq[1].p_a
     );
+}
+
+#[test]
+fn a_controller_takes_a_hand_over_early_and_goes_back_only_well_behind_it() {
+    // The peg hands over at h = 7.59°; a controller switches 1.5° before it
+    // and goes back only 2° behind it.
+    let seq = sequence(&object("peg"), 0.0, 15f64.to_radians()).unwrap();
+    let h = (0.004f64 / 0.03).atan().to_degrees();
+    let at = |current: usize, deg: f64| segment_tracked(&seq, current, deg.to_radians());
+    assert_eq!(at(0, h - 1.6), 0);
+    assert_eq!(at(0, h - 1.4), 1);
+    assert_eq!(at(0, 12.0), 1);
+    // Back on an estimate that comes short of the hand-over: stays ...
+    assert_eq!(at(1, h - 1.9), 1);
+    // ... until it is more than 2° behind it.
+    assert_eq!(at(1, h - 2.1), 0);
+    assert_eq!(at(1, 12.0), 1);
 }
 
 #[test]

@@ -21,6 +21,11 @@ pub enum BenchCommand {
     /// The paper's Tables I and II and its estimator figure, from randomized trials on the plant.
     Paper(super::bench_paper::PaperBenchArgs),
     /// Every library object × tool × surface: plan, then open and closed loop on the plant.
+    #[command(
+        after_help = "Exit status: 0 when every combination ran to a result (a failed loop or an \
+                      infeasible plan is a result); 1 when the planner or a loop returned an error \
+                      (case \"error\"); 3 for invalid arguments."
+    )]
     Library(super::bench_library::LibraryBenchArgs),
 }
 

@@ -4,9 +4,10 @@
 use super::bench::Progress;
 use crate::daemon::{calibrated_regression, ControllerKind, InProcess};
 use crate::model::SolveOptions;
-use crate::paper::library::{combos, run_combo, ComboResult, GOAL_DEG};
+use crate::paper::library::{combos, run_combo, ComboResult, FailureCase, Run, GOAL_DEG};
 use ipopt_ffi::LinearSolver;
-use std::path::PathBuf;
+use plotters::style::RGBColor;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct LibraryBenchArgs {
@@ -93,13 +94,47 @@ pub fn run(a: &LibraryBenchArgs) -> anyhow::Result<i32> {
     } else {
         print_table(&results);
     }
-    Ok(0)
+    let errors: Vec<String> = results
+        .iter()
+        .filter(|r| r.errored())
+        .map(|r| r.combo.name())
+        .collect();
+    if errors.is_empty() {
+        return Ok(0);
+    }
+    eprintln!(
+        "error: {} combination(s) did not run to a result: {}",
+        errors.len(),
+        errors.join(", ")
+    );
+    Ok(1)
 }
 
-/// Each episode's ground truth at five instants, the last the final scene.
-fn write_scenes(dir: &std::path::Path, results: &[ComboResult]) -> anyhow::Result<()> {
+/// The grid's colours: the start in grey, the loops' final scenes.
+const START: RGBColor = RGBColor(150, 150, 150);
+const OPEN: RGBColor = RGBColor(214, 39, 40);
+const CLOSED: RGBColor = RGBColor(31, 119, 180);
+
+/// Each episode's ground truth at five instants, the last the final scene;
+/// and `grid.png`/`.svg`: every combination's start and its loops' final
+/// scenes, one row per object.
+fn write_scenes(dir: &Path, results: &[ComboResult]) -> anyhow::Result<()> {
+    use crate::report::scene;
+    let mut cells = Vec::new();
     for r in results {
-        let Some(sc) = &r.scenario else { continue };
+        let title = r.combo.name();
+        let Some(sc) = &r.scenario else {
+            cells.push(scene::Cell {
+                title,
+                scene: Err(if r.start_tool_deg.is_none() {
+                    "no plan: no tool angle holds it".into()
+                } else {
+                    "no plan: infeasible".into()
+                }),
+            });
+            continue;
+        };
+        let mut poses = Vec::new();
         for e in &r.episodes {
             let d = dir
                 .join(format!(
@@ -108,14 +143,48 @@ fn write_scenes(dir: &std::path::Path, results: &[ComboResult]) -> anyhow::Resul
                 ))
                 .join(e.controller.name());
             std::fs::create_dir_all(&d)?;
-            crate::report::scene::write(&d, sc, &crate::report::scene::truth_poses(sc, &e.truth))?;
+            scene::write(&d, sc, &scene::truth_poses(sc, &e.truth))?;
+            if let (Some(first), Some(last)) = (e.truth.first(), e.truth.last()) {
+                if poses.is_empty() {
+                    poses.push((START, scene::truth_pose(sc, first, "start".into())));
+                }
+                let verdict = if e.success { "ok" } else { "FAIL" };
+                let label = format!(
+                    "{} {verdict} {:.1}°",
+                    e.controller.name(),
+                    last.theta_o.to_degrees()
+                );
+                let colour = match e.controller {
+                    ControllerKind::Open => OPEN,
+                    ControllerKind::Closed => CLOSED,
+                };
+                poses.push((colour, scene::truth_pose(sc, last, label)));
+            }
         }
+        cells.push(scene::Cell {
+            title,
+            scene: Ok((sc, poses)),
+        });
     }
-    Ok(())
+    let per_object = results.first().map_or(1, |f| {
+        results
+            .iter()
+            .take_while(|r| r.combo.object == f.combo.object)
+            .count()
+    });
+    scene::write_grid(
+        dir,
+        "grid",
+        &format!(
+            "The final scenes at a {GOAL_DEG}° goal on the rapier2d plant, one row per object"
+        ),
+        per_object,
+        &cells,
+    )
 }
 
 fn print_table(results: &[ComboResult]) {
-    let mark = |r: &Option<crate::paper::library::Run>| match r {
+    let mark = |r: &Option<Run>| match r {
         None => "-".to_owned(),
         Some(r) if r.success => format!("ok {:.1}°", r.final_theta_o_deg),
         Some(r) => format!("FAIL {:.1}°", r.final_theta_o_deg),
@@ -153,13 +222,7 @@ fn print_table(results: &[ComboResult]) {
                 } else {
                     r.reason.clone().unwrap_or_default()
                 };
-                format!(
-                    "{}: {why}",
-                    serde_json::to_value(c)
-                        .ok()
-                        .and_then(|v| v.as_str().map(str::to_owned))
-                        .unwrap_or_default()
-                )
+                format!("{}: {why}", case_name(c))
             }
         };
         println!(
@@ -176,17 +239,69 @@ fn print_table(results: &[ComboResult]) {
             mark(&r.closed),
         );
     }
-    let count = |f: fn(&ComboResult) -> &Option<crate::paper::library::Run>| {
-        results
-            .iter()
+    let keys: [(&str, Key); 3] = [
+        ("object", |r| &r.combo.object),
+        ("tool", |r| &r.combo.tool),
+        ("surface", |r| &r.combo.surface),
+    ];
+    for (what, key) in keys {
+        println!(
+            "\nper {what} (combinations planned / open loop ok / closed loop ok; failure cases):"
+        );
+        let mut names: Vec<&str> = Vec::new();
+        for r in results {
+            if !names.contains(&key(r)) {
+                names.push(key(r));
+            }
+        }
+        for name in names {
+            let rows: Vec<&ComboResult> = results.iter().filter(|r| key(r) == name).collect();
+            println!("{:<14} {}", name, totals(&rows));
+        }
+    }
+    println!(
+        "{:<14} {}",
+        "all",
+        totals(&results.iter().collect::<Vec<_>>())
+    );
+}
+
+/// The name a summary groups a combination by.
+type Key = fn(&ComboResult) -> &str;
+
+/// "planned k/n, open k/n, closed k/n; case × count, …" over `rows`.
+fn totals(rows: &[&ComboResult]) -> String {
+    let ok = |f: fn(&ComboResult) -> &Option<Run>| {
+        rows.iter()
             .filter(|r| f(r).as_ref().is_some_and(|x| x.success))
             .count()
     };
-    println!(
-        "planned {}/{n}; open loop succeeded {}/{n}, closed loop {}/{n}",
-        results.iter().filter(|r| r.planned).count(),
-        count(|r| &r.open),
-        count(|r| &r.closed),
-        n = results.len()
-    );
+    let mut cases: Vec<(String, usize)> = Vec::new();
+    for c in rows.iter().filter_map(|r| r.case()) {
+        let name = case_name(c);
+        match cases.iter_mut().find(|(n, _)| *n == name) {
+            Some((_, k)) => *k += 1,
+            None => cases.push((name, 1)),
+        }
+    }
+    let cases = cases
+        .iter()
+        .map(|(n, k)| format!("{n} × {k}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    format!(
+        "planned {:>3}/{n}  open {:>3}/{n}  closed {:>3}/{n}  {cases}",
+        rows.iter().filter(|r| r.planned).count(),
+        ok(|r| &r.open),
+        ok(|r| &r.closed),
+        n = rows.len()
+    )
+}
+
+/// A failure case's name as the JSON writes it.
+fn case_name(c: FailureCase) -> String {
+    serde_json::to_value(c)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_owned))
+        .unwrap_or_default()
 }

@@ -62,14 +62,15 @@ impl Setup<'_> {
         ((t / self.sc.dt).round() as usize).min(self.last())
     }
 
-    /// The segment's scenario an MPC step from θ_O solves (`None`: the
-    /// episode's, one pivot). A hand-over counts as reached a little before
-    /// its angle ([`pivots::segment_reached`]).
-    fn segment(&self, theta_o: f64) -> Option<Scenario> {
+    /// The segment's scenario an MPC step from θ_O solves when the loop is
+    /// on segment `current` (`None`: the episode's, one pivot). A hand-over
+    /// counts as reached a little before its angle
+    /// ([`pivots::segment_tracked`]).
+    fn segment(&self, current: usize, theta_o: f64) -> Option<Scenario> {
         if self.sc.pivots().len() == 1 {
             return None;
         }
-        let i = pivots::segment_reached(self.sc.pivots(), theta_o);
+        let i = pivots::segment_tracked(self.sc.pivots(), current, theta_o);
         self.sc.segment_for(i, theta_o).ok()
     }
 
@@ -100,6 +101,8 @@ pub struct Tick<'a> {
     pub theta_o: f64,
     pub estimate_valid: bool,
     pub estimator: &'a EstimatorConfig,
+    /// The pivot segment the loop is on (its estimator's model).
+    pub segment: usize,
     /// The last command: gripper position and angle.
     pub command: ([f64; 2], f64),
 }
@@ -290,7 +293,7 @@ impl Tracker {
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         self.move_warm_to(s, k);
         self.stats.since.get_or_insert_with(Instant::now);
-        let segment = s.segment(x_hat[0]);
+        let segment = s.segment(tick.segment, x_hat[0]);
         let step = MpcStep {
             scenario: segment.as_ref().unwrap_or(s.sc),
             x_hat,
@@ -487,7 +490,7 @@ impl Tracker {
                 warm: self.warm.clone(),
                 knot: k_then,
                 budget: s.budget,
-                segment: s.segment(x_pred[0]),
+                segment: s.segment(tick.segment, x_pred[0]),
             };
             self.stats.since.get_or_insert_with(Instant::now);
             link.in_flight = link.jobs.send((job, Instant::now())).is_ok();

@@ -344,7 +344,7 @@ fn control_loop(
         };
         let update = ctx.estimator.update(obs);
         // A hand-over: the estimator fits the next pivot's circle.
-        let segment = pivots::segment_reached(setup.sc.pivots(), update.theta_o);
+        let segment = pivots::segment_tracked(setup.sc.pivots(), ctx.segment, update.theta_o);
         if segment != ctx.segment {
             if let Ok(seg) = setup.sc.segment_for(segment, update.theta_o) {
                 ctx.estimator.switch(EstimatorConfig::for_scenario(&seg));
@@ -362,6 +362,7 @@ fn control_loop(
             theta_o: update.theta_o,
             estimate_valid: update.valid(),
             estimator: ctx.estimator.config(),
+            segment: ctx.segment,
             command,
         };
         let a = law.act(setup, &tick);

@@ -77,6 +77,13 @@ impl EstimatorConfig {
             rot_c(o.theta_g + o.theta_s + self.delta, self.tool_tip),
         )
     }
+
+    /// θ_O that puts B at the tool tip `tip` on the model's pivot circle
+    /// (the angle of the tip about p_A, less β), in (−π, π].
+    pub fn angle_of_tip(&self, tip: [f64; 2]) -> f64 {
+        let a = (tip[1] - self.p_a[1]).atan2(tip[0] - self.p_a[0]) - self.beta;
+        (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+    }
 }
 
 /// The estimate over a history.
@@ -206,13 +213,7 @@ pub fn estimate(
     )]);
     let nlp = b.build();
     // Start: each sample's angle about the model's pivot.
-    let mut x: Vec<f64> = tips
-        .iter()
-        .map(|t| {
-            let a = (t[1] - cfg.p_a[1]).atan2(t[0] - cfg.p_a[0]) - cfg.beta;
-            (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
-        })
-        .collect();
+    let mut x: Vec<f64> = tips.iter().map(|&t| cfg.angle_of_tip(t)).collect();
     x.extend([cfg.r_o, cfg.p_a[0], cfg.p_a[1]]);
     let sol = Solver::new()
         .linear_solver(cfg.linear_solver)

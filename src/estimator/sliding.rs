@@ -16,6 +16,8 @@ pub struct SlidingEstimator {
     history: Vec<Observation>,
     window: usize,
     last_valid: f64,
+    /// After a [`Self::switch`]: the next observation sets the prior θ_O,0.
+    reseed: bool,
 }
 
 /// One step's result.
@@ -42,6 +44,7 @@ impl SlidingEstimator {
             history: Vec::new(),
             window,
             last_valid: theta_o0,
+            reseed: false,
         }
     }
 
@@ -51,17 +54,23 @@ impl SlidingEstimator {
     }
 
     /// Fits another model from now on (the object handed its pivot over):
-    /// the history restarts, from the last valid angle.
+    /// the history restarts, and the next observation's tip sets the prior
+    /// θ_O,0, as the angle it has about the new pivot (whose position the
+    /// hand-over fixes). Restarting from the last valid angle instead kept
+    /// the old circle's error (on the peg, 1.7° short of the plant), which
+    /// the prior then held: the MPC pushed the tool off B.
     pub fn switch(&mut self, config: EstimatorConfig) {
-        self.config = EstimatorConfig {
-            theta_o0: self.last_valid,
-            ..config
-        };
+        self.config = config;
         self.history.clear();
+        self.reseed = true;
     }
 
     /// Adds `obs` and refits.
     pub fn update(&mut self, obs: Observation) -> Update {
+        if std::mem::take(&mut self.reseed) {
+            self.config.theta_o0 = self.config.angle_of_tip(self.config.tip_from_robot(&obs));
+            self.last_valid = self.config.theta_o0;
+        }
         self.history.push(obs);
         let est = estimate(&self.config, &self.history).ok();
         match &est {

@@ -120,18 +120,32 @@ pub fn segment_at(seq: &[Pivot], theta_o: f64) -> usize {
         .unwrap_or(0)
 }
 
-/// How close to a hand-over a controller takes it as reached (rad, 0.5°):
-/// the estimate comes short of the plant near it (on the peg, 0.3° with
-/// the old pivot's circle while the plant rested on the new one).
-pub const REACHED: f64 = 0.5 * std::f64::consts::PI / 180.0;
+/// How close to a hand-over a controller takes it as reached (rad, 1.5°):
+/// near it the estimate comes short of the plant (on the peg, by 0.7–1°
+/// with the old pivot's circle while the plant rested on the new one).
+pub const REACHED: f64 = 1.5 * std::f64::consts::PI / 180.0;
 
-/// How far a controller's segment reaches past its ends (rad, 1°).
-pub const SLACK: f64 = 1.0 * std::f64::consts::PI / 180.0;
+/// How far a controller's segment reaches past its ends (rad, 2°: more
+/// than [`REACHED`], so that the segment just switched to holds θ_O).
+pub const SLACK: f64 = 2.0 * std::f64::consts::PI / 180.0;
 
 /// The segment a controller at θ_O works on: [`segment_at`] [`REACHED`]
 /// ahead of θ_O.
 pub fn segment_reached(seq: &[Pivot], theta_o: f64) -> usize {
     segment_at(seq, theta_o + direction(seq) * REACHED)
+}
+
+/// The segment a controller on segment `current` goes on to at θ_O: on at
+/// [`segment_reached`], back only once θ_O is [`SLACK`] behind the current
+/// segment's start. The estimate fitted with a new pivot's circle starts
+/// off short of the plant; switching back on it flip-flopped the models
+/// (measured on the peg: the MPC then failed at every step).
+pub fn segment_tracked(seq: &[Pivot], current: usize, theta_o: f64) -> usize {
+    let ahead = segment_reached(seq, theta_o);
+    match seq.get(current) {
+        Some(p) if ahead < current && direction(seq) * (p.from - theta_o) <= SLACK => current,
+        _ => ahead,
+    }
 }
 
 /// +1 when the sequence turns the object counter-clockwise, −1 clockwise.

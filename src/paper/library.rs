@@ -42,6 +42,9 @@ pub enum FailureCase {
     /// It failed later: the plant is not the model (the paper's "wrong
     /// parameters": compliance, contact patches, a hand-over on the plant).
     ModelPlant,
+    /// Not a physical outcome: the planner or the controller returned an
+    /// error (the failure text says which); `bench library` exits 1.
+    Error,
 }
 
 /// One loop's episode, short.
@@ -76,7 +79,7 @@ impl Run {
         Self {
             success: false,
             failure: Some(format!("{e:#}")),
-            case: Some(FailureCase::ModelPlant),
+            case: Some(FailureCase::Error),
             final_theta_o_deg: f64::NAN,
         }
     }
@@ -95,6 +98,8 @@ pub struct ComboResult {
     pub planned: bool,
     /// Why there is no plan.
     pub reason: Option<String>,
+    /// The planner returned an error (the reason holds it), not a verdict.
+    pub error: bool,
     pub open: Option<Run>,
     pub closed: Option<Run>,
     #[serde(skip)]
@@ -104,9 +109,21 @@ pub struct ComboResult {
 }
 
 impl ComboResult {
+    /// The planner or a loop returned an error rather than a result.
+    pub fn errored(&self) -> bool {
+        self.error
+            || [&self.open, &self.closed]
+                .into_iter()
+                .flatten()
+                .any(|r| r.case == Some(FailureCase::Error))
+    }
+
     /// The failure case of the combination: the plan's, else the first
     /// failing loop's (open first).
     pub fn case(&self) -> Option<FailureCase> {
+        if self.error {
+            return Some(FailureCase::Error);
+        }
         if !self.planned {
             return Some(FailureCase::CannotPlan);
         }
@@ -198,6 +215,7 @@ pub fn run_combo(
         start_tool_deg: start.map(f64::to_degrees),
         planned: false,
         reason: None,
+        error: false,
         open: None,
         closed: None,
         scenario: None,
@@ -208,7 +226,14 @@ pub fn run_combo(
         progress(&format!("{}: cannot plan", c.name()));
         return Ok(out);
     }
-    let p = plan(&sc, opts)?;
+    let p = match plan(&sc, opts) {
+        Ok(p) => p,
+        Err(e) => {
+            (out.error, out.reason) = (true, Some(format!("the planner failed: {e}")));
+            progress(&format!("{}: planner error", c.name()));
+            return Ok(out);
+        }
+    };
     out.planned = p.reason.is_none();
     out.reason = p.reason;
     if !out.planned {
