@@ -364,3 +364,42 @@ fn a_robot_clock_that_jumps_or_stalls_stops_the_loop_with_a_firm_hold() {
         assert_eq!((last.p_g, last.theta_g), (before.p_g, before.theta_g));
     }
 }
+
+#[test]
+fn at_twice_the_knot_rate_the_mpc_solves_once_per_knot_and_the_loop_interpolates_between() {
+    // R1's knots are 0.1 s; the loop commands every 0.05 s. A step is solved
+    // at every other control step, and the steps between command from the
+    // newest answer (no solve, no hold).
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig {
+        controller: Controller::Closed,
+        rate_hz: Some(20.0),
+        ..EpisodeConfig::default()
+    };
+    let r = run(
+        &sc,
+        &cfg,
+        &mut InProcess::default(),
+        &mut robot(&sc, 10.0, 1),
+    )
+    .unwrap();
+    assert!(r.success, "{:?}", r.failure);
+    let tracking: Vec<_> = r.log.iter().filter(|l| l.contact).collect();
+    let solves = tracking.iter().filter(|l| l.iterations > 0).count();
+    let ratio = tracking.len() as f64 / solves as f64;
+    assert!(
+        (ratio - 2.0).abs() < 0.05,
+        "{} steps, {solves} solves",
+        tracking.len()
+    );
+    for w in tracking.windows(2) {
+        assert!(
+            w[0].iterations > 0 || w[1].iterations > 0,
+            "two steps without a solve at t = {}",
+            w[1].t
+        );
+        if w[1].iterations == 0 {
+            assert!(w[1].solve_ms.is_nan() && !w[1].holding);
+        }
+    }
+}

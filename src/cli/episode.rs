@@ -182,6 +182,16 @@ pub struct MpcLoopArgs {
     /// command (and says so).
     #[arg(long, default_value_t = RealTimeConfig::default().max_misses, value_name = "N")]
     pub max_misses: usize,
+    /// Solve an MPC step at most once per this many knots; a loop faster
+    /// than the knots (--rate) commands the newest answer, interpolated, in
+    /// between (0: at every control step).
+    #[arg(
+        long,
+        default_value_t = RealTimeConfig::default().post_every_knots,
+        value_name = "K",
+        value_parser = knots
+    )]
+    pub mpc_every_knots: f64,
 }
 
 impl MpcLoopArgs {
@@ -196,10 +206,19 @@ impl MpcLoopArgs {
             realtime: RealTimeConfig {
                 max_age_knots: self.max_age_knots,
                 max_misses: self.max_misses.max(1),
+                post_every_knots: self.mpc_every_knots,
                 ..cfg.realtime
             },
             ..cfg
         }
+    }
+}
+
+/// A number of knots: finite and at least 0.
+fn knots(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(k) if k.is_finite() && k >= 0.0 => Ok(k),
+        _ => Err(format!("{v:?}: must be a number of knots, at least 0")),
     }
 }
 

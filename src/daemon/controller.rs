@@ -49,9 +49,19 @@ pub struct Setup<'a> {
     pub budget: Option<Duration>,
     /// The MPC's predicted state this many knots ahead is commanded.
     pub lead_knots: usize,
+    /// An MPC step is solved at most once per this many knots; a loop
+    /// faster than the knots commands from the newest answer in between.
+    pub mpc_every_knots: f64,
 }
 
 impl Setup<'_> {
+    /// Whether an MPC step is due `since_last` seconds after the last one
+    /// (half a control step of slack: a loop at the knot rate solves at
+    /// every step whatever its jitter).
+    fn mpc_due(&self, since_last: f64) -> bool {
+        since_last >= self.mpc_every_knots * self.sc.dt - self.period / 2.0
+    }
+
     /// The plan's last knot.
     fn last(&self) -> usize {
         self.sc.horizon
@@ -251,6 +261,9 @@ struct Tracker {
     warm_knot: usize,
     /// The last MPC command (target state and force), held when a step fails.
     held: ([f64; 3], [f64; 2]),
+    /// The blocking loop's last solved step: when (s since tracking began),
+    /// its knot and trajectory.
+    solved: Option<(f64, usize, Trajectory)>,
     stats: MpcStats,
 }
 
@@ -263,6 +276,7 @@ impl<'p> ClosedLoop<'p> {
                 warm: Some(WarmStart::at(s.plan_x.to_vec(), None)),
                 warm_knot: 0,
                 held: (s.plan.state(0), s.plan.w_g[0]),
+                solved: None,
                 stats: MpcStats::default(),
             },
         }
@@ -287,8 +301,36 @@ impl Tracker {
         self.warm_knot = k;
     }
 
-    /// One MPC step at the plan's knot `k`, waiting for it.
-    fn track(&mut self, s: &Setup, tick: &Tick, k: usize, planner: &mut dyn Planner) -> Action {
+    /// Between the blocking loop's steps (a loop faster than
+    /// [`Setup::mpc_every_knots`]): the last answer at the present time,
+    /// interpolated; `None` when a step is due.
+    fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
+        let (t0, k0, traj) = self.solved.as_ref()?;
+        if s.mpc_due(elapsed - t0) {
+            return None;
+        }
+        let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
+        let (x, w) = interpolate(traj, j);
+        Some(Action {
+            p_g: s.gripper_position(x, w),
+            theta_g: x[2],
+            w_g: w,
+            grip: Grip::Pivot,
+            ref_knot: s.knot(elapsed),
+            contact: true,
+            solve_ms: f64::NAN,
+            iterations: 0,
+            rt: RealTimeLog {
+                misses: self.stats.misses,
+                ..RealTimeLog::default()
+            },
+        })
+    }
+
+    /// One MPC step at the plan's knot `k` (`elapsed` s into tracking),
+    /// waiting for it.
+    fn track(&mut self, s: &Setup, tick: &Tick, elapsed: f64, planner: &mut dyn Planner) -> Action {
+        let k = s.knot(elapsed);
         let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         self.move_warm_to(s, k);
@@ -309,6 +351,7 @@ impl Tracker {
                     .trajectory
                     .state(s.lead_knots.clamp(1, step.trajectory.knots() - 1));
                 self.held = (x1, step.trajectory.w_g[0]);
+                self.solved = Some((elapsed, k, step.trajectory));
                 let w = self.held.1;
                 (
                     s.gripper_position(x1, w),
@@ -329,6 +372,7 @@ impl Tracker {
             // the end (measured on R1 with a 0.5 N contact for 1.5 s).
             other => {
                 self.stats.misses += 1;
+                self.solved = None;
                 self.restart_from_plan(s, k);
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
                 let target = x_hat[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
@@ -388,8 +432,11 @@ impl Controller for ClosedLoop<'_> {
             // The closed loop's clock starts when B is touched.
             Phase::Tracking { since } => match &mut self.mpc {
                 MpcLink::Blocking(planner) => {
-                    let k = s.knot(tick.t - since);
-                    self.tracker.track(s, tick, k, &mut **planner)
+                    let elapsed = tick.t - since;
+                    match self.tracker.between(s, elapsed) {
+                        Some(a) => a,
+                        None => self.tracker.track(s, tick, elapsed, &mut **planner),
+                    }
                 }
                 MpcLink::Async(link) => self.tracker.track_async(s, tick, since, link),
             },
@@ -420,6 +467,8 @@ pub struct AsyncMpc {
     /// The newest answer applied: its knot and trajectory.
     newest: Option<(usize, Trajectory)>,
     consecutive_misses: usize,
+    /// When the last step was posted (s since tracking began).
+    posted_at: Option<f64>,
 }
 
 impl AsyncMpc {
@@ -435,6 +484,7 @@ impl AsyncMpc {
             in_flight: false,
             newest: None,
             consecutive_misses: 0,
+            posted_at: None,
         }
     }
 }
@@ -468,7 +518,9 @@ impl Tracker {
         }
         let elapsed = tick.t - since;
         let k_now = s.knot(elapsed);
-        if !link.in_flight && !gone {
+        let due = link.posted_at.is_none_or(|t0| s.mpc_due(elapsed - t0));
+        if !link.in_flight && !gone && due {
+            link.posted_at = Some(elapsed);
             // Post for the knot the answer is expected at, from the state
             // predicted for then.
             let recent = &self.stats.latency_ms[self.stats.latency_ms.len().saturating_sub(9)..];

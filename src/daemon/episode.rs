@@ -204,6 +204,7 @@ pub fn run_episode_with(
         period,
         budget,
         lead_knots: cfg.lead_knots,
+        mpc_every_knots: cfg.realtime.post_every_knots,
     };
     let asynchronous =
         cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());

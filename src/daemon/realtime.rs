@@ -10,6 +10,11 @@
 //! - **Age**: an answer is applied at `knot_now − its knot` (+ the lead), so
 //!   a late one is never applied to the wrong knot; one older than
 //!   [`RealTimeConfig::max_age_knots`] is not applied at all.
+//! - **Pace**: at most one step per [`RealTimeConfig::post_every_knots`]
+//!   knots (the blocking loop too); a loop faster than the knots commands
+//!   the newest answer, interpolated, in between. Re-solving at every step
+//!   of a 20 Hz loop fed each solve the estimator's newest swing: after a
+//!   slip the push oscillated and lost B (4 and 5 of 10 episodes).
 //! - **Misses**: an answer later than the step budget, or failed, is dropped
 //!   and counted; after [`RealTimeConfig::max_misses`] in a row the loop
 //!   holds a safe command (the last one, firm grip) and says so.
@@ -28,6 +33,9 @@ pub struct RealTimeConfig {
     pub max_misses: usize,
     /// The solve latency assumed before one is measured (s).
     pub initial_latency: f64,
+    /// A step is posted at most once per this many knots (a loop faster
+    /// than the knots commands in between from the newest answer).
+    pub post_every_knots: f64,
 }
 
 impl Default for RealTimeConfig {
@@ -36,6 +44,7 @@ impl Default for RealTimeConfig {
             max_age_knots: 5,
             max_misses: 3,
             initial_latency: 0.05,
+            post_every_knots: 1.0,
         }
     }
 }
