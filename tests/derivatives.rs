@@ -84,8 +84,15 @@ fn blocks_match_finite_differences() {
         q: [1.0, 0.3, 0.02],
         target: [0.3, 2.0, 2.3],
         r: [0.01, 0.05],
+        grasp: [0.0; 2],
     };
     check_block::<_, 5>("knot cost", &cost, &mut rng);
+    // With the MPC's grasp term (θ_T − θ_G − s̄)².
+    let cost = KnotCost {
+        grasp: [0.7, 0.2],
+        ..cost
+    };
+    check_block::<_, 5>("knot cost with the grasp term", &cost, &mut rng);
 }
 
 /// The assembled NLP on a short R1 horizon: gradient, sparse Jacobian and
@@ -109,6 +116,9 @@ fn assembled_nlp_matches_finite_differences() {
                 q: [1.0, 0.01 * k as f64, 0.02],
                 target: [0.3, 2.3, 2.4],
                 r: [0.01, 0.02],
+                // The grasp term on some knots: its Hessian entries in the
+                // assembled structure too.
+                grasp: [0.3 * (k % 2) as f64, 0.1],
             })
             .collect();
         let nlp = build(
@@ -247,6 +257,7 @@ fn ipopt_checker(horizon: usize, break_hessian: bool) -> String {
             q: if k == 0 { [0.0; 3] } else { sc.q },
             target: [sc.goal, sc.start[1], sc.start[2]],
             r: sc.r,
+            grasp: [0.0; 2],
         })
         .collect();
     let nlp = build(
@@ -327,6 +338,7 @@ fn a_non_finite_value_is_an_evaluation_failure_never_a_number_for_ipopt() {
             q: [1.0, 0.01, 0.02],
             target: [0.3, 2.3, 2.4],
             r: [0.01, 0.02],
+            grasp: [0.0; 2],
         })
         .collect();
     let ends = Ends {

@@ -86,6 +86,7 @@ fn warm_started_step_reaches_the_cold_optimum() {
             x_hat: cases.m1.trajectory.state(1),
             reference: &reference,
             warm: None,
+            grasp_weight: 0.0,
         },
         &opts,
     )
@@ -103,6 +104,68 @@ fn warm_started_step_reaches_the_cold_optimum() {
         warm.iterations,
         cold.iterations
     );
+}
+
+#[test]
+fn the_grasp_term_holds_the_grasp_angle_the_step_starts_from() {
+    // M1 (a 10° slip at knot 20): MODEL.md's cost lets the grasp angle
+    // θ_T − θ_G wander over the horizon; with w (θ_T − θ_G − s̄)² and a
+    // weight far above the tracking term's, it stays at x̂'s s̄ while θ_O
+    // still tracks. Without the weight (0) the step is MODEL.md's: the same
+    // objective as M1's.
+    let sc = Scenario::r1().unwrap();
+    let opts = SolveOptions::default();
+    let p = plan(&sc, &opts).unwrap().report;
+    let m1 = run_cases(&sc, &p.trajectory, &p.x, 20, 10f64.to_radians(), 0, &opts)
+        .unwrap()
+        .m1;
+    let x_hat = [
+        p.trajectory.theta_o[20],
+        p.trajectory.theta_t[20] + 10f64.to_radians(),
+        p.trajectory.theta_g[20],
+    ];
+    let reference = reference_from_plan(&p.trajectory.theta_o, 20, sc.horizon);
+    let step = |w: f64| {
+        solve_step(
+            &MpcStep {
+                scenario: &sc,
+                x_hat,
+                reference: &reference,
+                warm: None,
+                grasp_weight: w,
+            },
+            &opts,
+        )
+        .unwrap()
+    };
+    let drift = |t: &tactool::model::Trajectory| {
+        let s0 = x_hat[1] - x_hat[2];
+        (0..t.knots())
+            .map(|k| (t.theta_t[k] - t.theta_g[k] - s0).abs())
+            .fold(0.0, f64::max)
+            .to_degrees()
+    };
+    let free = step(0.0);
+    assert!((free.objective - m1.objective).abs() <= 1e-6 * (1.0 + m1.objective));
+    let held = step(100.0);
+    assert_eq!(held.outcome, Outcome::Solved);
+    assert!(drift(&free.trajectory) > 2.0, "{}", drift(&free.trajectory));
+    assert!(drift(&held.trajectory) < 0.5, "{}", drift(&held.trajectory));
+    // θ_O still follows the reference to within a degree at the horizon's end.
+    let n = held.trajectory.knots() - 1;
+    assert!((held.trajectory.theta_o[n] - reference[n - 1]).abs() < 1f64.to_radians());
+    // Out of range: refused, naming the field.
+    let bad = solve_step(
+        &MpcStep {
+            scenario: &sc,
+            x_hat,
+            reference: &reference,
+            warm: None,
+            grasp_weight: f64::NAN,
+        },
+        &opts,
+    );
+    assert!(format!("{:?}", bad.err()).contains("grasp_weight"));
 }
 
 #[test]

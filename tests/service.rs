@@ -542,12 +542,15 @@ fn bad_input_is_invalid_argument_naming_the_field() {
                 plan_theta_o: theta.clone(),
                 knot: 500,
             }));
+        let mut bad_weight = good.clone();
+        bad_weight.grasp_weight = Some(-1.0);
         for (req, field) in [
             (bad_x, "warm_start.x"),
             (bad_lambda, "warm_start.lambda"),
             (nan_state, "x_hat[1]"),
             (long_ref, "reference.theta_o"),
             (bad_knot, "plan.knot"),
+            (bad_weight, "grasp_weight"),
         ] {
             let e = c.solve_mpc_step(req).await.expect_err(field);
             assert_eq!(e.code(), Code::InvalidArgument, "{field}: {e}");

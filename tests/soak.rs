@@ -63,6 +63,7 @@ fn thousands_of_mixed_calls_with_workers_killed_get_no_wrong_answer() {
             x_hat: X_HAT,
             reference: &reference,
             warm: None,
+            grasp_weight: 0.0,
         },
         &SolveOptions::default(),
     )

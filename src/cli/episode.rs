@@ -192,6 +192,11 @@ pub struct MpcLoopArgs {
         value_parser = knots
     )]
     pub mpc_every_knots: f64,
+    /// Off MODEL.md (experimental): add w Σ (θ_T − θ_G − its value at x̂)²
+    /// to each MPC step's cost, holding the grasp angle the step starts
+    /// from; 0 (the default) solves MODEL.md's SolveMpcStep.
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = weight)]
+    pub mpc_grasp_weight: f64,
 }
 
 impl MpcLoopArgs {
@@ -209,6 +214,7 @@ impl MpcLoopArgs {
                 post_every_knots: self.mpc_every_knots,
                 ..cfg.realtime
             },
+            mpc_grasp_weight: self.mpc_grasp_weight,
             ..cfg
         }
     }
@@ -219,6 +225,14 @@ fn knots(v: &str) -> Result<f64, String> {
     match v.parse::<f64>() {
         Ok(k) if k.is_finite() && k >= 0.0 => Ok(k),
         _ => Err(format!("{v:?}: must be a number of knots, at least 0")),
+    }
+}
+
+/// A cost weight: finite, in [0, 1000].
+fn weight(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(w) if w.is_finite() && (0.0..=1e3).contains(&w) => Ok(w),
+        _ => Err(format!("{v:?}: must be a weight in [0, 1000]")),
     }
 }
 

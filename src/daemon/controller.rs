@@ -52,6 +52,8 @@ pub struct Setup<'a> {
     /// An MPC step is solved at most once per this many knots; a loop
     /// faster than the knots commands from the newest answer in between.
     pub mpc_every_knots: f64,
+    /// The MPC's grasp term ([`MpcStep::grasp_weight`]; 0: MODEL.md's).
+    pub mpc_grasp_weight: f64,
 }
 
 impl Setup<'_> {
@@ -341,6 +343,7 @@ impl Tracker {
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
+            grasp_weight: s.mpc_grasp_weight,
         };
         let answer = planner.step(step, s.budget);
         let (p_g, theta_g, w_g, solve_ms, iterations, held) = match answer {
@@ -543,6 +546,7 @@ impl Tracker {
                 knot: k_then,
                 budget: s.budget,
                 segment: s.segment(tick.segment, x_pred[0]),
+                grasp_weight: s.mpc_grasp_weight,
             };
             self.stats.since.get_or_insert_with(Instant::now);
             link.in_flight = link.jobs.send((job, Instant::now())).is_ok();

@@ -57,6 +57,9 @@ pub struct EpisodeConfig {
     pub mpc_async: Option<bool>,
     /// The asynchronous MPC's limits.
     pub realtime: RealTimeConfig,
+    /// The MPC's grasp term, off MODEL.md (0: its problem; see
+    /// `MpcStep::grasp_weight`).
+    pub mpc_grasp_weight: f64,
     /// How far a real-time robot's clock may stray from the daemon's
     /// monotonic clock before the loop stops.
     pub clock: ClockLimits,
@@ -76,6 +79,7 @@ impl Default for EpisodeConfig {
             history: 200,
             mpc_async: None,
             realtime: RealTimeConfig::default(),
+            mpc_grasp_weight: 0.0,
             clock: ClockLimits::default(),
         }
     }
@@ -205,6 +209,7 @@ pub fn run_episode_with(
         budget,
         lead_knots: cfg.lead_knots,
         mpc_every_knots: cfg.realtime.post_every_knots,
+        mpc_grasp_weight: cfg.mpc_grasp_weight,
     };
     let asynchronous =
         cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());

@@ -60,6 +60,8 @@ pub struct Job {
     /// The segment's scenario when the object hands its pivot over (`None`:
     /// the episode's).
     pub segment: Option<Scenario>,
+    /// The MPC's grasp term ([`MpcStep::grasp_weight`]).
+    pub grasp_weight: f64,
 }
 
 /// An answer of the solver thread.
@@ -83,6 +85,7 @@ pub fn solver_thread(
             x_hat: job.x_hat,
             reference: &job.reference,
             warm: job.warm,
+            grasp_weight: job.grasp_weight,
         };
         let result = planner.step(step, job.budget);
         let answer = Answer {

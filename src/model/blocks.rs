@@ -129,6 +129,9 @@ pub struct KnotCost {
     pub q: [f64; 3],
     pub target: [f64; 3],
     pub r: [f64; 2],
+    /// (w, s̄): w (θ_T − θ_G − s̄)², the grasp angle held at s̄ (off
+    /// MODEL.md; w = 0 everywhere it is MODEL.md's cost).
+    pub grasp: [f64; 2],
 }
 
 impl Block<5> for KnotCost {
@@ -137,6 +140,10 @@ impl Block<5> for KnotCost {
     }
     fn eval<D: Scalar>(&self, z: &[D; 5], out: &mut [D]) {
         let mut c = z[3] * z[3] * self.r[0] + z[4] * z[4] * self.r[1];
+        if self.grasp[0] != 0.0 {
+            let s = z[1] - z[2] - self.grasp[1];
+            c += s * s * self.grasp[0];
+        }
         for ((&x, t), q) in z.iter().zip(self.target).zip(self.q) {
             let e = x - t;
             c += e * e * q;
@@ -148,5 +155,6 @@ impl Block<5> for KnotCost {
     fn same_structure(&self, o: &Self) -> bool {
         self.q.map(|q| q == 0.0) == o.q.map(|q| q == 0.0)
             && self.r.map(|r| r == 0.0) == o.r.map(|r| r == 0.0)
+            && (self.grasp[0] == 0.0) == (o.grasp[0] == 0.0)
     }
 }

@@ -60,16 +60,27 @@ pub struct MpcStep<'a> {
     pub reference: &'a [f64],
     /// A previous solution moved to this step.
     pub warm: Option<WarmStart>,
+    /// Not MODEL.md's (0: its problem): w of the term
+    /// w Σ_{k=1..N} (θ_T,k − θ_G,k − (θ̂_T − θ̂_G))², which holds the grasp
+    /// angle the step starts from instead of leaving θ_G free.
+    pub grasp_weight: f64,
 }
 
-/// The MPC's costs: (θ_{O,k} - θ̄_{O,k})² on knots 1..=N, R on inputs 0..N-1.
-fn mpc_costs(sc: &Scenario, reference: &[f64]) -> Vec<KnotCost> {
+/// The MPC's costs: (θ_{O,k} - θ̄_{O,k})² on knots 1..=N, R on inputs 0..N-1
+/// (and the step's grasp term on knots 1..=N).
+fn mpc_costs(step: &MpcStep) -> Vec<KnotCost> {
+    let (sc, reference, x_hat) = (step.scenario, step.reference, step.x_hat);
     let n = reference.len();
     (0..=n)
         .map(|k| KnotCost {
             q: if k == 0 { [0.0; 3] } else { [1.0, 0.0, 0.0] },
             target: [if k == 0 { 0.0 } else { reference[k - 1] }, 0.0, 0.0],
             r: if k == n { [0.0; 2] } else { sc.r },
+            grasp: if k == 0 {
+                [0.0; 2]
+            } else {
+                [step.grasp_weight, x_hat[1] - x_hat[2]]
+            },
         })
         .collect()
 }
@@ -100,6 +111,12 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     limits::ANGLE
         .check_all("x_hat", &step.x_hat)
         .map_err(range)?;
+    if !(step.grasp_weight.is_finite() && (0.0..=1e3).contains(&step.grasp_weight)) {
+        return Err(ModelError::Input(format!(
+            "grasp_weight = {}: must be in [0, 1000]",
+            step.grasp_weight
+        )));
+    }
     if let Some(WarmStart(w)) = &step.warm {
         limits::WARM
             .check_all("warm_start.x", &w.x)
@@ -110,7 +127,7 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
         x0: step.x_hat,
         theta_o_final: None,
     };
-    let nlp = build(sc, layout, ends, &mpc_costs(sc, step.reference), None);
+    let nlp = build(sc, layout, ends, &mpc_costs(step), None);
     let (mut x, multipliers) = match &step.warm {
         Some(WarmStart(w)) if w.x.len() == layout.num_variables() => {
             (w.x.clone(), w.multipliers.clone())
@@ -165,6 +182,7 @@ pub fn run_cases(
             x_hat,
             reference: &reference,
             warm: Some(WarmStart::shifted(layout, plan_x, None, t)),
+            grasp_weight: 0.0,
         },
         opts,
     )?;
@@ -184,6 +202,7 @@ pub fn run_cases(
                     Some(&prev.multipliers),
                     1,
                 )),
+                grasp_weight: 0.0,
             },
             opts,
         )?;

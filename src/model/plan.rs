@@ -17,6 +17,7 @@ fn plan_costs(sc: &Scenario) -> Vec<KnotCost> {
             q: if k == 0 { [0.0; 3] } else { sc.q },
             target,
             r: if k == n { [0.0; 2] } else { sc.r },
+            grasp: [0.0; 2],
         })
         .collect()
 }

@@ -52,6 +52,7 @@ pub fn mpc_request(
         warm_start: prev_solution,
         warm_start_shift: Some(shift),
         solver: None,
+        grasp_weight: None,
     }
 }
 

@@ -290,6 +290,7 @@ pub struct MpcInput {
     pub reference: Vec<f64>,
     pub warm: Option<WarmStart>,
     pub options: SolveOptions,
+    pub grasp_weight: f64,
 }
 
 impl MpcInput {
@@ -299,6 +300,7 @@ impl MpcInput {
             x_hat: self.x_hat,
             reference: &self.reference,
             warm: self.warm.clone(),
+            grasp_weight: self.grasp_weight,
         }
     }
 }
@@ -389,12 +391,20 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
             Some(WarmStart::shifted(layout, &w.x, mult.as_ref(), shift))
         }
     };
+    let grasp_weight = r.grasp_weight.unwrap_or(0.0);
+    if !(grasp_weight.is_finite() && (0.0..=1e3).contains(&grasp_weight)) {
+        return Err(bad(
+            "grasp_weight",
+            format!("{grasp_weight}: must be in [0, 1000]"),
+        ));
+    }
     Ok(MpcInput {
         scenario,
         x_hat,
         reference,
         warm,
         options: solver_options(&r.solver, base)?,
+        grasp_weight,
     })
 }
 
@@ -595,6 +605,7 @@ pub fn step_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest 
         x_hat,
         reference,
         warm,
+        grasp_weight,
     } = step;
     pb::MpcRequest {
         scenario: Some(spec_ref(sc)),
@@ -609,6 +620,7 @@ pub fn step_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest 
             max_iter: Some(m),
             ..Default::default()
         }),
+        grasp_weight: (grasp_weight != 0.0).then_some(grasp_weight),
     }
 }
 
