@@ -83,15 +83,8 @@ pub fn run(a: &LibraryBenchArgs) -> anyhow::Result<i32> {
         write_scenes(dir, &results)?;
     }
     let out = serde_json::json!({ "goal_deg": GOAL_DEG, "combinations": results });
-    if let Some(dir) = &a.out {
-        std::fs::write(
-            dir.join("results.json"),
-            serde_json::to_string_pretty(&out)?,
-        )?;
-    }
-    if a.json {
-        println!("{}", serde_json::to_string(&out)?);
-    } else {
+    super::emit_results(a.out.as_deref(), a.json, &out)?;
+    if !a.json {
         print_table(&results);
     }
     let errors: Vec<String> = results

@@ -66,15 +66,8 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         None => Vec::new(),
     };
     let out = output(&results, &figures, a, r1.object.mass);
-    if let Some(dir) = &a.out {
-        std::fs::write(
-            dir.join("results.json"),
-            serde_json::to_string_pretty(&out)?,
-        )?;
-    }
-    if a.json {
-        println!("{}", serde_json::to_string(&out)?);
-    } else {
+    super::emit_results(a.out.as_deref(), a.json, &out)?;
+    if !a.json {
         print_tables(&results, a, r1.object.mass);
         for f in &figures {
             println!("wrote {}", f.display());

@@ -195,7 +195,7 @@ pub struct MpcLoopArgs {
     /// Off MODEL.md (experimental): add w Σ (θ_T − θ_G − its value at x̂)²
     /// to each MPC step's cost, holding the grasp angle the step starts
     /// from; 0 (the default) solves MODEL.md's SolveMpcStep.
-    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = weight)]
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = grasp_weight)]
     pub mpc_grasp_weight: f64,
 }
 
@@ -228,12 +228,12 @@ fn knots(v: &str) -> Result<f64, String> {
     }
 }
 
-/// A cost weight: finite, in [0, 1000].
-fn weight(v: &str) -> Result<f64, String> {
-    match v.parse::<f64>() {
-        Ok(w) if w.is_finite() && (0.0..=1e3).contains(&w) => Ok(w),
-        _ => Err(format!("{v:?}: must be a weight in [0, 1000]")),
-    }
+/// The MPC's grasp weight, within [`crate::model::limits::GRASP_WEIGHT`].
+fn grasp_weight(v: &str) -> Result<f64, String> {
+    let w = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
+    crate::model::limits::GRASP_WEIGHT
+        .check("--mpc-grasp-weight", w)
+        .map_err(|e| e.to_string())
 }
 
 /// How an episode's result is shown.

@@ -48,6 +48,22 @@ pub fn check_out_dir(dir: Option<&std::path::Path>) -> Result<(), InvalidArg> {
     }
 }
 
+/// A bench's JSON: `results.json` in `--out DIR` if given, and on stdout
+/// with `--json`.
+pub fn emit_results(
+    dir: Option<&std::path::Path>,
+    json: bool,
+    out: &serde_json::Value,
+) -> anyhow::Result<()> {
+    if let Some(dir) = dir {
+        std::fs::write(dir.join("results.json"), serde_json::to_string_pretty(out)?)?;
+    }
+    if json {
+        println!("{}", serde_json::to_string(out)?);
+    }
+    Ok(())
+}
+
 /// Exit statuses (README, "Commands"): 0 success, 1 a failed solve or
 /// episode or any other failure, 2 infeasible, 3 invalid input.
 pub const EXIT_FAILED: i32 = 1;

@@ -127,6 +127,14 @@ pub const WARM: Limit = Limit {
     hi: 1e9,
     unit: "",
 };
+/// The MPC's grasp term (off MODEL.md; `MpcStep::grasp_weight`).
+pub const GRASP_WEIGHT: Limit = Limit {
+    what: "MPC grasp weight",
+    fields: "grasp_weight",
+    lo: 0.0,
+    hi: 1e3,
+    unit: "",
+};
 /// The closest two vertices of a polygon may be (m).
 pub const MIN_VERTEX_GAP: f64 = 1e-4;
 /// The longest scenario name (characters).
@@ -135,7 +143,7 @@ pub const MAX_NAME: usize = 256;
 pub const MAX_ECHO: usize = 64;
 
 /// Every range, in the README's order.
-pub const ALL: [Limit; 12] = [
+pub const ALL: [Limit; 13] = [
     LENGTH,
     OBJECT_MASS,
     TOOL_MASS,
@@ -148,6 +156,7 @@ pub const ALL: [Limit; 12] = [
     WEIGHT,
     RHO,
     WARM,
+    GRASP_WEIGHT,
 ];
 
 impl Limit {

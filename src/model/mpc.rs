@@ -111,12 +111,9 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     limits::ANGLE
         .check_all("x_hat", &step.x_hat)
         .map_err(range)?;
-    if !(step.grasp_weight.is_finite() && (0.0..=1e3).contains(&step.grasp_weight)) {
-        return Err(ModelError::Input(format!(
-            "grasp_weight = {}: must be in [0, 1000]",
-            step.grasp_weight
-        )));
-    }
+    limits::GRASP_WEIGHT
+        .check("grasp_weight", step.grasp_weight)
+        .map_err(range)?;
     if let Some(WarmStart(w)) = &step.warm {
         limits::WARM
             .check_all("warm_start.x", &w.x)

@@ -278,9 +278,12 @@ fn requested_linear_solver(s: &Option<pb::SolverOptions>) -> Result<Option<Linea
 
 /// Every value of `v` within `limit` (INVALID_ARGUMENT naming `field[i]`).
 fn in_range(limit: &Limit, v: &[f64], field: &str) -> Result<(), Status> {
-    limit
-        .check_all(field, v)
-        .map_err(|e| bad(&e.field, format!("{}: {}", e.value, e.reason)))
+    limit.check_all(field, v).map_err(out_of_range)
+}
+
+/// INVALID_ARGUMENT naming the field a value is out of range in.
+fn out_of_range(e: limits::OutOfRange) -> Status {
+    bad(&e.field, format!("{}: {}", e.value, e.reason))
 }
 
 /// A checked MPC request: everything `model::mpc::solve_step` needs.
@@ -391,13 +394,9 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
             Some(WarmStart::shifted(layout, &w.x, mult.as_ref(), shift))
         }
     };
-    let grasp_weight = r.grasp_weight.unwrap_or(0.0);
-    if !(grasp_weight.is_finite() && (0.0..=1e3).contains(&grasp_weight)) {
-        return Err(bad(
-            "grasp_weight",
-            format!("{grasp_weight}: must be in [0, 1000]"),
-        ));
-    }
+    let grasp_weight = limits::GRASP_WEIGHT
+        .check("grasp_weight", r.grasp_weight.unwrap_or(0.0))
+        .map_err(out_of_range)?;
     Ok(MpcInput {
         scenario,
         x_hat,
