@@ -125,7 +125,7 @@ fn assembled_nlp_matches_finite_differences() {
             &sc,
             layout,
             Ends {
-                x0: sc.start,
+                x0: Some(sc.start),
                 theta_o_final: Some(0.01),
             },
             &costs,
@@ -264,7 +264,7 @@ fn ipopt_checker(horizon: usize, break_hessian: bool) -> String {
         &sc,
         layout,
         Ends {
-            x0: sc.start,
+            x0: Some(sc.start),
             theta_o_final: None,
         },
         &costs,
@@ -342,7 +342,7 @@ fn a_non_finite_value_is_an_evaluation_failure_never_a_number_for_ipopt() {
         })
         .collect();
     let ends = Ends {
-        x0: sc.start,
+        x0: Some(sc.start),
         theta_o_final: Some(0.01),
     };
     let nlp = build(&sc, Layout::new(3), ends, &costs, None);

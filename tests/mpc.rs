@@ -1,7 +1,7 @@
 //! SolveMpcStep: M1 and M2 of MODEL.md, checked independently.
 mod common;
 use std::process::Command;
-use tactool::model::mpc::{reference_from_plan, run_cases, solve_step, MpcStep};
+use tactool::model::mpc::{nearest_holdable, reference_from_plan, run_cases, solve_step, MpcStep};
 use tactool::model::plan::plan;
 use tactool::model::{Outcome, Scenario, SolveOptions};
 
@@ -106,6 +106,23 @@ fn warm_started_step_reaches_the_cold_optimum() {
     );
 }
 
+/// One MPC step from `x_hat`, without a warm start.
+fn cold_step(
+    sc: &Scenario,
+    x_hat: [f64; 3],
+    reference: &[f64],
+    grasp_weight: f64,
+) -> tactool::model::Report {
+    let step = MpcStep {
+        scenario: sc,
+        x_hat,
+        reference,
+        warm: None,
+        grasp_weight,
+    };
+    solve_step(&step, &SolveOptions::default()).unwrap()
+}
+
 #[test]
 fn the_grasp_term_holds_the_grasp_angle_the_step_starts_from() {
     // M1 (a 10° slip at knot 20): MODEL.md's cost lets the grasp angle
@@ -125,19 +142,7 @@ fn the_grasp_term_holds_the_grasp_angle_the_step_starts_from() {
         p.trajectory.theta_g[20],
     ];
     let reference = reference_from_plan(&p.trajectory.theta_o, 20, sc.horizon);
-    let step = |w: f64| {
-        solve_step(
-            &MpcStep {
-                scenario: &sc,
-                x_hat,
-                reference: &reference,
-                warm: None,
-                grasp_weight: w,
-            },
-            &opts,
-        )
-        .unwrap()
-    };
+    let step = |w: f64| cold_step(&sc, x_hat, &reference, w);
     let drift = |t: &tactool::model::Trajectory| {
         let s0 = x_hat[1] - x_hat[2];
         (0..t.knots())
@@ -166,6 +171,99 @@ fn the_grasp_term_holds_the_grasp_angle_the_step_starts_from() {
         &opts,
     );
     assert!(format!("{:?}", bad.err()).contains("grasp_weight"));
+}
+
+/// How far the angles `th` are inside the model's feasible set at rest
+/// (negative: outside), found independently: E1–E6 are linear in the six
+/// forces, solved here by elimination, then the cones, F_max and the bounds.
+fn holding_margin(sc: &Scenario, th: [f64; 3]) -> f64 {
+    let f = |v: [f64; 6]| common::statics(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
+    let b0 = f([0.0; 6]);
+    let mut a = [[0.0; 7]; 6];
+    for j in 0..6 {
+        let mut e = [0.0; 6];
+        e[j] = 1.0;
+        let col = f(e);
+        for i in 0..6 {
+            a[i][j] = col[i] - b0[i];
+        }
+    }
+    for (i, row) in a.iter_mut().enumerate() {
+        row[6] = -b0[i];
+    }
+    for c in 0..6 {
+        let p = (c..6)
+            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
+            .unwrap();
+        a.swap(c, p);
+        let pivot = a[c];
+        for (i, row) in a.iter_mut().enumerate() {
+            if i != c {
+                let m = row[c] / pivot[c];
+                for (x, p) in row.iter_mut().zip(pivot).skip(c) {
+                    *x -= m * p;
+                }
+            }
+        }
+    }
+    let v: [f64; 6] = std::array::from_fn(|i| a[i][6] / a[i][i]);
+    let cones = common::cones(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
+    let within = (0..3).map(|i| (th[i] - sc.bounds[i].lo).min(sc.bounds[i].hi - th[i]));
+    cones
+        .into_iter()
+        .chain(v.iter().map(|f| sc.f_max - f.abs()))
+        .chain(within)
+        .fold(f64::INFINITY, f64::min)
+}
+
+#[test]
+fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() {
+    let sc = Scenario::r1().unwrap();
+    let opts = SolveOptions::default();
+    let dist = |a: [f64; 3], b: [f64; 3]| (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt();
+    let toward = |a: [f64; 3], b: [f64; 3], t: f64| -> [f64; 3] {
+        std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
+    };
+    // R1's start holds: it is its own nearest.
+    let s = sc.start;
+    assert!(holding_margin(&sc, s) >= -1e-9);
+    let x = nearest_holdable(&sc, s, &opts).unwrap().unwrap();
+    assert!(dist(x, s) < 1e-6, "{x:?}");
+    // Table I's largest slip at the start: the model cannot hold it, so the
+    // MPC step from it (knot 0 pinned to x̂) fails.
+    let slipped = [s[0], s[1] + 15f64.to_radians(), s[2]];
+    assert!(holding_margin(&sc, slipped) < 0.0);
+    let plan = plan(&sc, &opts).unwrap().report;
+    let reference = reference_from_plan(&plan.trajectory.theta_o, 0, sc.horizon);
+    let step = |x_hat| cold_step(&sc, x_hat, &reference, 0.0);
+    assert_ne!(step(slipped).outcome, Outcome::Solved);
+    let x = nearest_holdable(&sc, slipped, &opts).unwrap().unwrap();
+    assert!(
+        holding_margin(&sc, x) >= -1e-7,
+        "{}",
+        holding_margin(&sc, x)
+    );
+    // On the edge of the set: a tenth of the way back to x̂ it does not hold.
+    assert!(holding_margin(&sc, toward(x, slipped, 0.1)) < 0.0);
+    // No farther than the first holding point on the line from x̂ to the
+    // start (bisection on the independent margin).
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if holding_margin(&sc, toward(slipped, s, mid)) >= 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let on_line = toward(slipped, s, hi);
+    assert!(dist(x, slipped) <= dist(on_line, slipped) + 1e-6);
+    assert!(dist(x, slipped) > 0.0);
+    // From there the step is solved and its knot 0 is that state.
+    let r = step(x);
+    assert_eq!(r.outcome, Outcome::Solved, "{}", r.ipopt_status);
+    let res = common::residuals(&sc, &r.trajectory, x, None);
+    assert!(res.max_eq <= 1e-6 && res.min_ineq >= -1e-6);
 }
 
 #[test]

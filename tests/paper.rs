@@ -103,6 +103,53 @@ fn one_trial_of_a_ten_degree_slip_the_closed_loop_recovers_the_open_loop_loses_b
     assert!(f.t.unwrap() > 0.5, "{f:?}");
 }
 
+/// The off-paper closed loop of the README's last table: the MPC's grasp
+/// term and, after a failed step, the nearest holdable state.
+fn ours() -> Protocol {
+    Protocol {
+        mpc_grasp_weight: 0.01,
+        mpc_nearest: true,
+        ..protocol()
+    }
+}
+
+/// A 20° slip puts x̂ outside what the model can hold: every MPC step from
+/// it is infeasible (tests/mpc.rs has 15°), and the loop that holds after a
+/// failed step loses B; stepping from the nearest holdable state recovers.
+#[test]
+fn one_trial_of_a_twenty_degree_slip_recovers_only_from_the_nearest_holdable_state() {
+    let sc = Scenario::r1().unwrap();
+    let mut planner = InProcess::default();
+    let c = cell("x:slip20");
+    let held = Protocol {
+        mpc_nearest: false,
+        ..ours()
+    };
+    let failed = run_trial(&c, 0, ControllerKind::Closed, &sc, &held, &mut planner);
+    assert!(!failed.success);
+    let nearest = run_trial(&c, 0, ControllerKind::Closed, &sc, &ours(), &mut planner);
+    assert!(nearest.success, "{:?}", nearest.failure);
+}
+
+/// What the paper's tables say of the closed loop, which the off-paper loop
+/// does in these cells (README, "The paper's experiments").
+#[test]
+fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_succeeds() {
+    let sc = Scenario::r1().unwrap();
+    let mut planner = InProcess::default();
+    for id in ["d2:40", "mass:0.2"] {
+        let closed = run_trial(
+            &cell(id),
+            0,
+            ControllerKind::Closed,
+            &sc,
+            &ours(),
+            &mut planner,
+        );
+        assert!(closed.success, "{id}: {:?}", closed.failure);
+    }
+}
+
 #[test]
 fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_began() {
     let (sc, p) = (Scenario::r1().unwrap(), protocol());
@@ -167,6 +214,12 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
         );
     }
     assert!(v["disturbance2"].is_null() && v["figures"].as_array().unwrap().is_empty());
+    // The closed loop is the paper's unless asked otherwise.
+    let p = &v["protocol"];
+    assert_eq!(
+        (&p["mpc_grasp_weight"], &p["mpc_nearest"]),
+        (&0.0.into(), &false.into())
+    );
     // The exit status says whether every closed-loop trial succeeded.
     let all_closed = [&v["disturbance1"]["15"], &v["mass"]["1.0"]]
         .iter()
@@ -184,6 +237,15 @@ fn bench_paper_refuses_an_unknown_cell_naming_the_known_ones() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("unknown cell \"d1:7\"") && err.contains("d2:150"),
+        "{err}"
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args(["bench", "paper", "--mpc-grasp-weight=-1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("must be in [0, 1000]"),
         "{err}"
     );
 }

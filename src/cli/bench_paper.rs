@@ -40,6 +40,16 @@ pub struct PaperBenchArgs {
     /// The KKT solver.
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
+    /// Off MODEL.md and the paper (experimental): the closed loop's MPC
+    /// grasp term, as `sim --mpc-grasp-weight`; 0 (the default) runs the
+    /// paper's MPC.
+    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = super::episode::grasp_weight)]
+    pub mpc_grasp_weight: f64,
+    /// Off the paper (experimental): the closed loop asks a failed MPC step
+    /// again from the nearest state the model can hold, as `sim
+    /// --mpc-nearest`.
+    #[arg(long)]
+    pub mpc_nearest: bool,
 }
 
 pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
@@ -52,7 +62,11 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     super::check_out_dir(a.out.as_deref())?;
     let trials = a.trials as usize;
     let r1 = Scenario::r1()?;
-    let protocol = Protocol::new(a.contact_force, a.seed)?;
+    let protocol = Protocol {
+        mpc_grasp_weight: a.mpc_grasp_weight,
+        mpc_nearest: a.mpc_nearest,
+        ..Protocol::new(a.contact_force, a.seed)?
+    };
     let mut planner = InProcess {
         linear_solver: a.linear_solver,
         mpc_max_iter: None,
@@ -99,6 +113,8 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant
         json!({
             "trials": a.trials,
             "seed": a.seed,
+            "mpc_grasp_weight": a.mpc_grasp_weight,
+            "mpc_nearest": a.mpc_nearest,
             "contact": {
                 "force_n": a.contact_force,
                 "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
@@ -132,6 +148,13 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
         "Successes over {} trials (paper's over 5 in brackets). Failures are the paper's: a broken contact (B lost, A sliding), or θ_O off the goal by > 2°.",
         a.trials
     );
+    if a.mpc_grasp_weight != 0.0 || a.mpc_nearest {
+        println!(
+            "The closed loop is not the paper's: MPC grasp weight {}, nearest holdable state after a failed step {}.",
+            a.mpc_grasp_weight,
+            if a.mpc_nearest { "on" } else { "off" }
+        );
+    }
     for (title, groups) in [
         (
             "Table I: disturbances",

@@ -107,6 +107,9 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         if let Some(k) = a.mpc.mpc_max_iter {
             cmd.args(["--mpc-max-iter", &k.to_string()]);
         }
+        if a.mpc.mpc_nearest {
+            cmd.arg("--mpc-nearest");
+        }
         if let Some(r) = a.rate {
             cmd.args(["--rate", &r.to_string()]);
         }

@@ -197,6 +197,11 @@ pub struct MpcLoopArgs {
     /// from; 0 (the default) solves MODEL.md's SolveMpcStep.
     #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = grasp_weight)]
     pub mpc_grasp_weight: f64,
+    /// Off the paper's controller (experimental): ask a failed MPC step
+    /// again from the nearest state the model can hold (a step from an x̂
+    /// the model cannot hold is infeasible).
+    #[arg(long)]
+    pub mpc_nearest: bool,
 }
 
 impl MpcLoopArgs {
@@ -215,6 +220,7 @@ impl MpcLoopArgs {
                 ..cfg.realtime
             },
             mpc_grasp_weight: self.mpc_grasp_weight,
+            mpc_nearest: self.mpc_nearest,
             ..cfg
         }
     }
@@ -229,7 +235,7 @@ fn knots(v: &str) -> Result<f64, String> {
 }
 
 /// The MPC's grasp weight, within [`crate::model::limits::GRASP_WEIGHT`].
-fn grasp_weight(v: &str) -> Result<f64, String> {
+pub fn grasp_weight(v: &str) -> Result<f64, String> {
     let w = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
     crate::model::limits::GRASP_WEIGHT
         .check("--mpc-grasp-weight", w)

@@ -60,6 +60,9 @@ pub struct EpisodeConfig {
     /// The MPC's grasp term, off MODEL.md (0: its problem; see
     /// `MpcStep::grasp_weight`).
     pub mpc_grasp_weight: f64,
+    /// Off the paper's controller: a failed MPC step is asked again from
+    /// the nearest state the model can hold (`planner::mpc_step`).
+    pub mpc_nearest: bool,
     /// How far a real-time robot's clock may stray from the daemon's
     /// monotonic clock before the loop stops.
     pub clock: ClockLimits,
@@ -80,6 +83,7 @@ impl Default for EpisodeConfig {
             mpc_async: None,
             realtime: RealTimeConfig::default(),
             mpc_grasp_weight: 0.0,
+            mpc_nearest: false,
             clock: ClockLimits::default(),
         }
     }
@@ -210,6 +214,7 @@ pub fn run_episode_with(
         lead_knots: cfg.lead_knots,
         mpc_every_knots: cfg.realtime.post_every_knots,
         mpc_grasp_weight: cfg.mpc_grasp_weight,
+        mpc_nearest: cfg.mpc_nearest,
     };
     let asynchronous =
         cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());

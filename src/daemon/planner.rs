@@ -1,10 +1,10 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::mpc::{MpcStep, WarmStart};
+use crate::model::mpc::{nearest_holdable, MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// What the planner is asked: the plan, and MPC steps.
 pub trait Planner {
@@ -13,6 +13,47 @@ pub trait Planner {
     /// SolveMpcStep (from x̂ with θ̄_O,1..=N and a warm start already moved
     /// to this step), stopped after `budget` if given.
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step>;
+}
+
+/// A step from x̂ or, with `nearest` and when that fails, from the state
+/// nearest x̂ the model can hold ([`nearest_holdable`], solved here), within
+/// what is left of `budget`. A step is infeasible whenever x̂ is (its knot 0
+/// is x̂): after a grasp slip the model cannot hold (R1: 15°, where the
+/// force at A would exceed F_max) every step
+/// failed and the loop lost B. Off the paper's controller, and opt-in: with
+/// MODEL.md's free θ_G it lost cells the hold after a failed step wins
+/// (README, "The paper's experiments").
+pub fn mpc_step(
+    planner: &mut dyn Planner,
+    step: MpcStep<'_>,
+    budget: Option<Duration>,
+    nearest: bool,
+) -> anyhow::Result<Step> {
+    if !nearest {
+        return planner.step(step, budget);
+    }
+    let started = Instant::now();
+    let retry = step.clone();
+    let first = planner.step(step, budget);
+    if matches!(&first, Ok(s) if s.solved) {
+        return first;
+    }
+    let left = budget.map(|b| b.saturating_sub(started.elapsed()));
+    if left == Some(Duration::ZERO) {
+        return first;
+    }
+    let opts = crate::model::SolveOptions {
+        deadline: left.map(|l| Instant::now() + l),
+        ..Default::default()
+    };
+    match nearest_holdable(retry.scenario, retry.x_hat, &opts) {
+        // Closer than this to x̂, x̂ holds: the step failed for another reason.
+        Ok(Some(x)) if (0..3).any(|i| (x[i] - retry.x_hat[i]).abs() > 1e-6) => {
+            let left = budget.map(|b| b.saturating_sub(started.elapsed()));
+            planner.step(MpcStep { x_hat: x, ..retry }, left)
+        }
+        _ => first,
+    }
 }
 
 /// A warm start (primal values and, after the first step, the duals), if any.
@@ -73,5 +114,79 @@ impl Planner for InProcess {
             solve_ms: r.solve_ms,
             iterations: r.iterations,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::mpc::reference_from_plan;
+
+    /// Records the x̂ of every step it is asked and answers with the model,
+    /// or as failed when `fail_first`.
+    struct Recording {
+        asked: Vec<[f64; 3]>,
+        fail_first: bool,
+    }
+
+    impl Planner for Recording {
+        fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
+            InProcess::default().plan(sc)
+        }
+        fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
+            self.asked.push(step.x_hat);
+            let mut s = InProcess::default().step(step, budget)?;
+            s.solved &= !(self.fail_first && self.asked.len() == 1);
+            Ok(s)
+        }
+    }
+
+    #[test]
+    fn a_failed_step_is_asked_again_from_the_nearest_holdable_state_and_a_solved_one_is_not() {
+        let sc = Scenario::r1().unwrap();
+        let reference = reference_from_plan(&[0.0, sc.goal], 0, 20);
+        let step = |x_hat| MpcStep {
+            scenario: &sc,
+            x_hat,
+            reference: &reference,
+            warm: None,
+            grasp_weight: 0.0,
+        };
+        // 15° of slip at R1's start: the model cannot hold it.
+        let slipped = [sc.start[0], sc.start[1] + 15f64.to_radians(), sc.start[2]];
+        let mut p = Recording {
+            asked: Vec::new(),
+            fail_first: false,
+        };
+        let s = mpc_step(&mut p, step(slipped), None, true).unwrap();
+        let nearest = nearest_holdable(&sc, slipped, &Default::default())
+            .unwrap()
+            .unwrap();
+        assert!(s.solved);
+        assert_eq!(p.asked, vec![slipped, nearest]);
+        assert_eq!(s.trajectory.state(0), nearest);
+        // R1's start holds: one step, solved.
+        p.asked.clear();
+        assert!(mpc_step(&mut p, step(sc.start), None, true).unwrap().solved);
+        assert_eq!(p.asked, vec![sc.start]);
+        // A step that fails where x̂ holds is not asked again from elsewhere.
+        let mut p = Recording {
+            asked: Vec::new(),
+            fail_first: true,
+        };
+        assert!(!mpc_step(&mut p, step(sc.start), None, true).unwrap().solved);
+        assert_eq!(p.asked.len(), 1);
+        // Not asked for: one step, failed.
+        p.asked.clear();
+        assert!(!mpc_step(&mut p, step(slipped), None, false).unwrap().solved);
+        assert_eq!(p.asked, vec![slipped]);
+        // Nothing left of the budget: no second step.
+        let mut p = Recording {
+            asked: Vec::new(),
+            fail_first: false,
+        };
+        let r = mpc_step(&mut p, step(slipped), Some(Duration::ZERO), true).unwrap();
+        assert!(!r.solved);
+        assert_eq!(p.asked.len(), 1);
     }
 }

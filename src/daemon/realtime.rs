@@ -62,6 +62,8 @@ pub struct Job {
     pub segment: Option<Scenario>,
     /// The MPC's grasp term ([`MpcStep::grasp_weight`]).
     pub grasp_weight: f64,
+    /// Ask a failed step again from the nearest holdable state.
+    pub nearest: bool,
 }
 
 /// An answer of the solver thread.
@@ -87,7 +89,7 @@ pub fn solver_thread(
             warm: job.warm,
             grasp_weight: job.grasp_weight,
         };
-        let result = planner.step(step, job.budget);
+        let result = super::planner::mpc_step(planner, step, job.budget, job.nearest);
         let answer = Answer {
             knot: job.knot,
             latency: posted.elapsed(),

@@ -53,6 +53,7 @@ impl WarmStart {
 }
 
 /// One MPC step's problem: from x̂ track θ̄_{O,k}, k = 1..=N.
+#[derive(Clone)]
 pub struct MpcStep<'a> {
     pub scenario: &'a Scenario,
     pub x_hat: [f64; 3],
@@ -121,7 +122,7 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     }
     let layout = Layout::new(n);
     let ends = Ends {
-        x0: step.x_hat,
+        x0: Some(step.x_hat),
         theta_o_final: None,
     };
     let nlp = build(sc, layout, ends, &mpc_costs(step), None);
@@ -144,6 +145,42 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     x[..NZ].copy_from_slice(&knot_guess(sc, step.x_hat));
     let warm = multipliers.is_some();
     solve(started, &nlp, &StartingPoint { x, multipliers }, opts, warm)
+}
+
+/// The state nearest `x_hat` (in radians, all three angles alike) that the
+/// model can hold at rest: knot 0's statics and cones with x_0 free within
+/// the bounds. `None` when there is none (the solve fails).
+///
+/// Not part of MODEL.md's SolveMpcStep: a controller asks for it when the
+/// step from x̂ fails, because a step is infeasible whenever x̂ is (its knot
+/// 0 is pinned to x̂), and an estimate just outside the model's feasible set
+/// (R1 with its tool slipped 15° at the start: holding it would take more than
+/// F_max at A) then gets no command at all.
+pub fn nearest_holdable(
+    sc: &Scenario,
+    x_hat: [f64; 3],
+    opts: &SolveOptions,
+) -> Result<Option<[f64; 3]>, ModelError> {
+    let started = std::time::Instant::now();
+    limits::ANGLE
+        .check_all("x_hat", &x_hat)
+        .map_err(|e| ModelError::Input(e.to_string()))?;
+    let ends = Ends {
+        x0: None,
+        theta_o_final: None,
+    };
+    let cost = KnotCost {
+        q: [1.0; 3],
+        target: x_hat,
+        r: [0.0; 2],
+        grasp: [0.0; 2],
+    };
+    let nlp = build(sc, Layout::new(0), ends, &[cost], None);
+    let inside: [f64; 3] =
+        std::array::from_fn(|i| x_hat[i].clamp(sc.bounds[i].lo, sc.bounds[i].hi));
+    let start = StartingPoint::primal(knot_guess(sc, inside).to_vec());
+    let r = solve(started, &nlp, &start, opts, false)?;
+    Ok((r.outcome == super::Outcome::Solved).then(|| r.trajectory.state(0)))
 }
 
 /// M1 and M2 of MODEL.md on a solved plan.

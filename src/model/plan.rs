@@ -70,7 +70,7 @@ fn plan_one(
     let started = std::time::Instant::now();
     let layout = Layout::new(sc.horizon);
     let ends = Ends {
-        x0: sc.start,
+        x0: Some(sc.start),
         theta_o_final: Some(sc.goal),
     };
     let nlp = build(sc, layout, ends, &plan_costs(sc), next);

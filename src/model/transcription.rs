@@ -147,8 +147,9 @@ pub fn knot_guess(sc: &Scenario, x: [f64; 3]) -> [f64; NZ] {
 /// What is fixed at the ends of the horizon.
 #[derive(Debug, Clone, Copy)]
 pub struct Ends {
-    /// x_0 (x_s for a plan, x̂ for an MPC step).
-    pub x0: [f64; 3],
+    /// x_0 when fixed (x_s for a plan, x̂ for an MPC step); `None`: within
+    /// the bounds ([`super::mpc::nearest_holdable`]).
+    pub x0: Option<[f64; 3]>,
     /// θ_{O,N}, when fixed (the plan's goal).
     pub theta_o_final: Option<f64>,
 }
@@ -173,9 +174,9 @@ pub fn build(
     let mut hi = Vec::with_capacity(layout.num_variables());
     for k in 0..layout.knots {
         for i in 0..3 {
-            let (l, h) = match (k, i, ends.theta_o_final) {
-                (0, _, _) => (ends.x0[i], ends.x0[i]),
-                (k, 0, Some(g)) if k == n => (g, g),
+            let (l, h) = match (k, ends.x0, ends.theta_o_final) {
+                (0, Some(x0), _) => (x0[i], x0[i]),
+                (k, _, Some(g)) if k == n && i == 0 => (g, g),
                 _ => (sc.bounds[i].lo, sc.bounds[i].hi),
             };
             lo.push(l);

@@ -37,6 +37,12 @@ pub struct Protocol {
     pub seed: u64,
     /// The θ_S regression every episode uses (fitted once).
     pub tactile: SlipRegression,
+    /// The closed loop's MPC grasp term (`EpisodeConfig::mpc_grasp_weight`;
+    /// 0, the default: MODEL.md's SolveMpcStep).
+    pub mpc_grasp_weight: f64,
+    /// Whether it asks a failed step again from the nearest holdable state
+    /// (`EpisodeConfig::mpc_nearest`; off by default, as the paper's).
+    pub mpc_nearest: bool,
 }
 
 impl Protocol {
@@ -46,6 +52,8 @@ impl Protocol {
             contact_force,
             seed,
             tactile: crate::daemon::calibrated_regression(seed)?,
+            mpc_grasp_weight: 0.0,
+            mpc_nearest: false,
         })
     }
 }
@@ -164,6 +172,8 @@ pub fn run(
         controller,
         seed: d.seed,
         tactile_model: Some(p.tactile.clone()),
+        mpc_grasp_weight: p.mpc_grasp_weight,
+        mpc_nearest: p.mpc_nearest,
         ..EpisodeConfig::default()
     };
     run_episode(&s.planner, &cfg, planner, &mut robot)
