@@ -17,12 +17,13 @@ pub trait Planner {
 
 /// A step from x̂ or, with `nearest` and when that fails, from the state
 /// nearest x̂ the model can hold ([`nearest_holdable`], solved here), within
-/// what is left of `budget`. A step is infeasible whenever x̂ is (its knot 0
-/// is x̂): after a grasp slip the model cannot hold (R1: 15°, where the
-/// force at A would exceed F_max) every step
-/// failed and the loop lost B. Off the paper's controller, and opt-in: with
-/// MODEL.md's free θ_G it lost cells the hold after a failed step wins
-/// (README, "The paper's experiments").
+/// what is left of `budget`.
+///
+/// A step is infeasible whenever x̂ is (its knot 0 is x̂): after a grasp
+/// slip the model cannot hold (R1: 15°, where the force at A would exceed
+/// F_max) every step failed and the loop lost B. Off the paper's controller
+/// and opt-in: with MODEL.md's free θ_G it loses cells that holding after a
+/// failed step wins (README, "The paper's experiments").
 pub fn mpc_step(
     planner: &mut dyn Planner,
     step: MpcStep<'_>,
