@@ -1,7 +1,7 @@
 //! The paper's experiments (`tactool bench paper`): the slipped start of
 //! Table I, and single trials of its cells on the rapier2d plant.
 use std::process::Command;
-use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess};
+use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess, OffPaper};
 use tactool::model::geometry::{add, rot_c};
 use tactool::model::Scenario;
 use tactool::paper::{cells, run_trial, Protocol, CONTACT_FORCE};
@@ -107,8 +107,10 @@ fn one_trial_of_a_ten_degree_slip_the_closed_loop_recovers_the_open_loop_loses_b
 /// term and, after a failed step, the nearest holdable state.
 fn ours() -> Protocol {
     Protocol {
-        mpc_grasp_weight: 0.01,
-        mpc_nearest: true,
+        off_paper: OffPaper {
+            grasp_weight: 0.01,
+            nearest: true,
+        },
         ..protocol()
     }
 }
@@ -121,13 +123,12 @@ fn one_trial_of_a_twenty_degree_slip_recovers_only_from_the_nearest_holdable_sta
     let sc = Scenario::r1().unwrap();
     let mut planner = InProcess::default();
     let c = cell("x:slip20");
-    let held = Protocol {
-        mpc_nearest: false,
-        ..ours()
-    };
+    let both = ours();
+    let mut held = both.clone();
+    held.off_paper.nearest = false;
     let failed = run_trial(&c, 0, ControllerKind::Closed, &sc, &held, &mut planner);
     assert!(!failed.success);
-    let nearest = run_trial(&c, 0, ControllerKind::Closed, &sc, &ours(), &mut planner);
+    let nearest = run_trial(&c, 0, ControllerKind::Closed, &sc, &both, &mut planner);
     assert!(nearest.success, "{:?}", nearest.failure);
 }
 

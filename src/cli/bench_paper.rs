@@ -40,16 +40,9 @@ pub struct PaperBenchArgs {
     /// The KKT solver.
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
-    /// Off MODEL.md and the paper (experimental): the closed loop's MPC
-    /// grasp term, as `sim --mpc-grasp-weight`; 0 (the default) runs the
-    /// paper's MPC.
-    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = super::episode::grasp_weight)]
-    pub mpc_grasp_weight: f64,
-    /// Off the paper (experimental): the closed loop asks a failed MPC step
-    /// again from the nearest state the model can hold, as `sim
-    /// --mpc-nearest`.
-    #[arg(long)]
-    pub mpc_nearest: bool,
+    /// The closed loop's MPC as `sim`'s (default: the paper's).
+    #[command(flatten)]
+    pub off_paper: super::episode::OffPaperArgs,
 }
 
 pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
@@ -63,8 +56,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     let trials = a.trials as usize;
     let r1 = Scenario::r1()?;
     let protocol = Protocol {
-        mpc_grasp_weight: a.mpc_grasp_weight,
-        mpc_nearest: a.mpc_nearest,
+        off_paper: a.off_paper.off_paper(),
         ..Protocol::new(a.contact_force, a.seed)?
     };
     let mut planner = InProcess {
@@ -113,8 +105,8 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant
         json!({
             "trials": a.trials,
             "seed": a.seed,
-            "mpc_grasp_weight": a.mpc_grasp_weight,
-            "mpc_nearest": a.mpc_nearest,
+            "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
+            "mpc_nearest": a.off_paper.mpc_nearest,
             "contact": {
                 "force_n": a.contact_force,
                 "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
@@ -148,11 +140,12 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
         "Successes over {} trials (paper's over 5 in brackets). Failures are the paper's: a broken contact (B lost, A sliding), or θ_O off the goal by > 2°.",
         a.trials
     );
-    if a.mpc_grasp_weight != 0.0 || a.mpc_nearest {
+    let off = a.off_paper.off_paper();
+    if off != crate::daemon::OffPaper::default() {
         println!(
             "The closed loop is not the paper's: MPC grasp weight {}, nearest holdable state after a failed step {}.",
-            a.mpc_grasp_weight,
-            if a.mpc_nearest { "on" } else { "off" }
+            off.grasp_weight,
+            if off.nearest { "on" } else { "off" }
         );
     }
     for (title, groups) in [

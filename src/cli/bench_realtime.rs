@@ -95,7 +95,10 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         .args(["--max-age-knots", &a.mpc.max_age_knots.to_string()])
         .args(["--max-misses", &a.mpc.max_misses.to_string()])
         .args(["--mpc-every-knots", &a.mpc.mpc_every_knots.to_string()])
-        .args(["--mpc-grasp-weight", &a.mpc.mpc_grasp_weight.to_string()])
+        .args([
+            "--mpc-grasp-weight",
+            &a.mpc.off_paper.mpc_grasp_weight.to_string(),
+        ])
         .args([
             "--mpc-async",
             match a.mpc.mpc_async {
@@ -107,7 +110,7 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         if let Some(k) = a.mpc.mpc_max_iter {
             cmd.args(["--mpc-max-iter", &k.to_string()]);
         }
-        if a.mpc.mpc_nearest {
+        if a.mpc.off_paper.mpc_nearest {
             cmd.arg("--mpc-nearest");
         }
         if let Some(r) = a.rate {

@@ -1,7 +1,7 @@
 //! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
 //! settings, and an episode's summary, logs and plots.
 use crate::daemon::realtime::RealTimeConfig;
-use crate::daemon::{ControllerKind, EpisodeConfig, EpisodeResult, StepLog};
+use crate::daemon::{ControllerKind, EpisodeConfig, EpisodeResult, OffPaper, StepLog};
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
@@ -192,6 +192,14 @@ pub struct MpcLoopArgs {
         value_parser = knots
     )]
     pub mpc_every_knots: f64,
+    #[command(flatten)]
+    pub off_paper: OffPaperArgs,
+}
+
+/// Where the closed loop's MPC departs from the paper's (sim, daemon, bench
+/// realtime, bench paper alike).
+#[derive(Debug, clap::Args)]
+pub struct OffPaperArgs {
     /// Off MODEL.md (experimental): add w Σ (θ_T − θ_G − its value at x̂)²
     /// to each MPC step's cost, holding the grasp angle the step starts
     /// from; 0 (the default) solves MODEL.md's SolveMpcStep.
@@ -202,6 +210,15 @@ pub struct MpcLoopArgs {
     /// the model cannot hold is infeasible).
     #[arg(long)]
     pub mpc_nearest: bool,
+}
+
+impl OffPaperArgs {
+    pub fn off_paper(&self) -> OffPaper {
+        OffPaper {
+            grasp_weight: self.mpc_grasp_weight,
+            nearest: self.mpc_nearest,
+        }
+    }
 }
 
 impl MpcLoopArgs {
@@ -219,8 +236,7 @@ impl MpcLoopArgs {
                 post_every_knots: self.mpc_every_knots,
                 ..cfg.realtime
             },
-            mpc_grasp_weight: self.mpc_grasp_weight,
-            mpc_nearest: self.mpc_nearest,
+            off_paper: self.off_paper.off_paper(),
             ..cfg
         }
     }
@@ -235,7 +251,7 @@ fn knots(v: &str) -> Result<f64, String> {
 }
 
 /// The MPC's grasp weight, within [`crate::model::limits::GRASP_WEIGHT`].
-pub fn grasp_weight(v: &str) -> Result<f64, String> {
+fn grasp_weight(v: &str) -> Result<f64, String> {
     let w = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
     crate::model::limits::GRASP_WEIGHT
         .check("--mpc-grasp-weight", w)

@@ -2,7 +2,7 @@
 //! [`ClosedLoop`] approaches B with a firm grip ([`Phase::Approaching`]),
 //! then tracks the plan with the tactile MPC ([`Phase::Tracking`]).
 use super::approach::Approach;
-use super::planner::{mpc_step, Planner, Step, Warm};
+use super::planner::{mpc_step, OffPaper, Planner, Step, Warm};
 use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConfig};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
@@ -52,10 +52,8 @@ pub struct Setup<'a> {
     /// An MPC step is solved at most once per this many knots; a loop
     /// faster than the knots commands from the newest answer in between.
     pub mpc_every_knots: f64,
-    /// The MPC's grasp term ([`MpcStep::grasp_weight`]; 0: MODEL.md's).
-    pub mpc_grasp_weight: f64,
-    /// Ask a failed step again from the nearest holdable state.
-    pub mpc_nearest: bool,
+    /// Where the MPC departs from the paper's.
+    pub off_paper: OffPaper,
 }
 
 impl Setup<'_> {
@@ -345,9 +343,9 @@ impl Tracker {
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
-            grasp_weight: s.mpc_grasp_weight,
+            grasp_weight: s.off_paper.grasp_weight,
         };
-        let answer = mpc_step(planner, step, s.budget, s.mpc_nearest);
+        let answer = mpc_step(planner, step, s.budget, s.off_paper.nearest);
         let (p_g, theta_g, w_g, solve_ms, iterations, held) = match answer {
             Ok(step) if s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
@@ -548,8 +546,7 @@ impl Tracker {
                 knot: k_then,
                 budget: s.budget,
                 segment: s.segment(tick.segment, x_pred[0]),
-                grasp_weight: s.mpc_grasp_weight,
-                nearest: s.mpc_nearest,
+                off_paper: s.off_paper,
             };
             self.stats.since.get_or_insert_with(Instant::now);
             link.in_flight = link.jobs.send((job, Instant::now())).is_ok();

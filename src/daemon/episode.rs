@@ -6,7 +6,7 @@ use super::clock::{ClockLimits, ClockWatch};
 use super::controller::{
     controller, AsyncMpc, Controller, ControllerKind, MpcLink, MpcStats, Setup, Tick,
 };
-use super::planner::Planner;
+use super::planner::{OffPaper, Planner};
 use super::realtime::{solver_thread, RealTimeConfig};
 use super::verdict::{Cause, CauseKind, Verdict};
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
@@ -57,12 +57,8 @@ pub struct EpisodeConfig {
     pub mpc_async: Option<bool>,
     /// The asynchronous MPC's limits.
     pub realtime: RealTimeConfig,
-    /// The MPC's grasp term, off MODEL.md (0: its problem; see
-    /// `MpcStep::grasp_weight`).
-    pub mpc_grasp_weight: f64,
-    /// Off the paper's controller: a failed MPC step is asked again from
-    /// the nearest state the model can hold (`planner::mpc_step`).
-    pub mpc_nearest: bool,
+    /// Where the closed loop's MPC departs from the paper's (default: nowhere).
+    pub off_paper: OffPaper,
     /// How far a real-time robot's clock may stray from the daemon's
     /// monotonic clock before the loop stops.
     pub clock: ClockLimits,
@@ -82,8 +78,7 @@ impl Default for EpisodeConfig {
             history: 200,
             mpc_async: None,
             realtime: RealTimeConfig::default(),
-            mpc_grasp_weight: 0.0,
-            mpc_nearest: false,
+            off_paper: OffPaper::default(),
             clock: ClockLimits::default(),
         }
     }
@@ -213,8 +208,7 @@ pub fn run_episode_with(
         budget,
         lead_knots: cfg.lead_knots,
         mpc_every_knots: cfg.realtime.post_every_knots,
-        mpc_grasp_weight: cfg.mpc_grasp_weight,
-        mpc_nearest: cfg.mpc_nearest,
+        off_paper: cfg.off_paper,
     };
     let asynchronous =
         cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());

@@ -15,6 +15,16 @@ pub trait Planner {
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step>;
 }
 
+/// How the closed loop's MPC departs from the paper's (the default: not at
+/// all), from the CLI or a bench down to each step.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct OffPaper {
+    /// [`MpcStep::grasp_weight`] (0: MODEL.md's SolveMpcStep).
+    pub grasp_weight: f64,
+    /// Ask a failed step again from the nearest holdable state ([`mpc_step`]).
+    pub nearest: bool,
+}
+
 /// A step from x̂ or, with `nearest` and when that fails, from the state
 /// nearest x̂ the model can hold ([`nearest_holdable`], solved here), within
 /// what is left of `budget`.

@@ -60,10 +60,8 @@ pub struct Job {
     /// The segment's scenario when the object hands its pivot over (`None`:
     /// the episode's).
     pub segment: Option<Scenario>,
-    /// The MPC's grasp term ([`MpcStep::grasp_weight`]).
-    pub grasp_weight: f64,
-    /// Ask a failed step again from the nearest holdable state.
-    pub nearest: bool,
+    /// Where the MPC departs from the paper's.
+    pub off_paper: super::planner::OffPaper,
 }
 
 /// An answer of the solver thread.
@@ -87,9 +85,9 @@ pub fn solver_thread(
             x_hat: job.x_hat,
             reference: &job.reference,
             warm: job.warm,
-            grasp_weight: job.grasp_weight,
+            grasp_weight: job.off_paper.grasp_weight,
         };
-        let result = super::planner::mpc_step(planner, step, job.budget, job.nearest);
+        let result = super::planner::mpc_step(planner, step, job.budget, job.off_paper.nearest);
         let answer = Answer {
             knot: job.knot,
             latency: posted.elapsed(),

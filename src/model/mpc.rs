@@ -105,20 +105,11 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
             "reference: must have at least one knot".into(),
         ));
     }
-    let range = |e: limits::OutOfRange| ModelError::Input(e.to_string());
-    limits::ANGLE
-        .check_all("reference", step.reference)
-        .map_err(range)?;
-    limits::ANGLE
-        .check_all("x_hat", &step.x_hat)
-        .map_err(range)?;
-    limits::GRASP_WEIGHT
-        .check("grasp_weight", step.grasp_weight)
-        .map_err(range)?;
+    limits::ANGLE.check_all("reference", step.reference)?;
+    limits::ANGLE.check_all("x_hat", &step.x_hat)?;
+    limits::GRASP_WEIGHT.check("grasp_weight", step.grasp_weight)?;
     if let Some(WarmStart(w)) = &step.warm {
-        limits::WARM
-            .check_all("warm_start.x", &w.x)
-            .map_err(range)?;
+        limits::WARM.check_all("warm_start.x", &w.x)?;
     }
     let layout = Layout::new(n);
     let ends = Ends {
@@ -162,9 +153,7 @@ pub fn nearest_holdable(
     opts: &SolveOptions,
 ) -> Result<Option<[f64; 3]>, ModelError> {
     let started = std::time::Instant::now();
-    limits::ANGLE
-        .check_all("x_hat", &x_hat)
-        .map_err(|e| ModelError::Input(e.to_string()))?;
+    limits::ANGLE.check_all("x_hat", &x_hat)?;
     let ends = Ends {
         x0: None,
         theta_o_final: None,

@@ -106,6 +106,13 @@ pub enum ModelError {
     Input(String),
 }
 
+/// A request's value out of its range (the model's checks before a solve).
+impl From<super::limits::OutOfRange> for ModelError {
+    fn from(e: super::limits::OutOfRange) -> Self {
+        ModelError::Input(e.to_string())
+    }
+}
+
 /// Solves `nlp` from `start` with `opts`; `started` is when the caller
 /// began building it (for [`Report::wall_ms`]).
 pub fn solve(

@@ -2,7 +2,7 @@
 //! believes, the plant's disturbances, and the episode on the rapier2d
 //! plant with the open or the closed loop.
 use super::cells::{Cell, Kind};
-use crate::daemon::{run_episode, ControllerKind, EpisodeConfig, EpisodeResult, Planner};
+use crate::daemon::{run_episode, ControllerKind, EpisodeConfig, EpisodeResult, OffPaper, Planner};
 use crate::model::Scenario;
 use crate::robot::{Disturbances, SimRobot};
 use crate::sim::{Push, SlipAt, Start};
@@ -37,12 +37,8 @@ pub struct Protocol {
     pub seed: u64,
     /// The θ_S regression every episode uses (fitted once).
     pub tactile: SlipRegression,
-    /// The closed loop's MPC grasp term (`EpisodeConfig::mpc_grasp_weight`;
-    /// 0, the default: MODEL.md's SolveMpcStep).
-    pub mpc_grasp_weight: f64,
-    /// Whether it asks a failed step again from the nearest holdable state
-    /// (`EpisodeConfig::mpc_nearest`; off by default, as the paper's).
-    pub mpc_nearest: bool,
+    /// Where the closed loop departs from the paper's (default: nowhere).
+    pub off_paper: OffPaper,
 }
 
 impl Protocol {
@@ -52,8 +48,7 @@ impl Protocol {
             contact_force,
             seed,
             tactile: crate::daemon::calibrated_regression(seed)?,
-            mpc_grasp_weight: 0.0,
-            mpc_nearest: false,
+            off_paper: OffPaper::default(),
         })
     }
 }
@@ -172,8 +167,7 @@ pub fn run(
         controller,
         seed: d.seed,
         tactile_model: Some(p.tactile.clone()),
-        mpc_grasp_weight: p.mpc_grasp_weight,
-        mpc_nearest: p.mpc_nearest,
+        off_paper: p.off_paper,
         ..EpisodeConfig::default()
     };
     run_episode(&s.planner, &cfg, planner, &mut robot)
