@@ -173,10 +173,9 @@ fn the_grasp_term_holds_the_grasp_angle_the_step_starts_from() {
     assert!(format!("{:?}", bad.err()).contains("grasp_weight"));
 }
 
-/// How far the angles `th` are inside the model's feasible set at rest
-/// (negative: outside), found independently: E1–E6 are linear in the six
-/// forces, solved here by elimination, then the cones, F_max and the bounds.
-fn holding_margin(sc: &Scenario, th: [f64; 3]) -> f64 {
+/// The six forces (w_G, w_E, w_TO) that hold the angles `th` at rest,
+/// found independently: E1–E6 are linear in them, solved by elimination.
+fn holding_forces(sc: &Scenario, th: [f64; 3]) -> [f64; 6] {
     let f = |v: [f64; 6]| common::statics(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
     let b0 = f([0.0; 6]);
     let mut a = [[0.0; 7]; 6];
@@ -206,7 +205,14 @@ fn holding_margin(sc: &Scenario, th: [f64; 3]) -> f64 {
             }
         }
     }
-    let v: [f64; 6] = std::array::from_fn(|i| a[i][6] / a[i][i]);
+    std::array::from_fn(|i| a[i][6] / a[i][i])
+}
+
+/// How far the angles `th` are inside the model's feasible set at rest
+/// (negative: outside): [`holding_forces`] against the cones, F_max and the
+/// bounds.
+fn holding_margin(sc: &Scenario, th: [f64; 3]) -> f64 {
+    let v = holding_forces(sc, th);
     let cones = common::cones(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
     let within = (0..3).map(|i| (th[i] - sc.bounds[i].lo).min(sc.bounds[i].hi - th[i]));
     cones
@@ -233,6 +239,13 @@ fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() 
     // MPC step from it (knot 0 pinned to x̂) fails.
     let slipped = [s[0], s[1] + 15f64.to_radians(), s[2]];
     assert!(holding_margin(&sc, slipped) < 0.0);
+    // Over F_max at A (w_E,y 5.8 N) and at B (w_TO,y 5.5 N), as the README says.
+    let f = holding_forces(&sc, slipped);
+    assert!(
+        (f[3] - 5.8).abs() < 0.05 && (f[5] - 5.5).abs() < 0.05,
+        "{f:?}"
+    );
+    assert!(f[3] > sc.f_max && f[5] > sc.f_max);
     let plan = plan(&sc, &opts).unwrap().report;
     let reference = reference_from_plan(&plan.trajectory.theta_o, 0, sc.horizon);
     let step = |x_hat| cold_step(&sc, x_hat, &reference, 0.0);
