@@ -1,7 +1,10 @@
 //! SolveMpcStep: M1 and M2 of MODEL.md, checked independently.
 mod common;
 use std::process::Command;
-use tactool::model::mpc::{nearest_holdable, reference_from_plan, run_cases, solve_step, MpcStep};
+use tactool::model::mpc::{
+    holding_margin as model_margin, nearest_holdable, reference_from_plan, run_cases, solve_step,
+    MpcStep,
+};
 use tactool::model::plan::plan;
 use tactool::model::{Outcome, Scenario, SolveOptions};
 
@@ -277,6 +280,40 @@ fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() 
     assert_eq!(r.outcome, Outcome::Solved, "{}", r.ipopt_status);
     let res = common::residuals(&sc, &r.trajectory, x, None);
     assert!(res.max_eq <= 1e-6 && res.min_ineq >= -1e-6);
+}
+
+#[test]
+fn the_models_holding_margin_is_the_one_the_statics_give_by_elimination() {
+    // Over angles inside and outside R1's bounds, including its start and
+    // the 15° slip, the model's margin (what `--mpc-nearest` checks before a
+    // step) is the independent one, and so is its sign.
+    let sc = Scenario::r1().unwrap();
+    let (mut holds, mut not) = (0, 0);
+    for i in 0..8 {
+        for j in 0..10 {
+            for k in 0..10 {
+                let x = [
+                    (-2.0 + 4.5 * i as f64).to_radians(),
+                    (85.0 + 10.5 * j as f64).to_radians(),
+                    (85.0 + 10.5 * k as f64).to_radians(),
+                ];
+                let (ours, theirs) = (model_margin(&sc, x), holding_margin(&sc, x));
+                assert!(
+                    (ours - theirs).abs() <= 1e-9 * (1.0 + theirs.abs()),
+                    "{x:?}: {ours} vs {theirs}"
+                );
+                if theirs >= 0.0 {
+                    holds += 1;
+                } else {
+                    not += 1;
+                }
+            }
+        }
+    }
+    assert!(holds > 20 && not > 20, "{holds} hold, {not} do not");
+    assert!(model_margin(&sc, sc.start) > 0.0);
+    let slipped = [sc.start[0], sc.start[1] + 15f64.to_radians(), sc.start[2]];
+    assert!(model_margin(&sc, slipped) < 0.0);
 }
 
 #[test]

@@ -104,7 +104,7 @@ fn one_trial_of_a_ten_degree_slip_the_closed_loop_recovers_the_open_loop_loses_b
 }
 
 /// The off-paper closed loop of the README's last table: the MPC's grasp
-/// term and, after a failed step, the nearest holdable state.
+/// term and, when x̂ does not hold, a step from the nearest state that does.
 fn ours() -> Protocol {
     Protocol {
         off_paper: OffPaper {

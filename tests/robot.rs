@@ -3,24 +3,8 @@
 //! loopback. The robot runs a lockstep clock, so that the outcome does not
 //! depend on this machine's load.
 mod common;
-use common::server::{grpcurl, Server};
+use common::server::{daemon, grpcurl, Server};
 use std::process::Command;
-
-/// Runs `tactool daemon` against a planner and a robot; its JSON summary.
-fn daemon(planner: &Server, robot: &Server, controller: &str) -> serde_json::Value {
-    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
-        .args(["daemon", "--server", &planner.url(), "--robot", &robot.addr])
-        .args(["--controller", controller, "--json"])
-        .output()
-        .expect("run tactool daemon");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
-        panic!(
-            "daemon output {stdout:?} ({e}); stderr {}",
-            String::from_utf8_lossy(&out.stderr)
-        )
-    })
-}
 
 #[test]
 fn after_a_10_degree_slip_closed_loop_succeeds_and_open_loop_fails() {
@@ -132,30 +116,4 @@ fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
     assert_eq!(page["total"].as_str(), Some("51"), "{page}");
     assert_eq!(page["offset"].as_str(), Some("40"), "{page}");
     assert_eq!(page["samples"].as_array().map(Vec::len), Some(11), "{page}");
-}
-
-#[test]
-fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
-    // The robot's clock runs on its own; whatever the machine's load, the
-    // loop must keep commanding at its rate (one step per knot, 0.1 s) and
-    // end the episode. No timing figure and no verdict are asserted: under
-    // a loaded CI machine the control may suffer, the loop must not stall.
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        // Without our LDLᵀ (it needs LSL: Ipopt 3.11) the MPC runs on MUMPS:
-        // 116–190 ms a step with 3.11's; with 3.14's (48 ms) this test
-        // failed in Debian 13's image, the loop falling behind its rate.
-        eprintln!("skipped: real time is measured with our LDLᵀ; this Ipopt has no LSL_setMA27");
-        return;
-    }
-    let planner = Server::start(&["--workers", "1"]);
-    let robot = Server::mock_robot(&["--clock", "realtime"]);
-    let t0 = std::time::Instant::now();
-    let r = daemon(&planner, &robot, "closed");
-    let wall = t0.elapsed().as_secs_f64();
-    let steps = r["steps"].as_u64().unwrap_or(0) as f64;
-    // R1 lasts 16 s of plan and 1 s of hold: 171 steps at 10 Hz. A loop that
-    // falls behind takes fewer; a quarter fewer is already a stalled one.
-    assert!((0.75 * 171.0..=172.0).contains(&steps), "{r}");
-    assert!(wall < 60.0, "the episode took {wall:.1} s of wall time");
-    assert!(r["final_theta_o"].as_f64().is_some(), "{r}");
 }

@@ -403,3 +403,32 @@ fn at_twice_the_knot_rate_the_mpc_solves_once_per_knot_and_the_loop_interpolates
         }
     }
 }
+
+#[test]
+fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_holds() {
+    // With 8 iterations a step from an x̂ the model cannot hold (the grasp's
+    // cone C just crossed on the plateau) still returns an iterate, whose
+    // first forces hold nothing: these seeds lost B at 8.2 and 10.6 s when
+    // such steps were applied. With --mpc-nearest the step starts from the
+    // nearest state that holds instead.
+    let sc = Scenario::r1().unwrap();
+    for seed in [6, 9] {
+        let cfg = EpisodeConfig {
+            controller: Controller::Closed,
+            rate_hz: Some(20.0),
+            seed,
+            off_paper: tactool::daemon::OffPaper {
+                grasp_weight: 0.01,
+                nearest: true,
+            },
+            ..EpisodeConfig::default()
+        };
+        let mut planner = InProcess {
+            mpc_max_iter: Some(8),
+            ..InProcess::default()
+        };
+        let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, seed)).unwrap();
+        assert!(r.success, "seed {seed}: {:?}", r.failure);
+        assert!(r.log.iter().all(|l| l.iterations <= 8));
+    }
+}

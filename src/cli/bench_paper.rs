@@ -143,7 +143,7 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
     let off = a.off_paper.off_paper();
     if off != crate::daemon::OffPaper::default() {
         println!(
-            "The closed loop is not the paper's: MPC grasp weight {}, nearest holdable state after a failed step {}.",
+            "The closed loop is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}.",
             off.grasp_weight,
             if off.nearest { "on" } else { "off" }
         );

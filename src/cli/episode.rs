@@ -205,9 +205,9 @@ pub struct OffPaperArgs {
     /// from; 0 (the default) solves MODEL.md's SolveMpcStep.
     #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = grasp_weight)]
     pub mpc_grasp_weight: f64,
-    /// Off the paper's controller (experimental): ask a failed MPC step
-    /// again from the nearest state the model can hold (a step from an x̂
-    /// the model cannot hold is infeasible).
+    /// Off the paper's controller (experimental): when the model cannot
+    /// hold x̂ at rest (a step from it is infeasible), step from the nearest
+    /// state it can hold instead.
     #[arg(long)]
     pub mpc_nearest: bool,
 }

@@ -1,7 +1,7 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::mpc::{nearest_holdable, MpcStep, WarmStart};
+use crate::model::mpc::{holding_margin, nearest_holdable, MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
 use std::time::{Duration, Instant};
@@ -21,50 +21,45 @@ pub trait Planner {
 pub struct OffPaper {
     /// [`MpcStep::grasp_weight`] (0: MODEL.md's SolveMpcStep).
     pub grasp_weight: f64,
-    /// Ask a failed step again from the nearest holdable state ([`mpc_step`]).
+    /// Step from the nearest holdable state when x̂ does not hold ([`mpc_step`]).
     pub nearest: bool,
 }
 
-/// A step from x̂ or, with `nearest` and when that fails, from the state
-/// nearest x̂ the model can hold ([`nearest_holdable`], solved here), within
-/// what is left of `budget`.
+/// A step from x̂ or, with `nearest` and when x̂ does not hold
+/// ([`holding_margin`]), from the state nearest x̂ that does
+/// ([`nearest_holdable`], solved here, within `budget`).
 ///
 /// A step is infeasible whenever x̂ is (its knot 0 is x̂): after a grasp
 /// slip the model cannot hold (R1: 15°, where the force at A would exceed
-/// F_max) every step failed and the loop lost B. Off the paper's controller
-/// and opt-in: with MODEL.md's free θ_G it loses cells that holding after a
-/// failed step wins (README, "The paper's experiments").
+/// F_max) every step failed and the loop lost B. Checked before the step, not
+/// after it fails: an infeasible step costs as much as a solved one (it
+/// would leave the real-time loop less time for the step that counts), and
+/// an iteration-limited step from such an x̂ returns an iterate whose first
+/// forces do not hold. Off the paper's controller and opt-in: with MODEL.md's
+/// free θ_G it loses cells that it wins with the grasp term (README, "The
+/// paper's experiments").
 pub fn mpc_step(
     planner: &mut dyn Planner,
     step: MpcStep<'_>,
     budget: Option<Duration>,
     nearest: bool,
 ) -> anyhow::Result<Step> {
-    if !nearest {
+    // Closer to 0 than this is rounding: x̂ holds.
+    const HOLDS: f64 = -1e-9;
+    if !nearest || holding_margin(step.scenario, step.x_hat) >= HOLDS {
         return planner.step(step, budget);
     }
     let started = Instant::now();
-    let retry = step.clone();
-    let first = planner.step(step, budget);
-    if matches!(&first, Ok(s) if s.solved) {
-        return first;
-    }
-    let left = budget.map(|b| b.saturating_sub(started.elapsed()));
-    if left == Some(Duration::ZERO) {
-        return first;
-    }
     let opts = crate::model::SolveOptions {
-        deadline: left.map(|l| Instant::now() + l),
+        deadline: budget.map(|b| started + b),
         ..Default::default()
     };
-    match nearest_holdable(retry.scenario, retry.x_hat, &opts) {
-        // Closer than this to x̂, x̂ holds: the step failed for another reason.
-        Ok(Some(x)) if (0..3).any(|i| (x[i] - retry.x_hat[i]).abs() > 1e-6) => {
-            let left = budget.map(|b| b.saturating_sub(started.elapsed()));
-            planner.step(MpcStep { x_hat: x, ..retry }, left)
-        }
-        _ => first,
-    }
+    let x_hat = match nearest_holdable(step.scenario, step.x_hat, &opts) {
+        Ok(Some(x)) => x,
+        _ => step.x_hat, // nothing holds near it: the step fails as the paper's would
+    };
+    let left = budget.map(|b| b.saturating_sub(started.elapsed()));
+    planner.step(MpcStep { x_hat, ..step }, left)
 }
 
 /// A warm start (primal values and, after the first step, the duals), if any.
@@ -153,7 +148,7 @@ mod tests {
     }
 
     #[test]
-    fn a_failed_step_is_asked_again_from_the_nearest_holdable_state_and_a_solved_one_is_not() {
+    fn a_step_from_a_state_the_model_cannot_hold_is_asked_from_the_nearest_one_instead() {
         let sc = Scenario::r1().unwrap();
         let reference = reference_from_plan(&[0.0, sc.goal], 0, 20);
         let step = |x_hat| MpcStep {
@@ -174,9 +169,9 @@ mod tests {
             .unwrap()
             .unwrap();
         assert!(s.solved);
-        assert_eq!(p.asked, vec![slipped, nearest]);
+        assert_eq!(p.asked, vec![nearest]);
         assert_eq!(s.trajectory.state(0), nearest);
-        // R1's start holds: one step, solved.
+        // R1's start holds: one step from it, solved.
         p.asked.clear();
         assert!(mpc_step(&mut p, step(sc.start), None, true).unwrap().solved);
         assert_eq!(p.asked, vec![sc.start]);
@@ -186,18 +181,18 @@ mod tests {
             fail_first: true,
         };
         assert!(!mpc_step(&mut p, step(sc.start), None, true).unwrap().solved);
-        assert_eq!(p.asked.len(), 1);
-        // Not asked for: one step, failed.
+        assert_eq!(p.asked, vec![sc.start]);
+        // Not asked for: one step from x̂, failed.
         p.asked.clear();
         assert!(!mpc_step(&mut p, step(slipped), None, false).unwrap().solved);
         assert_eq!(p.asked, vec![slipped]);
-        // Nothing left of the budget: no second step.
+        // No budget to find the nearest state: one step from x̂, failed.
         let mut p = Recording {
             asked: Vec::new(),
             fail_first: false,
         };
         let r = mpc_step(&mut p, step(slipped), Some(Duration::ZERO), true).unwrap();
         assert!(!r.solved);
-        assert_eq!(p.asked.len(), 1);
+        assert_eq!(p.asked, vec![slipped]);
     }
 }

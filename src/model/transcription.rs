@@ -138,7 +138,12 @@ pub fn statics_forces(sc: &Scenario, x: [f64; 3]) -> Option<[[f64; 2]; 3]> {
 /// A knot's full variable vector: angles and their statics forces (zero
 /// forces when the statics are singular).
 pub fn knot_guess(sc: &Scenario, x: [f64; 3]) -> [f64; NZ] {
-    let [w_g, w_e, w_to] = statics_forces(sc, x).unwrap_or([[0.0; 2]; 3]);
+    knot_vector(x, statics_forces(sc, x).unwrap_or([[0.0; 2]; 3]))
+}
+
+/// A knot's variables in [`super::blocks::z`] order: angles, then
+/// (w_G, w_E, w_TO).
+pub fn knot_vector(x: [f64; 3], [w_g, w_e, w_to]: [[f64; 2]; 3]) -> [f64; NZ] {
     [
         x[0], x[1], x[2], w_g[0], w_g[1], w_e[0], w_e[1], w_to[0], w_to[1],
     ]

@@ -144,3 +144,19 @@ pub fn slow_plan() -> tactool::service::pb::PlanRequest {
         })
     }
 }
+
+/// Runs `tactool daemon` against a planner and a robot; its JSON summary.
+pub fn daemon(planner: &Server, robot: &Server, controller: &str) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+        .args(["daemon", "--server", &planner.url(), "--robot", &robot.addr])
+        .args(["--controller", controller, "--json"])
+        .output()
+        .expect("run tactool daemon");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(stdout.trim()).unwrap_or_else(|e| {
+        panic!(
+            "daemon output {stdout:?} ({e}); stderr {}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
