@@ -137,6 +137,30 @@ pub struct Action {
     pub rt: RealTimeLog,
 }
 
+impl Action {
+    /// A pivot-grip command with B touched, following the plan's knot
+    /// `ref_knot` (no MPC step in it, nothing asynchronous): what the open
+    /// loop and tracking send.
+    fn pivot(p_g: [f64; 2], theta_g: f64, w_g: [f64; 2], ref_knot: usize) -> Self {
+        Self {
+            p_g,
+            theta_g,
+            w_g,
+            grip: Grip::Pivot,
+            ref_knot,
+            contact: true,
+            solve_ms: f64::NAN,
+            iterations: 0,
+            rt: RealTimeLog::default(),
+        }
+    }
+
+    /// [`Action::pivot`] towards the state `x` carrying `w_g`.
+    fn toward(s: &Setup, x: [f64; 3], w_g: [f64; 2], ref_knot: usize) -> Self {
+        Self::pivot(s.gripper_position(x, w_g), x[2], w_g, ref_knot)
+    }
+}
+
 /// What the asynchronous MPC did at one step (defaults: nothing).
 #[derive(Debug, Clone, Copy)]
 pub struct RealTimeLog {
@@ -225,16 +249,10 @@ impl Controller for OpenLoop {
         let anchor = *self
             .anchor
             .get_or_insert_with(|| sub(tick.reading.p_s, kinematics(s.sc, s.plan.state(0)).p_s));
+        let w = s.plan.w_g[knot];
         Action {
-            p_g: add(s.gripper_position(x, s.plan.w_g[knot]), anchor),
-            theta_g: s.plan.theta_g[next],
-            w_g: s.plan.w_g[knot],
-            grip: Grip::Pivot,
-            ref_knot: knot,
-            contact: true,
             solve_ms: 0.0,
-            iterations: 0,
-            rt: RealTimeLog::default(),
+            ..Action::pivot(add(s.gripper_position(x, w), anchor), x[2], w, knot)
         }
     }
 }
@@ -314,18 +332,11 @@ impl Tracker {
         let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
         let (x, w) = interpolate(traj, j);
         Some(Action {
-            p_g: s.gripper_position(x, w),
-            theta_g: x[2],
-            w_g: w,
-            grip: Grip::Pivot,
-            ref_knot: s.knot(elapsed),
-            contact: true,
-            solve_ms: f64::NAN,
-            iterations: 0,
             rt: RealTimeLog {
                 misses: self.stats.misses,
                 ..RealTimeLog::default()
             },
+            ..Action::toward(s, x, w, s.knot(elapsed))
         })
     }
 
@@ -346,7 +357,7 @@ impl Tracker {
             grasp_weight: s.off_paper.grasp_weight,
         };
         let answer = mpc_step(planner, step, s.budget, s.off_paper.nearest);
-        let (p_g, theta_g, w_g, solve_ms, iterations, held) = match answer {
+        let (command, solve_ms, iterations, held) = match answer {
             Ok(step) if s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
@@ -355,15 +366,8 @@ impl Tracker {
                     .state(s.lead_knots.clamp(1, step.trajectory.knots() - 1));
                 self.held = (x1, step.trajectory.w_g[0]);
                 self.solved = Some((elapsed, k, step.trajectory));
-                let w = self.held.1;
-                (
-                    s.gripper_position(x1, w),
-                    x1[2],
-                    w,
-                    step.solve_ms,
-                    step.iterations,
-                    false,
-                )
+                let command = Action::toward(s, x1, self.held.1, k);
+                (command, step.solve_ms, step.iterations, false)
             }
             // No answer within the step's budget, or a failed one: count the
             // miss, keep the gripper where it was sent, and turn it so that
@@ -381,23 +385,11 @@ impl Tracker {
                 let target = x_hat[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
                 let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
                 let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
-                (
-                    tick.command.0,
-                    tick.command.1 + turn,
-                    self.held.1,
-                    ms,
-                    its,
-                    true,
-                )
+                let command = Action::pivot(tick.command.0, tick.command.1 + turn, self.held.1, k);
+                (command, ms, its, true)
             }
         };
         Action {
-            p_g,
-            theta_g,
-            w_g,
-            grip: Grip::Pivot,
-            ref_knot: k,
-            contact: true,
             solve_ms,
             iterations,
             rt: RealTimeLog {
@@ -405,6 +397,7 @@ impl Tracker {
                 holding: held,
                 ..RealTimeLog::default()
             },
+            ..command
         }
     }
 }
@@ -561,34 +554,24 @@ impl Tracker {
                 let age = (kf - *k0 as f64).max(0.0);
                 Some((interpolate(traj, j).0, interpolate(traj, age).1, age))
             });
-        let (p_g, theta_g, w_g) = match applied {
+        let command = match applied {
             Some((x, w, age)) => {
                 rt.age_knots = age;
                 self.held = (x, w);
-                (s.gripper_position(x, w), x[2], w)
+                Action::toward(s, x, w, k_now)
             }
             // Nothing young enough yet (the first answer is on its way):
             // keep the gripper where it is commanded.
             None if link.newest.is_none() && self.stats.misses == 0 => {
-                (tick.command.0, tick.command.1, [0.0; 2])
+                Action::pivot(tick.command.0, tick.command.1, [0.0; 2], k_now)
             }
             None => {
                 rt.holding = true;
                 let (x, w) = self.held;
-                (s.gripper_position(x, w), x[2], w)
+                Action::toward(s, x, w, k_now)
             }
         };
         rt.misses = self.stats.misses;
-        Action {
-            p_g,
-            theta_g,
-            w_g,
-            grip: Grip::Pivot,
-            ref_knot: k_now,
-            contact: true,
-            solve_ms: f64::NAN,
-            iterations: 0,
-            rt,
-        }
+        Action { rt, ..command }
     }
 }

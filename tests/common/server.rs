@@ -147,9 +147,20 @@ pub fn slow_plan() -> tactool::service::pb::PlanRequest {
 
 /// Runs `tactool daemon` against a planner and a robot; its JSON summary.
 pub fn daemon(planner: &Server, robot: &Server, controller: &str) -> serde_json::Value {
+    daemon_with(planner, robot, controller, &[])
+}
+
+/// [`daemon`] with `extra` arguments.
+pub fn daemon_with(
+    planner: &Server,
+    robot: &Server,
+    controller: &str,
+    extra: &[&str],
+) -> serde_json::Value {
     let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
         .args(["daemon", "--server", &planner.url(), "--robot", &robot.addr])
         .args(["--controller", controller, "--json"])
+        .args(extra)
         .output()
         .expect("run tactool daemon");
     let stdout = String::from_utf8_lossy(&out.stdout);
