@@ -54,7 +54,6 @@ impl WarmStart {
 }
 
 /// One MPC step's problem: from x̂ track θ̄_{O,k}, k = 1..=N.
-#[derive(Clone)]
 pub struct MpcStep<'a> {
     pub scenario: &'a Scenario,
     pub x_hat: [f64; 3],
