@@ -168,3 +168,73 @@ fn after_a_hand_over_the_estimate_starts_from_the_new_pivots_geometry() {
         u.theta_o.to_degrees()
     );
 }
+
+/// The tool loses B for a step (its tip 5 mm outside the object's circle:
+/// the fit turns invalid) while the object falls back from 10° to 2°, where
+/// the tip finds B again and the contacts stick. While B is touched the
+/// restarted history follows the tip: valid again within two steps, at the
+/// object's angle. While B is sought (the approach's rule) the restart keeps
+/// the last valid 10° as its prior, which no sample near 2° fits.
+#[test]
+fn after_an_invalid_fit_while_touching_the_estimate_follows_the_tip_again() {
+    use tactool::estimator::SlidingEstimator;
+    let sc = Scenario::r1().unwrap();
+    let cfg = EstimatorConfig::for_scenario(&sc);
+    let at = |deg: f64| {
+        let x = [deg.to_radians(), sc.start[1], sc.start[2]];
+        Observation {
+            p_s: kinematics(&sc, x).p_s,
+            theta_g: x[2],
+            theta_s: 0.0,
+        }
+    };
+    // 5 mm outward from p_A at 2°: along the radius through B.
+    let off = {
+        let mut o = at(2.0);
+        let a = 2f64.to_radians() + cfg.beta;
+        o.p_s = [o.p_s[0] + 0.005 * a.cos(), o.p_s[1] + 0.005 * a.sin()];
+        o
+    };
+    for touching in [true, false] {
+        let mut est = SlidingEstimator::new(cfg.clone(), 20, 0.0);
+        est.touching(touching);
+        for k in 0..=40 {
+            let u = est.update(at(0.25 * k as f64));
+            assert!(
+                u.valid(),
+                "sticking at {}°: {:?}",
+                0.25 * k as f64,
+                u.estimate
+            );
+        }
+        let u = est.update(off);
+        assert!(!u.valid(), "B lost by 5 mm, yet valid");
+        assert!(
+            (u.theta_o.to_degrees() - 10.0).abs() < 0.05,
+            "held: {}",
+            u.theta_o.to_degrees()
+        );
+        let mut valid_at = None;
+        for j in 0..5 {
+            let deg = 2.0 + 0.25 * j as f64;
+            let u = est.update(at(deg));
+            if u.valid() && valid_at.is_none() {
+                valid_at = Some(j);
+            }
+            if touching && j >= 1 {
+                assert!(u.valid(), "step {j} at {deg}°: {:?}", u.estimate);
+                assert!(
+                    (u.theta_o.to_degrees() - deg).abs() < 0.05,
+                    "{} at {deg}°",
+                    u.theta_o.to_degrees()
+                );
+            }
+        }
+        if !touching {
+            assert_eq!(
+                valid_at, None,
+                "the prior at 10° should not fit samples near 2°"
+            );
+        }
+    }
+}

@@ -151,6 +151,42 @@ fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200
     }
 }
 
+/// Trial 2 of the contact at knot 40: the push knocks the object back from
+/// 11° to about −2° within a step and A slides a few millimetres, so the
+/// estimate turns invalid (rightly). B stays touched, so the estimator's
+/// restart follows the tool's tip: valid again within 0.3 s, within 1° of
+/// the truth, and the off-paper loop finishes. When the restart held the
+/// last valid angle (11°) as its prior, no later fit was valid, the MPC
+/// stepped from 11° with the object at −2°, and A slid past 5 mm.
+#[test]
+fn after_the_contact_knocks_the_object_back_the_estimate_recovers_and_the_loop_finishes() {
+    let sc = Scenario::r1().unwrap();
+    let mut planner = InProcess::default();
+    let r = run_trial(
+        &cell("d2:40"),
+        1,
+        ControllerKind::Closed,
+        &sc,
+        &ours(),
+        &mut planner,
+    );
+    let log = &r.episode.as_ref().expect("the episode ran").log;
+    let lost = log
+        .iter()
+        .position(|l| l.t > 3.5 && !l.estimator_valid)
+        .expect("the contact makes the estimate invalid");
+    let t0 = log[lost].t;
+    let back = log[lost..]
+        .iter()
+        .find(|l| l.estimator_valid && (l.theta_o_est - l.theta_o_true).abs() < 1f64.to_radians());
+    assert!(
+        back.is_some_and(|l| l.t <= t0 + 0.3),
+        "invalid from {t0:.2} s, back at {:?}",
+        back.map(|l| l.t)
+    );
+    assert!(r.success, "{:?}", r.failure);
+}
+
 #[test]
 fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_began() {
     let (sc, p) = (Scenario::r1().unwrap(), protocol());

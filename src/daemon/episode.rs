@@ -394,6 +394,7 @@ fn control_loop(
         if let Some(l) = log.last() {
             on_step(l);
         }
+        ctx.estimator.touching(a.contact);
         command = (a.p_g, a.theta_g);
         robot.command(&GripperCommand {
             p_g: a.p_g,

@@ -8,8 +8,9 @@ use super::{estimate, Estimate, EstimatorConfig, Observation};
 /// oldest sample leaves once the window is full, and the fit's angle at the
 /// new oldest sample becomes the prior θ_O,0. An invalid fit (a contact
 /// slipped, or B is not yet touched) is not used: the last valid angle is
-/// held and the history restarts from this observation, so that the fit
-/// recovers once the contacts stick again.
+/// held and the history restarts from this observation (with the prior
+/// [`Self::touching`] says), so that the fit recovers once the contacts
+/// stick again.
 #[derive(Debug, Clone)]
 pub struct SlidingEstimator {
     config: EstimatorConfig,
@@ -18,6 +19,8 @@ pub struct SlidingEstimator {
     last_valid: f64,
     /// After a [`Self::switch`]: the next observation sets the prior θ_O,0.
     reseed: bool,
+    /// B is touched (the controller says so): see [`Self::touching`].
+    touching: bool,
 }
 
 /// One step's result.
@@ -45,6 +48,7 @@ impl SlidingEstimator {
             window,
             last_valid: theta_o0,
             reseed: false,
+            touching: false,
         }
     }
 
@@ -65,6 +69,20 @@ impl SlidingEstimator {
         self.reseed = true;
     }
 
+    /// Whether the tool touches B. After an invalid fit the history
+    /// restarts; while B is sought its prior θ_O,0 is the last valid angle
+    /// (a tip in the air must not set it), but while B is touched it is the
+    /// angle of the tip: the object may have moved with the tool (a contact
+    /// knocked it back 13° in a step and A slid 3 mm), and a prior held at
+    /// the old angle pinned every later fit away from the data, invalid to
+    /// the end while the MPC stepped from the stale angle. The price: were B
+    /// lost while the law still believes it touched, a tip that stands
+    /// still would fit again at its own angle (the residual shows only
+    /// motion off the circle).
+    pub fn touching(&mut self, touching: bool) {
+        self.touching = touching;
+    }
+
     /// Adds `obs` and refits.
     pub fn update(&mut self, obs: Observation) -> Update {
         if std::mem::take(&mut self.reseed) {
@@ -83,7 +101,11 @@ impl SlidingEstimator {
             }
             _ => {
                 self.history = vec![obs];
-                self.config.theta_o0 = self.last_valid;
+                self.config.theta_o0 = if self.touching {
+                    self.config.angle_of_tip(self.config.tip_from_robot(&obs))
+                } else {
+                    self.last_valid
+                };
             }
         }
         Update {
