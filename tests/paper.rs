@@ -110,9 +110,29 @@ fn ours() -> Protocol {
         off_paper: OffPaper {
             grasp_weight: 0.01,
             nearest: true,
+            lead_force: false,
         },
         ..protocol()
     }
+}
+
+/// A 15° slip after contact: x̂ does not hold, and the nearest state that
+/// does needs about 4 N (F_max at A). Commanding that force with the lead
+/// knot's state throws the object (B lost within 0.3 s); the lead knot's
+/// own force, the MPC's plan for where the gripper is sent, does not.
+#[test]
+fn one_trial_of_a_fifteen_degree_slip_recovers_with_the_lead_knots_force() {
+    let sc = Scenario::r1().unwrap();
+    let mut planner = InProcess::default();
+    let c = cell("d1:15");
+    let thrown = run_trial(&c, 0, ControllerKind::Closed, &sc, &ours(), &mut planner);
+    let f = thrown.failure.expect("knot 0's force throws the object");
+    assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
+    assert!(f.t.unwrap() < 1.0, "{f:?}");
+    let mut lead = ours();
+    lead.off_paper.lead_force = true;
+    let r = run_trial(&c, 0, ControllerKind::Closed, &sc, &lead, &mut planner);
+    assert!(r.success, "{:?}", r.failure);
 }
 
 /// A 20° slip puts x̂ outside what the model can hold: every MPC step from

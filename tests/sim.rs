@@ -420,6 +420,7 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
             off_paper: tactool::daemon::OffPaper {
                 grasp_weight: 0.01,
                 nearest: true,
+                lead_force: false,
             },
             ..EpisodeConfig::default()
         };

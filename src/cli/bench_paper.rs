@@ -107,6 +107,7 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant
             "seed": a.seed,
             "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
             "mpc_nearest": a.off_paper.mpc_nearest,
+            "lead_force": a.off_paper.lead_force,
             "contact": {
                 "force_n": a.contact_force,
                 "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
@@ -143,9 +144,10 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
     let off = a.off_paper.off_paper();
     if off != crate::daemon::OffPaper::default() {
         println!(
-            "The closed loop is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}.",
+            "The controller is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}.",
             off.grasp_weight,
-            if off.nearest { "on" } else { "off" }
+            if off.nearest { "on" } else { "off" },
+            if off.lead_force { "on" } else { "off" }
         );
     }
     for (title, groups) in [

@@ -113,6 +113,9 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         if a.mpc.off_paper.mpc_nearest {
             cmd.arg("--mpc-nearest");
         }
+        if a.mpc.off_paper.lead_force {
+            cmd.arg("--lead-force");
+        }
         if let Some(r) = a.rate {
             cmd.args(["--rate", &r.to_string()]);
         }

@@ -210,6 +210,11 @@ pub struct OffPaperArgs {
     /// state it can hold instead.
     #[arg(long)]
     pub mpc_nearest: bool,
+    /// Off the paper's controller (experimental; both loops): command the
+    /// force of the knot whose state is commanded (the lead's), not the
+    /// present knot's force.
+    #[arg(long)]
+    pub lead_force: bool,
 }
 
 impl OffPaperArgs {
@@ -217,6 +222,7 @@ impl OffPaperArgs {
         OffPaper {
             grasp_weight: self.mpc_grasp_weight,
             nearest: self.mpc_nearest,
+            lead_force: self.lead_force,
         }
     }
 }

@@ -249,7 +249,7 @@ impl Controller for OpenLoop {
         let anchor = *self
             .anchor
             .get_or_insert_with(|| sub(tick.reading.p_s, kinematics(s.sc, s.plan.state(0)).p_s));
-        let w = s.plan.w_g[knot];
+        let w = s.plan.w_g[if s.off_paper.lead_force { next } else { knot }];
         Action {
             solve_ms: 0.0,
             ..Action::pivot(add(s.gripper_position(x, w), anchor), x[2], w, knot)
@@ -361,10 +361,10 @@ impl Tracker {
             Ok(step) if s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
-                let x1 = step
-                    .trajectory
-                    .state(s.lead_knots.clamp(1, step.trajectory.knots() - 1));
-                self.held = (x1, step.trajectory.w_g[0]);
+                let lead = s.lead_knots.clamp(1, step.trajectory.knots() - 1);
+                let x1 = step.trajectory.state(lead);
+                let w = step.trajectory.w_g[if s.off_paper.lead_force { lead } else { 0 }];
+                self.held = (x1, w);
                 self.solved = Some((elapsed, k, step.trajectory));
                 let command = Action::toward(s, x1, self.held.1, k);
                 (command, step.solve_ms, step.iterations, false)
@@ -552,7 +552,8 @@ impl Tracker {
             .and_then(|(k0, traj)| {
                 let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
                 let age = (kf - *k0 as f64).max(0.0);
-                Some((interpolate(traj, j).0, interpolate(traj, age).1, age))
+                let at = if s.off_paper.lead_force { j } else { age };
+                Some((interpolate(traj, j).0, interpolate(traj, at).1, age))
             });
         let command = match applied {
             Some((x, w, age)) => {

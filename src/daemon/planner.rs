@@ -23,6 +23,11 @@ pub struct OffPaper {
     pub grasp_weight: f64,
     /// Step from the nearest holdable state when x̂ does not hold ([`mpc_step`]).
     pub nearest: bool,
+    /// Command the lead knot's force with its state (both loops), not the
+    /// present knot's: a step from a state that needs large forces (a 15°
+    /// slip: 4 N) then pushes with the force of where it will be, not of
+    /// where it is, which threw the object.
+    pub lead_force: bool,
 }
 
 /// A step from x̂ or, with `nearest` and when x̂ does not hold
