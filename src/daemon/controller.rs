@@ -52,7 +52,7 @@ pub struct Setup<'a> {
     /// An MPC step is solved at most once per this many knots; a loop
     /// faster than the knots commands from the newest answer in between.
     pub mpc_every_knots: f64,
-    /// Where the MPC departs from the paper's.
+    /// Where the controller departs from the paper's.
     pub off_paper: OffPaper,
 }
 

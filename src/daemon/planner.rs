@@ -15,8 +15,8 @@ pub trait Planner {
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step>;
 }
 
-/// How the closed loop's MPC departs from the paper's (the default: not at
-/// all), from the CLI or a bench down to each step.
+/// How the controller departs from the paper's (the default: not at all),
+/// from the CLI or a bench down to each step and command.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct OffPaper {
     /// [`MpcStep::grasp_weight`] (0: MODEL.md's SolveMpcStep).
@@ -24,9 +24,9 @@ pub struct OffPaper {
     /// Step from the nearest holdable state when x̂ does not hold ([`mpc_step`]).
     pub nearest: bool,
     /// Command the lead knot's force with its state (both loops), not the
-    /// present knot's: a step from a state that needs large forces (a 15°
-    /// slip: 4 N) then pushes with the force of where it will be, not of
-    /// where it is, which threw the object.
+    /// present knot's. After a 15° slip the present knot needs about 4 N,
+    /// which, sent with the lead's state, threw the object; the lead knot's
+    /// force is the one planned for where the gripper is sent.
     pub lead_force: bool,
 }
 
