@@ -17,6 +17,17 @@ fn history(sc: &Scenario, t: &Trajectory, knots: std::ops::Range<usize>) -> Vec<
         .collect()
 }
 
+/// What the robot reports with the object at `deg` about `sc`'s pivot and
+/// the tool and gripper at `sc`'s start angles (θ_S = 0), sticking.
+fn at(sc: &Scenario, deg: f64) -> Observation {
+    let x = [deg.to_radians(), sc.start[1], sc.start[2]];
+    Observation {
+        p_s: kinematics(sc, x).p_s,
+        theta_g: x[2],
+        theta_s: 0.0,
+    }
+}
+
 fn r1_plan() -> (Scenario, Trajectory) {
     let sc = Scenario::r1().unwrap();
     let t = plan(&sc, &SolveOptions::default())
@@ -147,14 +158,6 @@ fn after_a_hand_over_the_estimate_starts_from_the_new_pivots_geometry() {
         // As the loop builds it: from the estimate (the old circle's 5°).
         sc.segment_for(1, 5f64.to_radians()).unwrap(),
     );
-    let at = |seg: &Scenario, deg: f64| {
-        let x = [deg.to_radians(), sc.start[1], sc.start[2]];
-        Observation {
-            p_s: kinematics(seg, x).p_s,
-            theta_g: x[2],
-            theta_s: 0.0,
-        }
-    };
     let mut est = SlidingEstimator::new(EstimatorConfig::for_scenario(&seg0), 10, 0.0);
     for k in 0..=10 {
         est.update(at(&seg0, 0.5 * k as f64));
@@ -180,14 +183,7 @@ fn after_an_invalid_fit_while_touching_the_estimate_follows_the_tip_again() {
     use tactool::estimator::SlidingEstimator;
     let sc = Scenario::r1().unwrap();
     let cfg = EstimatorConfig::for_scenario(&sc);
-    let at = |deg: f64| {
-        let x = [deg.to_radians(), sc.start[1], sc.start[2]];
-        Observation {
-            p_s: kinematics(&sc, x).p_s,
-            theta_g: x[2],
-            theta_s: 0.0,
-        }
-    };
+    let at = |deg: f64| at(&sc, deg);
     // 5 mm outward from p_A at 2°: along the radius through B.
     let off = {
         let mut o = at(2.0);

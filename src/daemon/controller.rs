@@ -64,6 +64,17 @@ impl Setup<'_> {
         since_last >= self.mpc_every_knots * self.sc.dt - self.period / 2.0
     }
 
+    /// Which knot's force a command carries: the present one's (MODEL.md:
+    /// f_0 with x_1), or with [`OffPaper::lead_force`] the lead's, whose
+    /// state it is sent to.
+    fn force_knot<T>(&self, present: T, lead: T) -> T {
+        if self.off_paper.lead_force {
+            lead
+        } else {
+            present
+        }
+    }
+
     /// The plan's last knot.
     fn last(&self) -> usize {
         self.sc.horizon
@@ -249,7 +260,7 @@ impl Controller for OpenLoop {
         let anchor = *self
             .anchor
             .get_or_insert_with(|| sub(tick.reading.p_s, kinematics(s.sc, s.plan.state(0)).p_s));
-        let w = s.plan.w_g[if s.off_paper.lead_force { next } else { knot }];
+        let w = s.plan.w_g[s.force_knot(knot, next)];
         Action {
             solve_ms: 0.0,
             ..Action::pivot(add(s.gripper_position(x, w), anchor), x[2], w, knot)
@@ -363,10 +374,10 @@ impl Tracker {
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                 let lead = s.lead_knots.clamp(1, step.trajectory.knots() - 1);
                 let x1 = step.trajectory.state(lead);
-                let w = step.trajectory.w_g[if s.off_paper.lead_force { lead } else { 0 }];
+                let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held = (x1, w);
                 self.solved = Some((elapsed, k, step.trajectory));
-                let command = Action::toward(s, x1, self.held.1, k);
+                let command = Action::toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
             }
             // No answer within the step's budget, or a failed one: count the
@@ -552,8 +563,11 @@ impl Tracker {
             .and_then(|(k0, traj)| {
                 let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
                 let age = (kf - *k0 as f64).max(0.0);
-                let at = if s.off_paper.lead_force { j } else { age };
-                Some((interpolate(traj, j).0, interpolate(traj, at).1, age))
+                Some((
+                    interpolate(traj, j).0,
+                    interpolate(traj, s.force_knot(age, j)).1,
+                    age,
+                ))
             });
         let command = match applied {
             Some((x, w, age)) => {
