@@ -52,11 +52,12 @@ fn regression_fitted_on_one_run_predicts_another() {
     // is about σ √2 / √126 = 2.5 µm. A marker sits 4.6 mm from its pad's
     // centre on average, so n changes by about 4.6 mm per radian of shear:
     // 2.5 µm / 4.6 mm = 5.5e-4 rad = 0.03°. Near θ_S = 0 the norm of noisy
-    // flows is biased (a Rayleigh mean of ~35 µm, 0.45°), which a polynomial
-    // without constant cannot follow exactly. Hence rms < 0.25° over the run
+    // flows is biased (a Rayleigh mean of ~35 µm, 0.45°); the fit takes that
+    // floor off (next test), but within a few tenths of a degree of 0 what
+    // is left of it still errs by up to ~0.2°. Hence rms < 0.25° over the run
     // and no error above 1°.
     let test = calibration_run(&gel, 2, 300, range);
-    let check = model.evaluate(&test);
+    let check = model.evaluate(&test.samples);
     assert!(check.rms_deg < 0.25, "rms {}°", check.rms_deg);
     assert!(check.max_deg < 1.0, "max {}°", check.max_deg);
     assert!(check.r2 > 0.999);
@@ -78,6 +79,12 @@ fn regression_fitted_on_one_run_predicts_another() {
     let path = std::env::temp_dir().join(format!("tactool-regression-{}.json", std::process::id()));
     model.save(&path).unwrap();
     assert_eq!(SlipRegression::load(&path).unwrap(), model);
+    // A model saved before the noise floor was kept loads with none:
+    // |θ_S| = c_1 n / n_s = 0.5 · 0.2 mm / 1 mm.
+    std::fs::write(&path, r#"{"coefficients": [0.5], "scale": 0.001}"#).unwrap();
+    let old = SlipRegression::load(&path).unwrap();
+    assert_eq!(old.noise_floor, 0.0);
+    assert!((old.magnitude(2e-4) - 0.1).abs() < 1e-15);
     std::fs::remove_file(&path).ok();
 }
 
@@ -86,4 +93,59 @@ fn too_little_calibration_data_is_an_error() {
     let gel = GelModel::default();
     let few = calibration_run(&gel, 1, 10, 0.2);
     assert!(SlipRegression::fit(&few, 5, 5).is_err());
+    let bad = tactool::tactile::Calibration {
+        noise_floor: f64::NAN,
+        ..calibration_run(&gel, 1, 300, 0.2)
+    };
+    let e = SlipRegression::fit(&bad, 5, 5).unwrap_err().to_string();
+    assert!(e.contains("noise floor"), "{e}");
+}
+
+#[test]
+fn the_noise_floor_comes_off_the_flow_norm() {
+    let gel = GelModel::default();
+    let run = calibration_run(&gel, 1, 300, 40f64.to_radians());
+    // At rest each marker's flow is the difference of two noisy readings,
+    // σ √2 per coordinate, whose norm has the Rayleigh mean σ √2 √(π/2) = σ √π.
+    let rayleigh = gel.noise * std::f64::consts::PI.sqrt();
+    assert!(
+        (run.noise_floor / rayleigh - 1.0).abs() < 0.05,
+        "floor {} m, Rayleigh mean {rayleigh} m",
+        run.noise_floor
+    );
+    let (model, _) = SlipRegression::fit(&run, 5, 5).unwrap();
+    let (blind, _) = SlipRegression::fit(
+        &tactool::tactile::Calibration {
+            noise_floor: 0.0,
+            ..run.clone()
+        },
+        5,
+        5,
+    )
+    .unwrap();
+    // Frames at rest: the floor alone reads as the shear of a marker moved by
+    // it, σ √π / 4.6 mm (mean distance to the centre) = 0.44°. With the floor
+    // removed what is left is the norm's own noise, about 2.5 µm (see above):
+    // at most about √(2 · 35 µm · 2.5 µm) = 13 µm, 0.17°.
+    let mut noise = Noise::new(5);
+    let reference = gel.frame(0.0, &mut noise);
+    let mut mean_abs = |m: &SlipRegression| {
+        (0..50)
+            .map(|_| m.predict(&gel.frame(0.0, &mut noise), &reference).abs())
+            .sum::<f64>()
+            .to_degrees()
+            / 50.0
+    };
+    let (with, without) = (mean_abs(&model), mean_abs(&blind));
+    assert!(with < 0.2, "at rest, floor removed: |θ_S| {with}°");
+    assert!(without > 0.3, "at rest, floor kept: |θ_S| {without}°");
+    // Away from rest the floor changes little: 3° reads 3° either way.
+    for m in [&model, &blind] {
+        let p = m.predict(&gel.frame(3f64.to_radians(), &mut noise), &reference);
+        assert!(
+            (p.to_degrees() - 3.0).abs() < 0.2,
+            "3°: {}°",
+            p.to_degrees()
+        );
+    }
 }

@@ -40,22 +40,27 @@ pub fn run(a: &CalibrateArgs) -> anyhow::Result<i32> {
     let range = a.range_deg.to_radians();
     let data = calibration_run(&gel, a.seed, a.samples, range);
     let (model, fit) = SlipRegression::fit(&data, a.max_degree, 5)?;
-    let check = model.evaluate(&calibration_run(
-        &gel,
-        a.seed.wrapping_add(1000),
-        a.samples,
-        range,
-    ));
+    let check =
+        model.evaluate(&calibration_run(&gel, a.seed.wrapping_add(1000), a.samples, range).samples);
     model.save(&a.out)?;
     if a.json {
         println!(
             "{}",
-            serde_json::json!({ "fit": fit, "check": check, "model": a.out })
+            serde_json::json!({
+                "fit": fit,
+                "check": check,
+                "noise_floor": model.noise_floor,
+                "model": a.out
+            })
         );
     } else {
         println!(
             "fit: degree {} (5-fold CV), R² {:.5}, rms {:.3}°, max {:.3}°, CV rms {:.3}°",
             fit.degree, fit.r2, fit.rms_deg, fit.max_deg, fit.cv_rms_deg
+        );
+        println!(
+            "noise floor (the pads at rest, taken off the flow norm): {:.1} µm",
+            model.noise_floor * 1e6
         );
         println!(
             "check on another run: R² {:.5}, rms {:.3}°, max {:.3}°",

@@ -153,8 +153,8 @@ fn tactile_model(cfg: &EpisodeConfig) -> anyhow::Result<SlipRegression> {
 /// The θ_S regression fitted on a calibration run of the default pads
 /// (seeded from `seed`): what an episode uses without a tactile model.
 pub fn calibrated_regression(seed: u64) -> anyhow::Result<SlipRegression> {
-    let samples = calibration_run(&GelModel::default(), seed ^ 0xCA11, 400, 60f64.to_radians());
-    Ok(SlipRegression::fit(&samples, 5, 5)?.0)
+    let run = calibration_run(&GelModel::default(), seed ^ 0xCA11, 400, 60f64.to_radians());
+    Ok(SlipRegression::fit(&run, 5, 5)?.0)
 }
 
 /// Runs an episode of scenario `sc` (what the planner believes) on `robot`.

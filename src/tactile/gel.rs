@@ -131,13 +131,29 @@ impl TactileFrame {
     }
 }
 
-/// A calibration run: `samples` frames at known θ_S (ground truth, as the
-/// paper's AprilTags gave), spread over ±`range` rad, as `(flow norm, θ_S)`
-/// against a reference frame at θ_S = 0.
-pub fn calibration_run(model: &GelModel, seed: u64, samples: usize, range: f64) -> Vec<(f64, f64)> {
+/// What a calibration run records.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    /// `(flow norm, θ_S)` at known θ_S (ground truth, as the paper's
+    /// AprilTags gave), against a reference frame at θ_S = 0.
+    pub samples: Vec<(f64, f64)>,
+    /// The flow norm of the pads held still (m): what noise alone reads.
+    pub noise_floor: f64,
+}
+
+/// Frames of the pads held still that a calibration run averages.
+const REST_FRAMES: usize = 20;
+
+/// A calibration run: the pads held still for [`REST_FRAMES`] frames, then
+/// `samples` frames spread over ±`range` rad.
+pub fn calibration_run(model: &GelModel, seed: u64, samples: usize, range: f64) -> Calibration {
     let mut noise = Noise::new(seed);
     let reference = model.frame(0.0, &mut noise);
-    (0..samples)
+    let noise_floor = (0..REST_FRAMES)
+        .map(|_| model.frame(0.0, &mut noise).flow_norm(&reference))
+        .sum::<f64>()
+        / REST_FRAMES as f64;
+    let samples = (0..samples)
         .map(|i| {
             // A sweep with jitter, so that two seeds never sample the same angles.
             let base = -range + 2.0 * range * (i as f64 + 0.5) / samples as f64;
@@ -145,5 +161,9 @@ pub fn calibration_run(model: &GelModel, seed: u64, samples: usize, range: f64) 
             let f = model.frame(theta, &mut noise);
             (f.flow_norm(&reference), theta)
         })
-        .collect()
+        .collect();
+    Calibration {
+        samples,
+        noise_floor,
+    }
 }

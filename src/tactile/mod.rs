@@ -3,5 +3,5 @@
 pub mod gel;
 pub mod regression;
 
-pub use gel::{calibration_run, GelModel, Noise, TactileFrame};
+pub use gel::{calibration_run, Calibration, GelModel, Noise, TactileFrame};
 pub use regression::{FitReport, SlipRegression};

@@ -1,8 +1,14 @@
 //! The stiffness regression: |θ_S| as a polynomial of the flow norm n,
-//! θ_S = sign(curl) Σ_{j=1..d} c_j (n/n_s)^j (no constant: no flow, no
+//! θ_S = sign(curl) Σ_{j=1..d} c_j (ñ/n_s)^j (no constant: no flow, no
 //! rotation), fitted by least squares on calibration data with ground truth,
 //! the degree d chosen by k-fold cross-validation.
-use super::gel::TactileFrame;
+//!
+//! ñ = √(max(n² − n_0², 0)) is the norm less its noise floor n_0 (the norm
+//! of the pads held still): the mean norm of noisy marker flows is not 0 at
+//! rest (a Rayleigh mean, 35 µm on the default pads) and read as
+//! |θ_S| ≈ 0.45°, with a random sign. Signal and noise add about in
+//! quadrature, so the floor comes off that way.
+use super::gel::{Calibration, TactileFrame};
 use serde::{Deserialize, Serialize};
 
 /// A fitted regression, saved as JSON.
@@ -12,6 +18,9 @@ pub struct SlipRegression {
     pub coefficients: Vec<f64>,
     /// n_s: the scale of the flow norm (m), for conditioning.
     pub scale: f64,
+    /// n_0: the flow norm at rest (m; 0 in models saved before it was kept).
+    #[serde(default)]
+    pub noise_floor: f64,
 }
 
 /// How well a fit explains data.
@@ -33,10 +42,17 @@ pub enum RegressionError {
     Singular,
     #[error("calibration sample {0} is not finite")]
     NotFinite(usize),
+    #[error("the calibration's noise floor is {0} m: must be finite and >= 0")]
+    NoiseFloor(f64),
     #[error("cannot read or write the model: {0}")]
     Io(#[from] std::io::Error),
     #[error("the model file is not valid: {0}")]
     Json(#[from] serde_json::Error),
+}
+
+/// ñ: the flow norm `n` less the noise floor `n0`, in quadrature.
+fn debias(n: f64, n0: f64) -> f64 {
+    (n * n - n0 * n0).max(0.0).sqrt()
 }
 
 /// Solves the normal equations (a small symmetric positive definite system)
@@ -69,12 +85,17 @@ fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
 }
 
 impl SlipRegression {
-    /// Least squares of |θ| on (n/n_s)^1..d.
-    fn fit_degree(samples: &[(f64, f64)], degree: usize, scale: f64) -> Option<Self> {
+    /// Least squares of |θ| on (ñ/n_s)^1..d.
+    fn fit_degree(
+        samples: &[(f64, f64)],
+        degree: usize,
+        scale: f64,
+        noise_floor: f64,
+    ) -> Option<Self> {
         let mut a = vec![vec![0.0; degree]; degree];
         let mut b = vec![0.0; degree];
         for &(n, th) in samples {
-            let x = n / scale;
+            let x = debias(n, noise_floor) / scale;
             let pw: Vec<f64> = (1..=degree as i32).map(|j| x.powi(j)).collect();
             for i in 0..degree {
                 b[i] += pw[i] * th.abs();
@@ -86,12 +107,13 @@ impl SlipRegression {
         solve(a, b).map(|coefficients| Self {
             coefficients,
             scale,
+            noise_floor,
         })
     }
 
     /// |θ_S| predicted from a flow norm.
     pub fn magnitude(&self, n: f64) -> f64 {
-        let x = n / self.scale;
+        let x = debias(n, self.noise_floor) / self.scale;
         self.coefficients
             .iter()
             .enumerate()
@@ -104,13 +126,15 @@ impl SlipRegression {
         frame.flow_rotation(reference) * self.magnitude(frame.flow_norm(reference))
     }
 
-    /// Fits on `(flow norm, θ_S)` samples; the degree (1..=`max_degree`)
-    /// with the lowest `folds`-fold cross-validated error wins.
+    /// Fits on a calibration run's `(flow norm, θ_S)` samples, less its
+    /// noise floor; the degree (1..=`max_degree`) with the lowest
+    /// `folds`-fold cross-validated error wins.
     pub fn fit(
-        samples: &[(f64, f64)],
+        calibration: &Calibration,
         max_degree: usize,
         folds: usize,
     ) -> Result<(Self, FitReport), RegressionError> {
+        let (samples, floor) = (&calibration.samples, calibration.noise_floor);
         let need = (max_degree + 1) * folds.max(2);
         if samples.len() < need {
             return Err(RegressionError::TooFew {
@@ -124,7 +148,14 @@ impl SlipRegression {
         {
             return Err(RegressionError::NotFinite(i));
         }
-        let scale = samples.iter().map(|s| s.0).fold(0.0, f64::max).max(1e-12);
+        if !(floor.is_finite() && floor >= 0.0) {
+            return Err(RegressionError::NoiseFloor(floor));
+        }
+        let scale = samples
+            .iter()
+            .map(|s| debias(s.0, floor))
+            .fold(0.0, f64::max)
+            .max(1e-12);
         let mut best: Option<(usize, f64)> = None;
         for d in 1..=max_degree {
             let mut sq = 0.0;
@@ -135,7 +166,7 @@ impl SlipRegression {
                     .filter(|(i, _)| i % folds != f)
                     .map(|(_, s)| *s)
                     .collect();
-                let Some(m) = Self::fit_degree(&train, d, scale) else {
+                let Some(m) = Self::fit_degree(&train, d, scale, floor) else {
                     continue;
                 };
                 sq += samples
@@ -151,7 +182,8 @@ impl SlipRegression {
             }
         }
         let (degree, cv) = best.ok_or(RegressionError::Singular)?;
-        let model = Self::fit_degree(samples, degree, scale).ok_or(RegressionError::Singular)?;
+        let model =
+            Self::fit_degree(samples, degree, scale, floor).ok_or(RegressionError::Singular)?;
         let report = model.report(samples, degree, cv);
         Ok((model, report))
     }
