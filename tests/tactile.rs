@@ -1,5 +1,5 @@
 //! Tactile frames and the stiffness regression from marker flow to θ_S.
-use tactool::tactile::{calibration_run, GelModel, Noise, SlipRegression};
+use tactool::tactile::{calibration_run, Calibration, GelModel, Noise, SlipRegression};
 
 #[test]
 fn frames_follow_the_grasp_rotation() {
@@ -93,7 +93,7 @@ fn too_little_calibration_data_is_an_error() {
     let gel = GelModel::default();
     let few = calibration_run(&gel, 1, 10, 0.2);
     assert!(SlipRegression::fit(&few, 5, 5).is_err());
-    let bad = tactool::tactile::Calibration {
+    let bad = Calibration {
         noise_floor: f64::NAN,
         ..calibration_run(&gel, 1, 300, 0.2)
     };
@@ -115,7 +115,7 @@ fn the_noise_floor_comes_off_the_flow_norm() {
     );
     let (model, _) = SlipRegression::fit(&run, 5, 5).unwrap();
     let (blind, _) = SlipRegression::fit(
-        &tactool::tactile::Calibration {
+        &Calibration {
             noise_floor: 0.0,
             ..run.clone()
         },

@@ -83,10 +83,17 @@ impl SlidingEstimator {
         self.touching = touching;
     }
 
+    /// θ_O that puts B where the robot sees the tool's tip in `obs`: the
+    /// prior of a history that restarts from the tip (a hand-over, or an
+    /// invalid fit while B is touched).
+    fn tip_angle(&self, obs: &Observation) -> f64 {
+        self.config.angle_of_tip(self.config.tip_from_robot(obs))
+    }
+
     /// Adds `obs` and refits.
     pub fn update(&mut self, obs: Observation) -> Update {
         if std::mem::take(&mut self.reseed) {
-            self.config.theta_o0 = self.config.angle_of_tip(self.config.tip_from_robot(&obs));
+            self.config.theta_o0 = self.tip_angle(&obs);
             self.last_valid = self.config.theta_o0;
         }
         self.history.push(obs);
@@ -102,7 +109,7 @@ impl SlidingEstimator {
             _ => {
                 self.history = vec![obs];
                 self.config.theta_o0 = if self.touching {
-                    self.config.angle_of_tip(self.config.tip_from_robot(&obs))
+                    self.tip_angle(&obs)
                 } else {
                     self.last_valid
                 };

@@ -144,7 +144,7 @@ pub struct Calibration {
 /// Frames of the pads held still that a calibration run averages.
 const REST_FRAMES: usize = 20;
 
-/// A calibration run: the pads held still for [`REST_FRAMES`] frames, then
+/// A calibration run: the pads held still for `REST_FRAMES` (20) frames, then
 /// `samples` frames spread over ±`range` rad.
 pub fn calibration_run(model: &GelModel, seed: u64, samples: usize, range: f64) -> Calibration {
     let mut noise = Noise::new(seed);
