@@ -138,6 +138,34 @@ fn after_a_grasp_slip_closed_loop_succeeds_where_open_loop_fails() {
     // The approach took some knots before the MPC started.
     let first = closed.log.iter().position(|l| l.contact).unwrap_or(0);
     assert!(first > 0 && !closed.log[0].estimator_valid);
+    assert_hands_over_pressing_on_b(&closed);
+}
+
+#[test]
+fn after_a_slip_the_other_way_the_closed_loop_hands_over_only_with_the_face_on_b() {
+    // Turned −10°, the tool's tip starts 3 cm off B on the other side. The
+    // estimator's fit is valid a few millimetres short of B; the MPC must
+    // not start before the face presses on B, or B slides along the face.
+    let closed = episode(Controller::Closed, -10.0, 1);
+    assert!(closed.success, "{:?}", closed.failure);
+    assert_hands_over_pressing_on_b(&closed);
+}
+
+/// At the first tracking step the plant's B is touched, and it stays within
+/// 2.5 mm of the tool's tip from then on (half the judge's 5 mm).
+fn assert_hands_over_pressing_on_b(r: &EpisodeResult) {
+    let Some(first) = r.log.iter().find(|l| l.contact) else {
+        panic!("never tracked");
+    };
+    let after = || r.truth.iter().filter(|t| t.t >= first.t);
+    let at = after().next().expect("truth after the hand-over");
+    assert!(
+        at.contact_b,
+        "B not touched at the hand-over, t = {}",
+        first.t
+    );
+    let slide = after().map(|t| t.slide_b).fold(0.0, f64::max);
+    assert!(slide < 2.5e-3, "B slid {} mm along the face", slide * 1e3);
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! Re-acquiring contact B. When the tool tip seen through the robot is not on
 //! the object's vertex (a slip in the grasp moved it), the controller brings
 //! it back along the tool's axis from a stand-off, so that the tool's face
-//! meets B with its centre rather than with an edge.
+//! meets B with its centre rather than with an edge, and hands over to the
+//! MPC only once it has pressed the face onto B.
 use crate::estimator::{EstimatorConfig, Observation};
 use crate::model::geometry::{add, rot_c, sub};
 
@@ -15,7 +16,11 @@ const PRESS: f64 = 0.001;
 
 #[derive(Debug, Default, Clone, Copy)]
 pub struct Approach {
+    /// [`Approach::next`] was called: B was not touched at the start.
+    started: bool,
     at_standoff: bool,
+    /// S was last sent to the press target, past B.
+    pressed: bool,
 }
 
 impl Approach {
@@ -35,17 +40,28 @@ impl Approach {
         let p_b = add(est.p_a, [est.r_o * angle.cos(), est.r_o * angle.sin()]);
         let touch = sub(p_b, rot_c(theta_t, est.tool_tip));
         let standoff = sub(touch, [STANDOFF * axis[0], STANDOFF * axis[1]]);
+        self.started = true;
         if !self.at_standoff {
             let next = toward(s_cmd, standoff, TRAVEL);
             self.at_standoff = dist(next, standoff) < 5e-4;
             next
         } else {
-            toward(
-                s_cmd,
-                add(touch, [PRESS * axis[0], PRESS * axis[1]]),
-                ADVANCE,
-            )
+            let target = add(touch, [PRESS * axis[0], PRESS * axis[1]]);
+            let next = toward(s_cmd, target, ADVANCE);
+            self.pressed = dist(next, target) < 1e-9;
+            next
         }
+    }
+
+    /// Whether the loop may hand over to tracking (once the estimate is
+    /// valid): the approach never began (B was touched from the start), or
+    /// it has sent S to its press target. The estimator's fit is within its
+    /// tolerance a few millimetres short of B (valid 2.5 mm short after a
+    /// −10° slip on R1): handing over then let the pivot grip and the MPC's
+    /// first step meet B with no force pressing on it, and B slid along the
+    /// face past the judge's 5 mm.
+    pub fn done(&self) -> bool {
+        !self.started || self.pressed
     }
 }
 
@@ -111,16 +127,21 @@ mod tests {
     #[test]
     fn at_the_standoff_it_advances_a_millimetre_along_the_axis_to_press_on_b() {
         let mut a = Approach::default();
+        assert!(a.done(), "not begun: B touched from the start");
         let p = a.next(&config(), 0.0, [0.2104, 0.0], &NOW);
         assert!(close(p, [0.21, 0.0]), "{p:?}");
-        assert!(a.at_standoff);
+        assert!(a.at_standoff && !a.done());
         // Now towards B and 1 mm past it (S at 0.199), 1 mm per step.
         let p = a.next(&config(), 0.0, p, &NOW);
         assert!(close(p, [0.209, 0.0]), "{p:?}");
+        // Ten more steps reach 0.199 (11 mm in all): only the last is done.
         let mut s = p;
-        for _ in 0..20 {
+        for i in 0..10 {
+            assert!(!a.done(), "step {i}");
             s = a.next(&config(), 0.0, s, &NOW);
         }
-        assert!(close(s, [0.199, 0.0]), "{s:?}");
+        assert!(close(s, [0.199, 0.0]) && a.done(), "{s:?}");
+        let s = a.next(&config(), 0.0, s, &NOW);
+        assert!(close(s, [0.199, 0.0]) && a.done(), "{s:?}");
     }
 }

@@ -272,7 +272,8 @@ impl Controller for OpenLoop {
 #[derive(Debug, Clone, Copy)]
 pub enum Phase {
     /// B is not (yet) touched: re-approach along the tool's axis with a firm
-    /// grip, the plan's reference held at its start.
+    /// grip, the plan's reference held at its start, until the estimate is
+    /// valid and the face presses on B ([`Approach::done`]).
     Approaching(Approach),
     /// B was touched at `since` (s): the MPC tracks the plan from then on.
     Tracking { since: f64 },
@@ -419,8 +420,10 @@ impl Controller for ClosedLoop<'_> {
     }
 
     fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
-        if let (Phase::Approaching(_), true) = (self.phase, tick.estimate_valid) {
-            self.phase = Phase::Tracking { since: tick.t };
+        if let (Phase::Approaching(a), true) = (self.phase, tick.estimate_valid) {
+            if a.done() {
+                self.phase = Phase::Tracking { since: tick.t };
+            }
         }
         match self.phase {
             // Only the approach grips firmly: the plan and the MPC assume a
