@@ -222,7 +222,7 @@ fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_
         // A failure report names the broken contact, or says the goal was missed.
         match f.kind {
             "b_lost" => assert_eq!(f.contact, Some("B")),
-            "a_slid" => assert_eq!(f.contact, Some("A")),
+            "a_slid" | "a_lifted" => assert_eq!(f.contact, Some("A")),
             kind => assert_eq!((kind, f.contact), ("goal", None)),
         }
     }

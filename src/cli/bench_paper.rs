@@ -138,7 +138,7 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
         crate::paper::trial::MASS_MU_C
     );
     println!(
-        "Successes over {} trials (paper's over 5 in brackets). Failures are the paper's: a broken contact (B lost, A sliding), or θ_O off the goal by > 2°.",
+        "Successes over {} trials (paper's over 5 in brackets). Failures are the paper's: a broken contact (B lost, A sliding or lifted off the table), or θ_O off the goal by > 2°.",
         a.trials
     );
     let off = a.off_paper.off_paper();

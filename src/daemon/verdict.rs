@@ -2,8 +2,9 @@
 use crate::sim::Truth;
 
 /// Success: θ_O within 2° of the goal at the end, contact B never lost
-/// longer than the allowed time after it was first made, A never sliding
-/// more than 5 mm.
+/// longer than the allowed time after it was first made, A never moving
+/// more than 5 mm from where it rests (sliding along the table, or lifted
+/// off it).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Verdict {
     pub success: bool,
@@ -15,7 +16,7 @@ pub struct Verdict {
 }
 
 /// Why an episode failed, as data: what failed and when (the paper's
-/// failure is a broken contact: B lost, or A sliding).
+/// failure is a broken contact: B lost, or A sliding or lifted).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Cause {
     pub kind: CauseKind,
@@ -32,8 +33,11 @@ pub enum CauseKind {
     BLost,
     /// Contact B never made.
     BNeverMade,
-    /// Contact A slid.
+    /// Contact A slid along the table.
     ASlid,
+    /// Contact A broken: the vertex lifted off the table (the object rocked
+    /// onto another vertex, or was thrown), more than it slid.
+    ALifted,
     /// The contacts held but θ_O ended away from the goal.
     Goal,
     /// The loop stopped early (the robot's clock).
@@ -49,6 +53,7 @@ impl CauseKind {
             Self::BLost => "b_lost",
             Self::BNeverMade => "b_never_made",
             Self::ASlid => "a_slid",
+            Self::ALifted => "a_lifted",
             Self::Goal => "goal",
             Self::Stopped => "stopped",
             Self::NotJudged => "not_judged",
@@ -66,7 +71,7 @@ impl Cause {
     pub fn new(kind: CauseKind, t: Option<f64>) -> Self {
         let contact = match kind {
             CauseKind::BLost | CauseKind::BNeverMade => Some("B"),
-            CauseKind::ASlid => Some("A"),
+            CauseKind::ASlid | CauseKind::ALifted => Some("A"),
             _ => None,
         };
         Self { kind, contact, t }
@@ -78,6 +83,33 @@ impl Cause {
 const SLIDE: f64 = 5e-3;
 /// How far from the goal θ_O may end (rad).
 const GOAL_TOLERANCE_DEG: f64 = 2.0;
+
+/// Why A failed, once it moved past [`SLIDE`]: it slid along the table, or
+/// it lifted off it, whichever is the larger part of the move.
+fn a_moved(t: &Truth) -> (Cause, String) {
+    let up = t.lift_a.max(0.0);
+    let along = (t.slide_a.powi(2) - up.powi(2)).max(0.0).sqrt();
+    if up > along {
+        (
+            Cause::new(CauseKind::ALifted, Some(t.t)),
+            format!(
+                "contact A lost at t = {:.2} s: the vertex {:.1} mm off the table ({:.1} mm along it)",
+                t.t,
+                up * 1e3,
+                along * 1e3
+            ),
+        )
+    } else {
+        (
+            Cause::new(CauseKind::ASlid, Some(t.t)),
+            format!(
+                "contact A slid {:.1} mm at t = {:.2} s",
+                t.slide_a * 1e3,
+                t.t
+            ),
+        )
+    }
+}
 
 impl Verdict {
     fn fail(cause: Cause, why: String, final_theta_o: f64) -> Self {
@@ -127,15 +159,8 @@ impl Verdict {
         let mut lost_since: Option<f64> = None;
         for (i, t) in truth.iter().enumerate() {
             if t.slide_a > SLIDE {
-                return Self::fail(
-                    Cause::new(CauseKind::ASlid, Some(t.t)),
-                    format!(
-                        "contact A slid {:.1} mm at t = {:.2} s",
-                        t.slide_a * 1e3,
-                        t.t
-                    ),
-                    final_theta_o,
-                );
+                let (cause, why) = a_moved(t);
+                return Self::fail(cause, why, final_theta_o);
             }
             match (at_b(t) || i < first, lost_since) {
                 (false, None) => lost_since = Some(t.t),
@@ -263,6 +288,43 @@ mod tests {
             .failure
             .unwrap()
             .starts_with("contact A slid 6.0 mm at t = 3.01 s"));
+    }
+
+    #[test]
+    fn a_pivot_lifted_off_the_table_is_contact_a_lost_not_a_slide() {
+        // From 3.01 s A is 6 mm up and 1 mm along: 6.08 mm from its rest,
+        // past the 5 mm, mostly upwards (the object rocked onto its other
+        // vertex).
+        let lifted = |t: f64| {
+            let mut s = sample(t, 2.0 * t, false, 0.0);
+            if t > 3.005 {
+                (s.slide_a, s.lift_a) = (0.006f64.hypot(0.001), 0.006);
+            }
+            s
+        };
+        let v = Verdict::judge(GOAL.to_radians(), &run(lifted), 0.3);
+        let c = v.cause.unwrap();
+        assert_eq!((c.kind, c.contact), (CauseKind::ALifted, Some("A")));
+        assert!((c.t.unwrap() - 3.01).abs() < 1e-9);
+        let why = v.failure.unwrap();
+        assert!(
+            why.contains(
+                "contact A lost at t = 3.01 s: the vertex 6.0 mm off the table (1.0 mm along it)"
+            ),
+            "{why}"
+        );
+        // 4 mm up and 5 mm along (6.4 mm): mostly a slide.
+        let slid = |t: f64| {
+            let mut s = sample(t, 2.0 * t, false, 0.0);
+            if t > 3.005 {
+                (s.slide_a, s.lift_a) = (0.005f64.hypot(0.004), 0.004);
+            }
+            s
+        };
+        let c = Verdict::judge(GOAL.to_radians(), &run(slid), 0.3)
+            .cause
+            .unwrap();
+        assert_eq!(c.kind, CauseKind::ASlid);
     }
 
     #[test]

@@ -73,7 +73,7 @@ impl SlidingEstimator {
     /// restarts; while B is sought its prior θ_O,0 is the last valid angle
     /// (a tip in the air must not set it), but while B is touched it is the
     /// angle of the tip: the object may have moved with the tool (a contact
-    /// knocked it back 13° in a step and A slid 3 mm), and a prior held at
+    /// knocked it back 13° in a step and A moved 3 mm), and a prior held at
     /// the old angle pinned every later fit away from the data, invalid to
     /// the end while the MPC stepped from the stale angle. The price: were B
     /// lost while the law still believes it touched, a tip that stands

@@ -368,12 +368,10 @@ mod tests {
             theta_o: 0.1,
             theta_t: sc.start[1],
             theta_g: sc.start[2],
-            theta_s: 0.0,
             p_g: [0.1, 0.1],
             p_s: [0.1, 0.1],
             contact_b: true,
-            slide_a: 0.0,
-            slide_b: 0.0,
+            ..crate::sim::Truth::default()
         };
         let cells = [
             Cell {

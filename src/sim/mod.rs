@@ -79,8 +79,11 @@ pub struct Truth {
     pub p_s: [f64; 2],
     /// Contact B (tool-object) touching.
     pub contact_b: bool,
-    /// How far vertex A has slid from its start (m).
+    /// How far vertex A has moved from its start (m), and how much of it is
+    /// upwards (`lift_a`, m): A off the table, the object on another vertex
+    /// or in the air, rather than sliding along it.
     pub slide_a: f64,
+    pub lift_a: f64,
     /// Distance of the object's vertex B from the tool's contact point ^T r_B
     /// (m): grows when B slides along the tool face.
     pub slide_b: f64,
@@ -453,6 +456,7 @@ impl Sim {
             .narrow
             .contact_pair(self.object_collider, self.tool_collider)
             .is_some_and(|c| c.has_any_active_contact());
+        let moved = self.pivot_moved([a.x, a.y], o.rotation().angle());
         let vb = add([a.x, a.y], rot_c(o.rotation().angle(), self.r_b_o));
         let tip = add([p.x, p.y], rot_c(theta_t, self.tool_tip));
         Truth {
@@ -465,23 +469,24 @@ impl Sim {
             p_g: self.p_g,
             p_s: [p.x, p.y],
             contact_b,
-            slide_a: self.slide_a([a.x, a.y], o.rotation().angle()),
+            slide_a: moved[0].hypot(moved[1]),
+            lift_a: moved[1],
         }
     }
 }
 
 impl Sim {
     /// How far the pivot of the segment θ_O is on has moved from where it
-    /// rests (A's drift from its start on a single-pivot object).
-    fn slide_a(&self, origin: [f64; 2], theta_o: f64) -> f64 {
+    /// rests (A's drift from its start on a single-pivot object), in the
+    /// table's frame.
+    fn pivot_moved(&self, origin: [f64; 2], theta_o: f64) -> [f64; 2] {
         let i = pivots::segment_at(&self.pivots, theta_o);
         let (vtx, rest) = match (self.pivot_offsets.get(i), self.pivots.get(i)) {
             (Some(v), Some(p)) => (*v, sub(p.p_a, self.p_a_model)),
             _ => ([0.0; 2], [0.0; 2]),
         };
         let at = add(origin, rot_c(theta_o, vtx));
-        let want = add(self.p_a0, rest);
-        (at[0] - want[0]).hypot(at[1] - want[1])
+        sub(at, add(self.p_a0, rest))
     }
 }
 
@@ -500,4 +505,30 @@ fn extent(pts: &[Vector]) -> (f64, f64) {
         (x0, x1, y0, y1) = (x0.min(p.x), x1.max(p.x), y0.min(p.y), y1.max(p.y));
     }
     ((x1 - x0).max(1e-3), (y1 - y0).max(1e-3))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_box_rocked_onto_its_other_vertex_lifts_a_by_the_width_times_the_sine() {
+        // R1's box (6 cm wide, A at its bottom-left corner, the body's
+        // origin) turned by −10° about its bottom-right corner (0.06, 0):
+        // A rises 0.06 sin 10° = 10.42 mm and moves 0.06 (1 − cos 10°) =
+        // 0.91 mm along the table.
+        let sc = Scenario::r1().unwrap();
+        let sim = Sim::new(&sc, SimConfig::default(), Start::default());
+        let th = -10f64.to_radians();
+        let a = add([0.06, 0.0], rot_c(th, [-0.06, 0.0]));
+        let moved = sim.pivot_moved(a, th);
+        assert!(
+            (moved[1] - 0.06 * 10f64.to_radians().sin()).abs() < 1e-9,
+            "{moved:?}"
+        );
+        assert!((moved[0] - 0.06 * (1.0 - 10f64.to_radians().cos())).abs() < 1e-9);
+        // At rest nothing moved.
+        let rest = sim.pivot_moved([0.0, 0.0], 0.0);
+        assert!(rest[0].abs() < 1e-12 && rest[1].abs() < 1e-12, "{rest:?}");
+    }
 }

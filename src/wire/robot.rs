@@ -24,6 +24,7 @@ pub fn truth_msg(t: &Truth) -> rpb::Truth {
         contact_b: t.contact_b,
         slide_a: t.slide_a,
         slide_b: t.slide_b,
+        lift_a: t.lift_a,
     }
 }
 
@@ -39,6 +40,7 @@ pub fn truth(t: &rpb::Truth) -> Truth {
         contact_b: t.contact_b,
         slide_a: t.slide_a,
         slide_b: t.slide_b,
+        lift_a: t.lift_a,
     }
 }
 
@@ -103,4 +105,28 @@ pub fn command(m: &rpb::GripperCommand) -> Result<GripperCommand, RobotError> {
         grip,
         duration: m.duration,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_truth_sample_crosses_the_wire_unchanged() {
+        // Every field distinct, so that one dropped or swapped shows.
+        let t = Truth {
+            t: 1.5,
+            theta_o: 0.1,
+            theta_t: 2.2,
+            theta_g: 2.3,
+            theta_s: -0.1,
+            p_g: [0.11, 0.22],
+            p_s: [0.12, 0.21],
+            contact_b: true,
+            slide_a: 0.006,
+            slide_b: 0.002,
+            lift_a: 0.005,
+        };
+        assert_eq!(truth(&truth_msg(&t)), t);
+    }
 }
