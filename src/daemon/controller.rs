@@ -420,10 +420,8 @@ impl Controller for ClosedLoop<'_> {
     }
 
     fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
-        if let (Phase::Approaching(a), true) = (self.phase, tick.estimate_valid) {
-            if a.done() {
-                self.phase = Phase::Tracking { since: tick.t };
-            }
+        if tick.estimate_valid && matches!(self.phase, Phase::Approaching(a) if a.done()) {
+            self.phase = Phase::Tracking { since: tick.t };
         }
         match self.phase {
             // Only the approach grips firmly: the plan and the MPC assume a

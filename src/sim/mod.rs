@@ -79,10 +79,10 @@ pub struct Truth {
     pub p_s: [f64; 2],
     /// Contact B (tool-object) touching.
     pub contact_b: bool,
-    /// How far vertex A has moved from its start (m), and how much of it is
-    /// upwards (`lift_a`, m): A off the table, the object on another vertex
-    /// or in the air, rather than sliding along it.
+    /// How far vertex A has moved from its start (m).
     pub slide_a: f64,
+    /// How much of that move is upwards (m): A off the table, the object on
+    /// another vertex or in the air, rather than sliding along it.
     pub lift_a: f64,
     /// Distance of the object's vertex B from the tool's contact point ^T r_B
     /// (m): grows when B slides along the tool face.
