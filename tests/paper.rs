@@ -4,7 +4,7 @@ use std::process::Command;
 use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess, OffPaper};
 use tactool::model::geometry::{add, rot_c};
 use tactool::model::Scenario;
-use tactool::paper::{cells, run_trial, Protocol, CONTACT_FORCE};
+use tactool::paper::{cells, run_trial, Draw, Protocol, CONTACT_FORCE};
 use tactool::robot::{Disturbances, Robot, SimRobot};
 use tactool::sim::{SlipAt, Start};
 
@@ -101,6 +101,40 @@ fn one_trial_of_a_ten_degree_slip_the_closed_loop_recovers_the_open_loop_loses_b
     // B was touched from the start and lost later: not "never made".
     assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
     assert!(f.t.unwrap() > 0.5, "{f:?}");
+}
+
+/// At the paper's pace (`--knot-seconds 1`: 160 s plans) a contact at knot
+/// 150 drawn late still falls inside the episode, and it breaks the open
+/// loop's hold as at R1's 0.1 s. The latest of the first five draws comes
+/// after 161 s, past the plan's end and a 1 s hold.
+#[test]
+fn at_one_second_knots_a_late_contact_at_knot_150_is_inside_the_episode() {
+    let mut spec = Scenario::r1().unwrap().spec().clone();
+    spec.dt = 1.0;
+    let (sc, p) = (Scenario::try_from(spec).unwrap(), protocol());
+    let (i, d) = (0..5)
+        .map(|i| (i, Draw::new(p.seed + i as u64)))
+        .max_by(|a, b| a.1.timing.total_cmp(&b.1.timing))
+        .unwrap();
+    let (start, end) = (150.0 * d.timing, 150.0 * d.timing + 0.3);
+    assert!(start > 161.0, "{d:?}");
+    let open = run_trial(
+        &cell("d2:150"),
+        i,
+        ControllerKind::Open,
+        &sc,
+        &p,
+        &mut InProcess::default(),
+    );
+    let truth = &open.episode.as_ref().unwrap().truth;
+    assert!(
+        truth.last().unwrap().t >= end,
+        "the episode ends before the contact does"
+    );
+    let f = open
+        .failure
+        .expect("the contact breaks the open loop's hold");
+    assert!(f.contact.is_some() && f.t.unwrap() >= start, "{f:?}");
 }
 
 /// The off-paper closed loop of the README's last table: the MPC's grasp
@@ -286,25 +320,55 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
 
 #[test]
 fn bench_paper_refuses_an_unknown_cell_naming_the_known_ones() {
-    let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
-        .args(["bench", "paper", "--cells", "d1:7"])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(3));
-    let err = String::from_utf8_lossy(&out.stderr);
+    // `bench paper` with `args`: its exit status and stderr.
+    let refused = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+            .args(["bench", "paper"])
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = refused(&["--cells", "d1:7"]);
+    assert_eq!(code, Some(3));
     assert!(
         err.contains("unknown cell \"d1:7\"") && err.contains("d2:150"),
         "{err}"
     );
+    for (args, says) in [
+        (&["--mpc-grasp-weight=-1"][..], "must be in [0, 1000]"),
+        (
+            &["--knot-seconds", "0"],
+            "--knot-seconds = 0: must be in [0.001, 10] s",
+        ),
+    ] {
+        let (code, err) = refused(args);
+        assert!(code != Some(0) && err.contains(says), "{args:?}: {err}");
+    }
+}
+
+/// `--knot-seconds 1` runs the plan at the paper's pace: the open loop's
+/// loss of B after a 5° slip comes later than R1's whole 17 s episode.
+#[test]
+fn bench_paper_runs_at_the_knot_time_asked_for() {
     let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
-        .args(["bench", "paper", "--mpc-grasp-weight=-1"])
+        .args(["bench", "paper", "--trials", "1", "--cells", "d1:5"])
+        .args(["--knot-seconds", "1", "--json"])
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("must be in [0, 1000]"),
-        "{err}"
-    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["protocol"]["knot_s"], 1.0);
+    let open = v["disturbance1"]["5"]["failures"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["controller"] == "open")
+        .cloned()
+        .expect("the open loop loses B after a 5° slip");
+    assert!(open["t"].as_f64().unwrap() > 17.0, "{open}");
 }
 
 #[test]

@@ -37,6 +37,11 @@ pub struct PaperBenchArgs {
     /// Fig. mpc_result (PNG, SVG, CSV) and results.json into DIR.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Seconds per knot: R1's 0.1 by default; the paper's robot ran 1 s
+    /// knots (160 s trajectories, contacts at 40 s and 150 s). The knots,
+    /// the rate limits per knot and the disturbances' knots stay the same.
+    #[arg(long, value_name = "S", value_parser = knot_seconds)]
+    pub knot_seconds: Option<f64>,
     /// The KKT solver.
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
@@ -54,7 +59,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     );
     super::check_out_dir(a.out.as_deref())?;
     let trials = a.trials as usize;
-    let r1 = Scenario::r1()?;
+    let r1 = with_knot_seconds(Scenario::r1()?, a.knot_seconds)?;
     let protocol = Protocol {
         off_paper: a.off_paper.off_paper(),
         ..Protocol::new(a.contact_force, a.seed)?
@@ -71,10 +76,10 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         Some(dir) => figures::write(dir, trials, &r1, &protocol, &mut planner, &mut tick)?,
         None => Vec::new(),
     };
-    let out = output(&results, &figures, a, r1.object.mass);
+    let out = output(&results, &figures, a, &r1);
     super::emit_results(a.out.as_deref(), a.json, &out)?;
     if !a.json {
-        print_tables(&results, a, r1.object.mass);
+        print_tables(&results, a, &r1);
         for f in &figures {
             println!("wrote {}", f.display());
         }
@@ -87,9 +92,23 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     })
 }
 
+/// `--knot-seconds`, within the knot time's range.
+fn knot_seconds(v: &str) -> Result<f64, String> {
+    super::episode::within(&crate::model::limits::DT, "--knot-seconds", v)
+}
+
+/// R1 with `dt` seconds per knot (`None`: its own).
+fn with_knot_seconds(r1: Scenario, dt: Option<f64>) -> anyhow::Result<Scenario> {
+    let Some(dt) = dt else { return Ok(r1) };
+    let mut spec = r1.spec().clone();
+    spec.dt = dt;
+    Ok(Scenario::try_from(spec)?)
+}
+
 /// `{"disturbance1": {"5": cell, …}, "disturbance2": …, "mass": …,
 /// "harder": …, "figures": [paths], "protocol": …}`.
-fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant_kg: f64) -> Value {
+fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &Scenario) -> Value {
+    let (plant_kg, knot_s) = (r1.object.mass, r1.dt);
     let mut top = Map::new();
     for r in results {
         let group = top
@@ -105,6 +124,7 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, plant
         json!({
             "trials": a.trials,
             "seed": a.seed,
+            "knot_s": knot_s,
             "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
             "mpc_nearest": a.off_paper.mpc_nearest,
             "lead_force": a.off_paper.lead_force,
@@ -130,7 +150,8 @@ fn frac(k: Option<u32>, n: usize) -> String {
     k.map_or("N/A".into(), |k| format!("{k}/{n}"))
 }
 
-fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
+fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
+    let plant_kg = r1.object.mass;
     let mass_title = format!(
         "Table II: believed mass (plant {:.0} g; planner F_max {:.0} N, μ_C {:.1})",
         plant_kg * 1e3,
@@ -138,8 +159,8 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, plant_kg: f64) {
         crate::paper::trial::MASS_MU_C
     );
     println!(
-        "Successes over {} trials (paper's over 5 in brackets). Failures are the paper's: a broken contact (B lost, A sliding or lifted off the table), or θ_O off the goal by > 2°.",
-        a.trials
+        "Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). Failures are the paper's: a broken contact (B lost, A sliding or lifted off the table), or θ_O off the goal by > 2°.",
+        a.trials, r1.dt
     );
     let off = a.off_paper.off_paper();
     if off != crate::daemon::OffPaper::default() {

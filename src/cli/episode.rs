@@ -258,10 +258,13 @@ fn knots(v: &str) -> Result<f64, String> {
 
 /// The MPC's grasp weight, within [`crate::model::limits::GRASP_WEIGHT`].
 fn grasp_weight(v: &str) -> Result<f64, String> {
-    let w = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
-    crate::model::limits::GRASP_WEIGHT
-        .check("--mpc-grasp-weight", w)
-        .map_err(|e| e.to_string())
+    within(&crate::model::limits::GRASP_WEIGHT, "--mpc-grasp-weight", v)
+}
+
+/// A flag's number, within its physical range (the error names the flag).
+pub fn within(limit: &crate::model::limits::Limit, flag: &str, v: &str) -> Result<f64, String> {
+    let x = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
+    limit.check(flag, x).map_err(|e| e.to_string())
 }
 
 /// How an episode's result is shown.

@@ -19,6 +19,11 @@ pub const CONTACT_POINT: [f64; 2] = [0.0, 0.06];
 pub const CONTACT_DURATION: f64 = 0.3;
 pub const CONTACT_FORCE: f64 = 3.0;
 
+/// Knots an episode runs past the plan's end (1 s on R1, as
+/// [`EpisodeConfig`]'s hold): a contact at knot 150 drawn 10 % late falls
+/// at knot 165, inside the episode at any knot time.
+pub const HOLD_KNOTS: f64 = 10.0;
+
 /// What the planner believes in Table II: R1 with the object's mass
 /// changed, and limits wide enough that every believed mass can be planned
 /// (with R1's F_max = 5 N, 1000 g is infeasible: E_y must carry 9.81 N;
@@ -168,6 +173,7 @@ pub fn run(
         seed: d.seed,
         tactile_model: Some(p.tactile.clone()),
         off_paper: p.off_paper,
+        hold: HOLD_KNOTS * s.planner.dt,
         ..EpisodeConfig::default()
     };
     run_episode(&s.planner, &cfg, planner, &mut robot)
