@@ -109,9 +109,7 @@ fn one_trial_of_a_ten_degree_slip_the_closed_loop_recovers_the_open_loop_loses_b
 /// after 161 s, past the plan's end and a 1 s hold.
 #[test]
 fn at_one_second_knots_a_late_contact_at_knot_150_is_inside_the_episode() {
-    let mut spec = Scenario::r1().unwrap().spec().clone();
-    spec.dt = 1.0;
-    let (sc, p) = (Scenario::try_from(spec).unwrap(), protocol());
+    let (sc, p) = (Scenario::r1().unwrap().with_dt(1.0).unwrap(), protocol());
     let (i, d) = (0..5)
         .map(|i| (i, Draw::new(p.seed + i as u64)))
         .max_by(|a, b| a.1.timing.total_cmp(&b.1.timing))

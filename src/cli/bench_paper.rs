@@ -59,7 +59,10 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     );
     super::check_out_dir(a.out.as_deref())?;
     let trials = a.trials as usize;
-    let r1 = with_knot_seconds(Scenario::r1()?, a.knot_seconds)?;
+    let r1 = match a.knot_seconds {
+        Some(dt) => Scenario::r1()?.with_dt(dt)?,
+        None => Scenario::r1()?,
+    };
     let protocol = Protocol {
         off_paper: a.off_paper.off_paper(),
         ..Protocol::new(a.contact_force, a.seed)?
@@ -95,14 +98,6 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
 /// `--knot-seconds`, within the knot time's range.
 fn knot_seconds(v: &str) -> Result<f64, String> {
     super::episode::within(&crate::model::limits::DT, "--knot-seconds", v)
-}
-
-/// R1 with `dt` seconds per knot (`None`: its own).
-fn with_knot_seconds(r1: Scenario, dt: Option<f64>) -> anyhow::Result<Scenario> {
-    let Some(dt) = dt else { return Ok(r1) };
-    let mut spec = r1.spec().clone();
-    spec.dt = dt;
-    Ok(Scenario::try_from(spec)?)
 }
 
 /// `{"disturbance1": {"5": cell, …}, "disturbance2": …, "mass": …,

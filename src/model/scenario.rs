@@ -649,6 +649,11 @@ impl Scenario {
         })
     }
 
+    /// The same scenario at another pace, `dt` seconds per knot, checked.
+    pub fn with_dt(self, dt: f64) -> Result<Self, ScenarioError> {
+        Self::try_from(ScenarioSpec { dt, ..self.spec })
+    }
+
     /// The same scenario with another goal θ_{O,g} (degrees), checked.
     pub fn with_goal_deg(self, goal_deg: f64) -> Result<Self, ScenarioError> {
         self.with_goal(goal_deg.to_radians())
