@@ -317,7 +317,7 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
 }
 
 #[test]
-fn bench_paper_refuses_an_unknown_cell_naming_the_known_ones() {
+fn bench_paper_refuses_an_unknown_cell_and_out_of_range_flags_naming_them() {
     // `bench paper` with `args`: its exit status and stderr.
     let refused = |args: &[&str]| {
         let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
