@@ -52,7 +52,9 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
         .build()?;
     let mut c = rt.block_on(client::connect(&format!("http://{addr}")))?;
     let (mut rtt, mut remote, mut local) = (Vec::new(), Vec::new(), Vec::new());
-    let mut first_step = None;
+    let (mut local_it, mut remote_it) = (Vec::new(), Vec::new());
+    // ghz's request: the first warm-started step whose encoding ghz can take.
+    let mut ghz_request = None;
     for _ in 0..a.runs {
         let cases = run_cases(
             &sc,
@@ -64,6 +66,7 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
             &opts,
         )?;
         local.extend(cases.m2.iter().map(|r| r.solve_ms));
+        local_it.extend(cases.m2.iter().map(|r| f64::from(r.iterations)));
         rt.block_on(async {
             let gplan = c
                 .plan_trajectory(client::plan_request(client::r1()))
@@ -88,8 +91,8 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
                     warm.take(),
                     shift,
                 );
-                if j == 1 && first_step.is_none() {
-                    first_step = Some(req.clone());
+                if j > 0 && ghz_request.is_none() {
+                    ghz_request = ghz_safe(req.encode_to_vec()).map(|b| (j, b));
                 }
                 let t0 = Instant::now();
                 let r = c.solve_mpc_step(req).await?.into_inner();
@@ -98,6 +101,7 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
                 if j > 0 {
                     rtt.push(ms);
                     remote.push(s.solve_ms);
+                    remote_it.push(f64::from(s.iterations));
                 }
                 let x1 = r.command.and_then(|c| c.x_1).unwrap_or_default();
                 x_hat = [x1.theta_o, x1.theta_t, x1.theta_g];
@@ -138,23 +142,31 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
         "  round trip / in-process median: {:.3}",
         median(&rtt) / median(&local)
     );
+    println!(
+        "  iterations (median): in process {}, in the worker {}",
+        median(&local_it),
+        median(&remote_it)
+    );
 
-    let Some(req) = first_step else { return Ok(0) };
-    let ghz = which("ghz");
-    let Some(ghz) = ghz else {
+    let Some(ghz) = which("ghz") else {
         println!("ghz not found (scripts/setup.sh installs it): throughput skipped");
         return Ok(0);
     };
+    let Some((step, req)) = ghz_request else {
+        println!("no M2 step's encoding is free of `{{{{` (ghz reads it as a template): throughput skipped");
+        return Ok(0);
+    };
     let data = std::env::temp_dir().join(format!("tactool-ghz-{}.bin", std::process::id()));
-    std::fs::write(&data, req.encode_to_vec())?;
+    std::fs::write(&data, req)?;
     println!(
-        "\nThroughput (ghz, one warm-started M2 step, {} workers):",
+        "\nThroughput (ghz, M2's warm-started step {step}, {} workers):",
         a.workers
     );
     println!(
         "  {:>7} {:>9} {:>9} {:>9} {:>9}",
         "clients", "req/s", "mean ms", "p50 ms", "p99 ms"
     );
+    let mut ghz_failed = false;
     for conc in [1usize, 2, 4] {
         let out = Command::new(&ghz)
             // Descriptors from server reflection (ghz's own proto parser
@@ -172,7 +184,12 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
                 addr,
             ])
             .output()?;
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+        let Ok(v) = serde_json::from_slice::<serde_json::Value>(&out.stdout) else {
+            let why = String::from_utf8_lossy(&out.stderr);
+            println!("  {conc:>7} ghz failed ({}): {}", out.status, why.trim());
+            ghz_failed = true;
+            continue;
+        };
         let lat = |p: u64| {
             v["latencyDistribution"]
                 .as_array()
@@ -197,5 +214,31 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
         }
     }
     let _ = std::fs::remove_file(&data);
-    Ok(0)
+    Ok(i32::from(ghz_failed))
+}
+
+/// `bytes` if ghz can send them. ghz parses even `--binary-file` data as a Go
+/// template (bojand/ghz#284), so an encoding with the bytes `{{` anywhere (a
+/// double of the warm start can hold them) fails before the first call.
+fn ghz_safe(bytes: Vec<u8>) -> Option<Vec<u8>> {
+    (!bytes.windows(2).any(|w| w == b"{{")).then_some(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ghz_gets_only_encodings_without_a_template_opening() {
+        // 0x7b is `{`: a double whose low bytes are 7b 7b, as in the one
+        // that broke the benchmark, and its neighbour one unit below.
+        let solution = |bits: u64| pb::Solution {
+            x: vec![f64::from_bits(bits)],
+            ..Default::default()
+        };
+        let bad = solution(0x3fd0_0000_0000_7b7b).encode_to_vec();
+        let good = solution(0x3fd0_0000_0000_7b7a).encode_to_vec();
+        assert!(ghz_safe(bad).is_none());
+        assert_eq!(ghz_safe(good.clone()), Some(good));
+    }
 }
