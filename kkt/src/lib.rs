@@ -25,7 +25,7 @@ pub use factor::{Factor, Inertia, Refinement};
 /// Numerical settings, validated by [`Settings::validate`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
-    /// ε of the quasi-definite regularisation `A + diag(σ_i ε)` (default 1e-9).
+    /// ε of the quasi-definite regularisation `A + diag(σ_i ε)` (default 1e-10).
     pub static_reg: f64,
     /// A pivot with |d| ≤ `pivot_tol` counts as a zero eigenvalue (default
     /// 1e-14). Absolute, not relative to max|A_ij|: interior-point systems
@@ -43,7 +43,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            static_reg: 1e-9,
+            static_reg: 1e-10,
             pivot_tol: 1e-14,
             max_refine: 10,
             refine_tol: 1e-15,

@@ -84,6 +84,41 @@ fn kkt(rng: &mut Rng, nx: usize, m: usize, h_shift: f64, delta: f64) -> Kkt {
     k
 }
 
+/// Appends a copy of the first constraint row (row `nx`, its J part) as a
+/// new last row with −`delta` on its diagonal: J loses rank.
+fn copy_first_constraint(k: &mut Kkt, nx: usize, delta: f64) {
+    let n = k.n + 1;
+    let copy: Vec<(usize, usize, f64)> = k
+        .rows
+        .iter()
+        .zip(&k.cols)
+        .zip(&k.vals)
+        .filter_map(|((&r, &c), &v)| {
+            let (r, c) = (r.max(c), r.min(c));
+            (r == nx && c < nx).then_some((n - 1, c, v))
+        })
+        .collect();
+    for row in k.dense.iter_mut() {
+        row.resize(n, 0.0);
+    }
+    k.dense.resize(n, vec![0.0; n]);
+    for (r, c, v) in copy {
+        k.rows.push(r);
+        k.cols.push(c);
+        k.vals.push(v);
+        k.dense[r][c] += v;
+        k.dense[c][r] += v;
+    }
+    if delta != 0.0 {
+        k.rows.push(n - 1);
+        k.cols.push(n - 1);
+        k.vals.push(-delta);
+        k.dense[n - 1][n - 1] = -delta;
+    }
+    k.signs.push(-1);
+    k.n = n;
+}
+
 fn dense_solve(a: &[Vec<f64>], b: &[f64]) -> Vec<f64> {
     let n = b.len();
     let mut m: Vec<Vec<f64>> = a
@@ -181,7 +216,7 @@ fn solutions_match_dense_elimination() {
     for case in 0..40 {
         let (nx, m) = (5 + rng.below(40), 1 + rng.below(20));
         let m = m.min(nx);
-        let delta = if case % 2 == 0 { 0.0 } else { 1e-6 };
+        let delta = 5e-10;
         let k = kkt(&mut rng, nx, m, 2.0, delta);
         let (err, info) = solve_both(&k, &mut rng);
         assert!(err <= 1e-9, "case {case}: relative error {err} ({info:?})");
@@ -222,23 +257,8 @@ fn singular_matrices_report_zero_pivots() {
     // matrix is singular.
     let mut rng = Rng(3);
     let mut k = kkt(&mut rng, 6, 2, 1.0, 0.0);
-    let (n, nx) = (k.n + 1, 6);
-    let copy: Vec<(usize, usize, f64)> = k
-        .rows
-        .iter()
-        .zip(&k.cols)
-        .zip(&k.vals)
-        .filter_map(|((&r, &c), &v)| {
-            let (r, c) = (r.max(c), r.min(c));
-            (r == nx && c < nx).then_some((n - 1, c, v))
-        })
-        .collect();
-    for (r, c, v) in copy {
-        k.rows.push(r);
-        k.cols.push(c);
-        k.vals.push(v);
-    }
-    k.signs.push(-1);
+    copy_first_constraint(&mut k, 6, 0.0);
+    let n = k.n;
     let an = Analysis::new(n, &k.rows, &k.cols, &k.signs).expect("analysis");
     let mut f = Factor::new(Arc::new(an), Settings::default()).expect("factor");
     let inertia = f.factor(&k.vals).expect("numeric");
@@ -264,15 +284,47 @@ fn singular_matrices_report_zero_pivots() {
 
 #[test]
 fn nearly_singular_systems_are_solved_by_refinement() {
-    // δ = 1e-10 on the constraint block, well below the conditioning that
-    // the regularisation ε = 1e-9 would otherwise spoil: refinement
-    // recovers the unregularised solution.
+    // δ = 1e-10 on the constraint block, as small as the regularisation ε,
+    // which would otherwise spoil the solution: refinement recovers the
+    // unregularised one.
     let mut rng = Rng(5);
     for case in 0..10 {
         let k = kkt(&mut rng, 30, 12, 1e-6, 1e-10);
         let (err, info) = solve_both(&k, &mut rng);
         assert!(err <= 1e-8, "case {case}: relative error {err} ({info:?})");
         assert!(info.steps >= 1, "case {case}: refinement was not needed?");
+    }
+}
+
+#[test]
+fn dependent_constraints_with_a_small_slack_term_are_refined_to_the_solution() {
+    // Two copies of one constraint row, each with −δ on its diagonal: near an
+    // interior-point optimum where active constraints are dependent (R1 at
+    // its least horizon, N = 80), δ is the slack term s/z and A's smallest
+    // eigenvalue is −δ (y₁ − y₂ alone). Refinement with the factor of
+    // A + diag(σε) contracts that mode by ε / (δ + ε) per step: the old
+    // ε = 1e-9 = 2δ by two thirds, so that 10 steps leave a residual Ipopt
+    // refuses, and it refines again through more solves (IpPDFullSpaceSolver
+    // accepts ‖b − Ax‖ ≤ 1e-10 (min(‖x‖, 1e6 ‖b‖) + ‖b‖): residual_ratio_max).
+    let delta = 5e-10;
+    let mut rng = Rng(13);
+    for case in 0..5 {
+        let mut k = kkt(&mut rng, 8, 2, 1.0, delta);
+        copy_first_constraint(&mut k, 8, delta);
+        let n = k.n;
+        let mut f = factor(&k);
+        let b: Vec<f64> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let mut x = b.clone();
+        let info = f.solve(&mut x).expect("solve");
+        let inf = |v: &[f64]| v.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+        let r: Vec<f64> = (0..n)
+            .map(|i| b[i] - (0..n).map(|j| k.dense[i][j] * x[j]).sum::<f64>())
+            .collect();
+        let ratio = inf(&r) / (inf(&x).min(1e6 * inf(&b)) + inf(&b));
+        assert!(
+            ratio <= 1e-10,
+            "case {case}: residual ratio {ratio} ({info:?})"
+        );
     }
 }
 
