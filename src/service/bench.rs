@@ -211,6 +211,7 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
             .unwrap_or(0);
         if errors > 0 {
             println!("          status codes: {}", v["statusCodeDistribution"]);
+            ghz_failed = true;
         }
     }
     let _ = std::fs::remove_file(&data);
