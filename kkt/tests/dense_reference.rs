@@ -216,7 +216,7 @@ fn solutions_match_dense_elimination() {
     for case in 0..40 {
         let (nx, m) = (5 + rng.below(40), 1 + rng.below(20));
         let m = m.min(nx);
-        let delta = 5e-10;
+        let delta = if case % 2 == 0 { 0.0 } else { 1e-6 };
         let k = kkt(&mut rng, nx, m, 2.0, delta);
         let (err, info) = solve_both(&k, &mut rng);
         assert!(err <= 1e-9, "case {case}: relative error {err} ({info:?})");
