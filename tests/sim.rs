@@ -1,10 +1,13 @@
 //! Episodes on the simulated robot (rapier2d), judged by its ground truth.
 mod common;
 use common::server::Server;
+use std::time::Duration;
 use tactool::daemon::{
     run_episode as run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess,
+    Planner, Step,
 };
-use tactool::model::Scenario;
+use tactool::model::mpc::{holding_margin, MpcStep};
+use tactool::model::{Scenario, Trajectory};
 use tactool::robot::{Disturbances, SimRobot};
 use tactool::service::client::GrpcPlanner;
 use tactool::sim::Push;
@@ -432,32 +435,65 @@ fn at_twice_the_knot_rate_the_mpc_solves_once_per_knot_and_the_loop_interpolates
     }
 }
 
+/// Counts the steps asked from an x̂ the model cannot hold.
+struct CountingUnholdable {
+    inner: InProcess,
+    unholdable: usize,
+}
+
+impl Planner for CountingUnholdable {
+    fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
+        self.inner.plan(sc)
+    }
+    fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
+        if holding_margin(step.scenario, step.x_hat) < -1e-9 {
+            self.unholdable += 1;
+        }
+        self.inner.step(step, budget)
+    }
+}
+
 #[test]
 fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_holds() {
     // With 8 iterations a step from an x̂ the model cannot hold (the grasp's
     // cone C just crossed on the plateau) still returns an iterate, whose
-    // first forces hold nothing: these seeds lost B at 8.2 and 10.6 s when
-    // such steps were applied. With --mpc-nearest the step starts from the
-    // nearest state that holds instead.
+    // first forces hold nothing. Without --mpc-nearest such steps are asked
+    // and these seeds lose B on the plateau (at 9.5 and 15.5 s); with it
+    // every step starts from a state that holds.
     let sc = Scenario::r1().unwrap();
-    for seed in [6, 9] {
-        let cfg = EpisodeConfig {
-            controller: Controller::Closed,
-            rate_hz: Some(20.0),
-            seed,
-            off_paper: tactool::daemon::OffPaper {
-                grasp_weight: 0.01,
-                nearest: true,
-                lead_force: false,
-            },
-            ..EpisodeConfig::default()
+    for seed in [10, 5] {
+        let episode = |nearest| {
+            let cfg = EpisodeConfig {
+                controller: Controller::Closed,
+                rate_hz: Some(20.0),
+                seed,
+                off_paper: tactool::daemon::OffPaper {
+                    grasp_weight: 0.01,
+                    nearest,
+                    lead_force: false,
+                },
+                ..EpisodeConfig::default()
+            };
+            let mut planner = CountingUnholdable {
+                inner: InProcess {
+                    mpc_max_iter: Some(8),
+                    ..InProcess::default()
+                },
+                unholdable: 0,
+            };
+            let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, seed)).unwrap();
+            (r, planner.unholdable)
         };
-        let mut planner = InProcess {
-            mpc_max_iter: Some(8),
-            ..InProcess::default()
-        };
-        let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, seed)).unwrap();
-        assert!(r.success, "seed {seed}: {:?}", r.failure);
-        assert!(r.log.iter().all(|l| l.iterations <= 8));
+        let (without, asked) = episode(false);
+        assert!(
+            !without.success && asked > 0,
+            "seed {seed} without --mpc-nearest: success {}, {asked} steps from an unholdable x̂ \
+             (the seed no longer shows the failure: pick one that does)",
+            without.success
+        );
+        let (with, asked) = episode(true);
+        assert!(with.success, "seed {seed}: {:?}", with.failure);
+        assert_eq!(asked, 0, "seed {seed}: steps asked from an unholdable x̂");
+        assert!(with.log.iter().all(|l| l.iterations <= 8));
     }
 }
