@@ -6,7 +6,7 @@ use tactool::daemon::{
     run_episode as run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess,
     Planner, Step,
 };
-use tactool::model::mpc::{holding_margin, MpcStep};
+use tactool::model::mpc::{holds, MpcStep};
 use tactool::model::{Scenario, Trajectory};
 use tactool::robot::{Disturbances, SimRobot};
 use tactool::service::client::GrpcPlanner;
@@ -446,7 +446,7 @@ impl Planner for CountingUnholdable {
         self.inner.plan(sc)
     }
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
-        if holding_margin(step.scenario, step.x_hat) < -1e-9 {
+        if !holds(step.scenario, step.x_hat) {
             self.unholdable += 1;
         }
         self.inner.step(step, budget)

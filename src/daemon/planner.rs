@@ -1,7 +1,7 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::mpc::{holding_margin, nearest_holdable, MpcStep, WarmStart};
+use crate::model::mpc::{holds, nearest_holdable, MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
 use std::time::{Duration, Instant};
@@ -31,7 +31,7 @@ pub struct OffPaper {
 }
 
 /// A step from x̂ or, with `nearest` and when x̂ does not hold
-/// ([`holding_margin`]), from the state nearest x̂ that does
+/// ([`holds`]), from the state nearest x̂ that does
 /// ([`nearest_holdable`], solved here, within `budget`).
 ///
 /// A step is infeasible whenever x̂ is (its knot 0 is x̂): after a grasp
@@ -49,9 +49,7 @@ pub fn mpc_step(
     budget: Option<Duration>,
     nearest: bool,
 ) -> anyhow::Result<Step> {
-    // Closer to 0 than this is rounding: x̂ holds.
-    const HOLDS: f64 = -1e-9;
-    if !nearest || holding_margin(step.scenario, step.x_hat) >= HOLDS {
+    if !nearest || holds(step.scenario, step.x_hat) {
         return planner.step(step, budget);
     }
     let started = Instant::now();

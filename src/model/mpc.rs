@@ -158,6 +158,12 @@ pub fn holding_margin(sc: &Scenario, x: [f64; 3]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Whether the model can hold `x` at rest: [`holding_margin`] non-negative,
+/// up to rounding (a margin closer to 0 than 1e-9 holds).
+pub fn holds(sc: &Scenario, x: [f64; 3]) -> bool {
+    holding_margin(sc, x) >= -1e-9
+}
+
 /// The state nearest `x_hat` (in radians, all three angles alike) that the
 /// model can hold at rest: knot 0's statics and cones with x_0 free within
 /// the bounds. `None` when there is none (the solve fails).
