@@ -1,7 +1,8 @@
-//! Ipopt loads this crate's cdylib the way it loads HSL: here Ipopt 3.11
-//! finds it as `libhsl.so` on the library path (nothing registered MA27
-//! routines in that process), as 3.14 does with `hsllib`. The solve runs in
-//! a child process, because the loader reads LD_LIBRARY_PATH at start-up.
+//! Ipopt loads this crate's cdylib the way it loads HSL: it finds it as
+//! `libhsl.so` on the library path (nothing registered MA27 routines in
+//! that process), Ipopt 3.11 through its LSL loader and 3.14 through
+//! `hsllib`'s default. The solve runs in a child process, because the
+//! loader reads LD_LIBRARY_PATH at start-up.
 #[path = "../../ipopt-ffi/tests/common/mod.rs"]
 mod common;
 use common::{assert_hs071_optimum, start, Hs071};
@@ -24,12 +25,6 @@ fn cdylib() -> PathBuf {
 
 #[test]
 fn ipopt_loads_the_library_as_libhsl() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        // Run in Debian 13's image (deploy/test.sh suite) this test failed:
-        // the Ipopt 3.14 path through Ipopt's HSL loader is not working yet.
-        eprintln!("skipped: not yet working with an Ipopt without LSL_setMA27 (3.14; README, Solver notes)");
-        return;
-    }
     let dir = std::env::temp_dir().join(format!("tactool-hsl-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let link = dir.join("libhsl.so");
@@ -57,17 +52,25 @@ fn child_solve() {
     let dir = std::env::var("TACTOOL_HSL_DIR").expect("run by the parent test");
     // MUMPS selected for the wrapper (so it registers nothing), MA27 asked
     // of Ipopt: Ipopt must load libhsl.so, i.e. our library.
+    // Looked for during the solve: Ipopt 3.14 unloads the library when the
+    // solve's objects go, so after it the map no longer shows it.
+    let ours = std::fs::canonicalize(cdylib()).unwrap();
+    let ours = ours.to_string_lossy();
+    let mut mapped = false;
     let sol = Solver::new()
         .linear_solver(LinearSolver::Mumps)
         .str_option("linear_solver", "ma27")
         .str_option("linear_system_scaling", "none")
+        .on_iteration(|_| {
+            let maps = std::fs::read_to_string("/proc/self/maps").unwrap_or_default();
+            mapped |= maps.contains(ours.as_ref());
+            true
+        })
         .solve(&Hs071::default(), &start())
         .unwrap();
     assert_hs071_optimum(&sol);
-    let maps = std::fs::read_to_string("/proc/self/maps").unwrap();
-    let ours = std::fs::canonicalize(cdylib()).unwrap();
     assert!(
-        maps.contains(ours.to_string_lossy().as_ref()),
-        "our library is not mapped (dir {dir})"
+        mapped,
+        "our library is not mapped during the solve (dir {dir})"
     );
 }
