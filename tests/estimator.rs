@@ -117,7 +117,7 @@ fn slipping_contacts_make_the_estimate_invalid() {
 #[test]
 fn our_linear_solver_fits_as_mumps_does() {
     if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
         return;
     }
     // The estimator's least squares (no constraints: plain LDLᵀ, no

@@ -34,7 +34,7 @@ fn assert_alike(what: &str, mumps: &Report, ldl: &Report) {
 #[test]
 fn r1_m1_m2_match_mumps() {
     if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
         return;
     }
     let sc = Scenario::r1().unwrap();
@@ -64,7 +64,7 @@ fn r1_m1_m2_match_mumps() {
 #[test]
 fn library_combinations_match_mumps() {
     if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
         return;
     }
     for (name, sc) in common::library_scenarios() {
@@ -76,7 +76,7 @@ fn library_combinations_match_mumps() {
 #[test]
 fn infeasible_plan_is_infeasible_with_both() {
     if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
         return;
     }
     let sc = Scenario::r1().unwrap().with_horizon(40).unwrap();

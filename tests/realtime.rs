@@ -20,7 +20,7 @@ fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
         // Without our LDLᵀ (it needs LSL: Ipopt 3.11) the MPC runs on MUMPS:
         // 116–190 ms a step with 3.11's; with 3.14's (48 ms) this test
         // failed in Debian 13's image, the loop falling behind its rate.
-        eprintln!("skipped: real time is measured with our LDLᵀ; this Ipopt has no LSL_setMA27");
+        eprintln!("skipped: real time is measured with our LDLᵀ, not available here (ipopt_ffi::LinearSolver::is_available)");
         return;
     }
     let planner = Server::start(&["--workers", "1"]);

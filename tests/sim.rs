@@ -458,40 +458,55 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
     // With 8 iterations a step from an x̂ the model cannot hold (the grasp's
     // cone C just crossed on the plateau) still returns an iterate, whose
     // first forces hold nothing. Without --mpc-nearest such steps are asked
-    // and these seeds lose B on the plateau (at 9.5 and 15.5 s); with it
-    // every step starts from a state that holds.
+    // and some seeds lose B on the plateau; with it every step starts from a
+    // state that holds and those seeds succeed. Which seeds fail depends on
+    // the last digits of the solves (with Ipopt 3.11 seeds 10 and 5, at 9.5
+    // and 15.5 s; with 3.14 seed 10 succeeds), so the first two that fail
+    // without the flag are taken, looked for among ten.
     let sc = Scenario::r1().unwrap();
-    for seed in [10, 5] {
-        let episode = |nearest| {
-            let cfg = EpisodeConfig {
-                controller: Controller::Closed,
-                rate_hz: Some(20.0),
-                seed,
-                off_paper: tactool::daemon::OffPaper {
-                    grasp_weight: 0.01,
-                    nearest,
-                    lead_force: false,
-                },
-                ..EpisodeConfig::default()
-            };
-            let mut planner = CountingUnholdable {
-                inner: InProcess {
-                    mpc_max_iter: Some(8),
-                    ..InProcess::default()
-                },
-                unholdable: 0,
-            };
-            let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, seed)).unwrap();
-            (r, planner.unholdable)
+    let episode = |seed, nearest| {
+        let cfg = EpisodeConfig {
+            controller: Controller::Closed,
+            rate_hz: Some(20.0),
+            seed,
+            off_paper: tactool::daemon::OffPaper {
+                grasp_weight: 0.01,
+                nearest,
+                lead_force: false,
+            },
+            ..EpisodeConfig::default()
         };
-        let (without, asked) = episode(false);
-        assert!(
-            !without.success && asked > 0,
-            "seed {seed} without --mpc-nearest: success {}, {asked} steps from an unholdable x̂ \
-             (the seed no longer shows the failure: pick one that does)",
-            without.success
-        );
-        let (with, asked) = episode(true);
+        let mut planner = CountingUnholdable {
+            inner: InProcess {
+                mpc_max_iter: Some(8),
+                ..InProcess::default()
+            },
+            unholdable: 0,
+        };
+        let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, seed)).unwrap();
+        (r, planner.unholdable)
+    };
+    let mut failing = Vec::new();
+    for seed in [10, 5, 1, 2, 3, 4, 6, 7, 8, 9] {
+        let (without, asked) = episode(seed, false);
+        if !without.success {
+            assert!(
+                asked > 0,
+                "seed {seed} failed without an unholdable x̂: {:?}",
+                without.failure
+            );
+            failing.push(seed);
+            if failing.len() == 2 {
+                break;
+            }
+        }
+    }
+    assert!(
+        !failing.is_empty(),
+        "no seed of ten fails without --mpc-nearest: the test shows nothing (look further)"
+    );
+    for seed in failing {
+        let (with, asked) = episode(seed, true);
         assert!(with.success, "seed {seed}: {:?}", with.failure);
         assert_eq!(asked, 0, "seed {seed}: steps asked from an unholdable x̂");
         assert!(with.log.iter().all(|l| l.iterations <= 8));

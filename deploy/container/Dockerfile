@@ -36,14 +36,20 @@ RUN mkdir -p src ipopt-ffi/src kkt/src hsl/src \
     && rm -rf src ipopt-ffi/src kkt/src hsl/src
 # Our code.
 COPY . .
+# The tactool-hsl library too: an Ipopt without LSL_setMA27 (3.14, Debian 13)
+# reaches our LDLᵀ through it (`hsllib`).
 RUN touch src/main.rs src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
-    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool
+    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool \
+    && cargo build --release --locked -p tactool-hsl
 
 FROM ${BASE}
 ARG IPOPT_RUNTIME=coinor-libipopt1v5
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${IPOPT_RUNTIME} \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/target/release/tactool /usr/local/bin/tactool
+# Used only where Ipopt has no LSL_setMA27 (Debian 13): ipopt-ffi's hsllib.rs.
+COPY --from=build /src/target/release/libtactool_hsl.so /usr/local/lib/tactool/libtactool_hsl.so
+ENV TACTOOL_HSLLIB=/usr/local/lib/tactool/libtactool_hsl.so
 # nobody:nogroup. The workers' socket goes to $TMPDIR (an emptyDir on
 # Kubernetes, where the root filesystem is read-only).
 USER 65534:65534

@@ -1,8 +1,8 @@
 //! The solve: options, callbacks (trampolines into [`Problem`]), results.
-use crate::ma27;
 use crate::problem::{Multipliers, Problem, StartingPoint};
 use crate::status::Status;
 use crate::sys::{self, IpBool};
+use crate::{hsllib, ma27};
 use std::any::Any;
 use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -34,8 +34,8 @@ impl std::fmt::Display for OptionValue {
 
 /// Which sparse symmetric indefinite solver factors Ipopt's KKT systems.
 ///
-/// The default is `Ldl` where this Ipopt can take it (3.11's LSL_setMA27),
-/// else `Mumps`: `Ldl` matches MUMPS in status, objective and iterations on
+/// The default is `Ldl` where this Ipopt can take it (3.11's LSL_setMA27,
+/// or the `tactool-hsl` library for 3.14's `hsllib`), else `Mumps`: `Ldl` matches MUMPS in status, objective and iterations on
 /// the project's problems and is several times faster (`bench/RESULTS.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LinearSolver {
@@ -47,7 +47,7 @@ pub enum LinearSolver {
 
 impl Default for LinearSolver {
     fn default() -> Self {
-        if ma27::AVAILABLE {
+        if Self::Ldl.is_available() {
             Self::Ldl
         } else {
             Self::Mumps
@@ -59,10 +59,20 @@ impl LinearSolver {
     pub const ALL: [Self; 2] = [Self::Mumps, Self::Ldl];
 
     /// Whether this build can use it: `Ldl` reaches Ipopt through
-    /// `LSL_setMA27` (HSLLoader.h, Ipopt 3.11); with Ipopt 3.14 it is the
-    /// `tactool-hsl` library instead, loaded by Ipopt's `hsllib` option.
+    /// `LSL_setMA27` (HSLLoader.h, Ipopt 3.11); without it (Ipopt 3.14) it
+    /// is the `tactool-hsl` library, loaded by Ipopt's `hsllib` option, when
+    /// this process finds one (`$TACTOOL_HSLLIB`, or `libtactool_hsl.so`
+    /// beside the executable or one directory up).
     pub fn is_available(self) -> bool {
-        self != Self::Ldl || ma27::AVAILABLE
+        self != Self::Ldl || ma27::AVAILABLE || hsllib::path().is_some()
+    }
+
+    /// Whether a failure inside our LDLᵀ comes back as
+    /// [`StopReason::LinearSolver`]: through `LSL_setMA27` it runs in this
+    /// process's registry; loaded by Ipopt through `hsllib` it is another
+    /// copy, which says why on stderr (Ipopt still ends with an error).
+    pub fn reports_own_failures(self) -> bool {
+        self == Self::Ldl && ma27::AVAILABLE
     }
 
     /// The solvers of [`Self::ALL`] this build can use.
@@ -149,7 +159,7 @@ pub enum SolveError {
     Create,
     #[error("option name or value contains a NUL byte: {0}")]
     Nul(String),
-    #[error("linear solver {0} is not available with this Ipopt (it needs HSLLoader's LSL_setMA27, as in Ipopt 3.11)")]
+    #[error("linear solver {0} is not available with this Ipopt: {why}", why = hsllib::missing())]
     LinearSolverUnavailable(LinearSolver),
     /// Each option was accepted alone, but Ipopt refused to solve with them
     /// (status Invalid_Option, e.g. a linear solver it cannot load).
@@ -440,9 +450,16 @@ impl Solver<'_> {
                 // MC19 (Ipopt's scaling for MA27) comes from HSL: not here.
                 s("linear_system_scaling", "none"),
             ],
-            LinearSolver::Ldl => {
-                return Err(SolveError::LinearSolverUnavailable(LinearSolver::Ldl))
-            }
+            LinearSolver::Ldl => match hsllib::path() {
+                // Ipopt 3.14 loads it (again for each solve) and finds the
+                // constraint rows from the pattern (`ma27`'s module docs).
+                Some(lib) => vec![
+                    s("linear_solver", "ma27"),
+                    s("linear_system_scaling", "none"),
+                    s("hsllib", &lib.to_string_lossy()),
+                ],
+                None => return Err(SolveError::LinearSolverUnavailable(LinearSolver::Ldl)),
+            },
         })
     }
 }

@@ -221,7 +221,7 @@ fn two_threads_solving_at_once_both_get_the_optimum() {
 #[test]
 fn both_linear_solvers_reach_the_optimum_alike() {
     if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
         return;
     }
     let mut runs = Vec::new();
@@ -241,8 +241,8 @@ fn both_linear_solvers_reach_the_optimum_alike() {
 
 #[test]
 fn nan_or_panic_in_our_linear_solver_ends_the_solve_with_its_reason() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ needs LSL_setMA27 (Ipopt 3.11); this Ipopt has none");
+    if !ipopt_ffi::LinearSolver::Ldl.reports_own_failures() {
+        eprintln!("skipped: our LDLᵀ does not run in this process's registry here (no LSL_setMA27: LinearSolver::reports_own_failures)");
         return;
     }
     let p = Hs071 {

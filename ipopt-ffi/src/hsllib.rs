@@ -1,0 +1,77 @@
+//! Where an Ipopt without `LSL_setMA27` (3.14) finds our LDLᵀ: the
+//! `tactool-hsl` cdylib, which Ipopt loads itself through its `hsllib`
+//! option. Looked for once per process: `$TACTOOL_HSLLIB` if set (and
+//! nothing else then, so a wrong path is not hidden by another copy), else
+//! `libtactool_hsl.so` beside the executable or one directory up (cargo puts
+//! test binaries in `target/<profile>/deps/`, the library in both).
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// The variable that names the library.
+const ENV: &str = "TACTOOL_HSLLIB";
+const FILE: &str = "libtactool_hsl.so";
+
+/// The library for this process, if there is one.
+pub(crate) fn path() -> Option<&'static Path> {
+    static PATH: OnceLock<Option<PathBuf>> = OnceLock::new();
+    PATH.get_or_init(|| {
+        let exe = std::env::current_exe().ok();
+        find(std::env::var_os(ENV), exe.as_deref())
+    })
+    .as_deref()
+}
+
+/// Why [`path`] found none, for the error that refuses `ldl`.
+pub(crate) fn missing() -> String {
+    let need = "it needs HSLLoader's LSL_setMA27 (Ipopt 3.11) or the tactool-hsl library for Ipopt's `hsllib`";
+    match std::env::var_os(ENV) {
+        Some(p) => format!(
+            "{need}, and {ENV}={} is not a file",
+            Path::new(&p).display()
+        ),
+        None => format!("{need}: set {ENV}, or put {FILE} beside the executable"),
+    }
+}
+
+fn find(env: Option<OsString>, exe: Option<&Path>) -> Option<PathBuf> {
+    if let Some(p) = env {
+        let p = PathBuf::from(p);
+        return p.is_file().then_some(p);
+    }
+    let dir = exe?.parent()?;
+    [Some(dir), dir.parent()]
+        .into_iter()
+        .flatten()
+        .map(|d| d.join(FILE))
+        .find(|p| p.is_file())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_variable_wins_and_is_not_second_guessed() {
+        let dir = std::env::temp_dir().join(format!("hsllib-{}", std::process::id()));
+        let deps = dir.join("deps");
+        std::fs::create_dir_all(&deps).unwrap();
+        let exe = deps.join("test-binary");
+        // Nothing there yet.
+        assert_eq!(find(None, Some(&exe)), None);
+        // One directory up (cargo's target/<profile>/), then beside it.
+        let up = dir.join(FILE);
+        std::fs::write(&up, b"").unwrap();
+        assert_eq!(find(None, Some(&exe)), Some(up.clone()));
+        let beside = deps.join(FILE);
+        std::fs::write(&beside, b"").unwrap();
+        assert_eq!(find(None, Some(&exe)), Some(beside.clone()));
+        // The variable names it; a missing file is no library, even with
+        // one beside the executable.
+        assert_eq!(find(Some(up.clone().into()), Some(&exe)), Some(up));
+        let missing = dir.join("nope.so");
+        assert_eq!(find(Some(missing.into()), Some(&exe)), None);
+        assert_eq!(find(None, None), None);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
