@@ -35,8 +35,9 @@ impl std::fmt::Display for OptionValue {
 /// Which sparse symmetric indefinite solver factors Ipopt's KKT systems.
 ///
 /// The default is `Ldl` where this Ipopt can take it (3.11's LSL_setMA27,
-/// or the `tactool-hsl` library for 3.14's `hsllib`), else `Mumps`: `Ldl` matches MUMPS in status, objective and iterations on
-/// the project's problems and is several times faster (`bench/RESULTS.md`).
+/// or the `tactool-hsl` library for 3.14's `hsllib`), else `Mumps`: `Ldl`
+/// matches MUMPS in status, objective and iterations on the project's
+/// problems and is several times faster (`bench/RESULTS.md`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LinearSolver {
     /// Debian's sequential MUMPS (`linear_solver mumps`).
