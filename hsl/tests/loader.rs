@@ -34,6 +34,9 @@ fn ipopt_loads_the_library_as_libhsl() {
         .args(["--exact", "child_solve", "--ignored", "--nocapture"])
         .env("LD_LIBRARY_PATH", &dir)
         .env("TACTOOL_HSL_DIR", &dir)
+        // So that ipopt-ffi does not open (and keep) the library itself:
+        // only Ipopt's loader may map it.
+        .env("TACTOOL_HSLLIB", dir.join("none"))
         .output()
         .unwrap();
     let _ = std::fs::remove_dir_all(&dir);

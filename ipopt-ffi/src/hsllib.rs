@@ -4,7 +4,8 @@
 //! nothing else then, so a wrong path is not hidden by another copy), else
 //! `libtactool_hsl.so` beside the executable or one directory up (cargo puts
 //! test binaries in `target/<profile>/deps/`, the library in both).
-use std::ffi::OsString;
+use std::ffi::{c_char, c_int, c_void, CString, OsString};
+use std::os::unix::ffi::OsStrExt;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -12,14 +13,34 @@ use std::sync::OnceLock;
 const ENV: &str = "TACTOOL_HSLLIB";
 const FILE: &str = "libtactool_hsl.so";
 
-/// The library for this process, if there is one.
+/// The library for this process, if there is one (kept loaded: [`pin`]).
 pub(crate) fn path() -> Option<&'static Path> {
     static PATH: OnceLock<Option<PathBuf>> = OnceLock::new();
     PATH.get_or_init(|| {
         let exe = std::env::current_exe().ok();
-        find(std::env::var_os(ENV), exe.as_deref())
+        let lib = find(std::env::var_os(ENV), exe.as_deref());
+        lib.inspect(|p| pin(p))
     })
     .as_deref()
+}
+
+/// Opens the library once and never closes it. Ipopt 3.14 opens it for each
+/// solve and closes it after; with this handle held its close leaves the
+/// library mapped, so what the library keeps between solves (the analyses of
+/// a KKT pattern, which MPC steps repeat) survives. Ipopt's open finds the
+/// same file and so the same copy.
+fn pin(lib: &Path) {
+    extern "C" {
+        fn dlopen(filename: *const c_char, flags: c_int) -> *mut c_void;
+    }
+    const RTLD_NOW: c_int = 2;
+    let Ok(name) = CString::new(lib.as_os_str().as_bytes()) else {
+        return;
+    };
+    // SAFETY: `name` is NUL-terminated and outlives the call; a null result
+    // (not loadable) leaves Ipopt to report it at the solve. The handle is
+    // deliberately never closed.
+    unsafe { dlopen(name.as_ptr(), RTLD_NOW) };
 }
 
 /// Why [`path`] found none, for the error that refuses `ldl`.
