@@ -116,8 +116,8 @@ fn slipping_contacts_make_the_estimate_invalid() {
 
 #[test]
 fn our_linear_solver_fits_as_mumps_does() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
+    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+        eprintln!("skipped: our LDLᵀ is not available: {why}");
         return;
     }
     // The estimator's least squares (no constraints: plain LDLᵀ, no

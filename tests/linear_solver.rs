@@ -33,8 +33,8 @@ fn assert_alike(what: &str, mumps: &Report, ldl: &Report) {
 
 #[test]
 fn r1_m1_m2_match_mumps() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
+    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+        eprintln!("skipped: our LDLᵀ is not available: {why}");
         return;
     }
     let sc = Scenario::r1().unwrap();
@@ -63,8 +63,8 @@ fn r1_m1_m2_match_mumps() {
 
 #[test]
 fn library_combinations_match_mumps() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
+    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+        eprintln!("skipped: our LDLᵀ is not available: {why}");
         return;
     }
     for (name, sc) in common::library_scenarios() {
@@ -75,8 +75,8 @@ fn library_combinations_match_mumps() {
 
 #[test]
 fn infeasible_plan_is_infeasible_with_both() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
+    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+        eprintln!("skipped: our LDLᵀ is not available: {why}");
         return;
     }
     let sc = Scenario::r1().unwrap().with_horizon(40).unwrap();

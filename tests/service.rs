@@ -358,8 +358,8 @@ fn with_spec(f: impl FnOnce(&mut pb::ScenarioSpec)) -> pb::PlanRequest {
 
 #[test]
 fn both_linear_solvers_answer_over_grpc_alike() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
+    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+        eprintln!("skipped: our LDLᵀ is not available: {why}");
         return;
     }
     let s = Server::start(&["--workers", "1", "--linear-solver", "mumps"]);

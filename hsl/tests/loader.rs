@@ -34,9 +34,6 @@ fn ipopt_loads_the_library_as_libhsl() {
         .args(["--exact", "child_solve", "--ignored", "--nocapture"])
         .env("LD_LIBRARY_PATH", &dir)
         .env("TACTOOL_HSL_DIR", &dir)
-        // So that ipopt-ffi does not open (and keep) the library itself:
-        // only Ipopt's loader may map it.
-        .env("TACTOOL_HSLLIB", dir.join("none"))
         .output()
         .unwrap();
     let _ = std::fs::remove_dir_all(&dir);
@@ -53,8 +50,9 @@ fn ipopt_loads_the_library_as_libhsl() {
 #[ignore = "runs in the child process of ipopt_loads_the_library_as_libhsl"]
 fn child_solve() {
     let dir = std::env::var("TACTOOL_HSL_DIR").expect("run by the parent test");
-    // MUMPS selected for the wrapper (so it registers nothing), MA27 asked
-    // of Ipopt: Ipopt must load libhsl.so, i.e. our library.
+    // MUMPS selected for the wrapper (so it registers nothing and does not
+    // open the library itself), MA27 asked of Ipopt: Ipopt must load
+    // libhsl.so, i.e. our library.
     // Looked for during the solve: Ipopt 3.14 unloads the library when the
     // solve's objects go, so after it the map no longer shows it.
     let ours = std::fs::canonicalize(cdylib()).unwrap();

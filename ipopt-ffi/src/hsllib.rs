@@ -7,28 +7,51 @@
 use std::ffi::{c_char, c_int, c_void, CString, OsString};
 use std::os::unix::ffi::OsStrExt;
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
+use std::sync::{Once, OnceLock};
 
 /// The variable that names the library.
 const ENV: &str = "TACTOOL_HSLLIB";
 const FILE: &str = "libtactool_hsl.so";
 
-/// The library for this process, if there is one (kept loaded: [`pin`]).
-pub(crate) fn path() -> Option<&'static Path> {
-    static PATH: OnceLock<Option<PathBuf>> = OnceLock::new();
-    PATH.get_or_init(|| {
+/// The library for this process, or why there is none: found once.
+fn lookup() -> &'static Result<PathBuf, String> {
+    static LOOKUP: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    LOOKUP.get_or_init(|| {
+        let env = std::env::var_os(ENV);
         let exe = std::env::current_exe().ok();
-        let lib = find(std::env::var_os(ENV), exe.as_deref());
-        lib.inspect(|p| pin(p))
+        find(env.clone(), exe.as_deref()).ok_or_else(|| {
+            let need = "it needs HSLLoader's LSL_setMA27 (Ipopt 3.11) or the tactool-hsl library for Ipopt's `hsllib`";
+            match env {
+                Some(p) => format!("{need}, and {ENV}={} is not a file", Path::new(&p).display()),
+                None => format!("{need}: set {ENV}, or put {FILE} beside the executable"),
+            }
+        })
     })
-    .as_deref()
 }
 
-/// Opens the library once and never closes it. Ipopt 3.14 opens it for each
-/// solve and closes it after; with this handle held its close leaves the
-/// library mapped, so what the library keeps between solves (the analyses of
-/// a KKT pattern, which MPC steps repeat) survives. Ipopt's open finds the
-/// same file and so the same copy.
+/// The library for this process, if there is one.
+pub(crate) fn path() -> Option<&'static Path> {
+    lookup().as_deref().ok()
+}
+
+/// Why [`path`] found none, for the error that refuses `ldl`.
+pub(crate) fn missing() -> &'static str {
+    lookup().as_ref().err().map_or("", String::as_str)
+}
+
+/// The library for a solve that uses it, opened once by this process and
+/// never closed. Ipopt 3.14 opens it for each solve and closes it after;
+/// with this handle held its close leaves the library mapped, so what the
+/// library keeps between solves (the analyses of a KKT pattern, which MPC
+/// steps repeat) survives. Ipopt's open finds the same file and so the same
+/// copy. Only a process that solves with it opens it.
+pub(crate) fn pinned() -> Option<&'static Path> {
+    static PIN: Once = Once::new();
+    let lib = path()?;
+    PIN.call_once(|| pin(lib));
+    Some(lib)
+}
+
 fn pin(lib: &Path) {
     extern "C" {
         fn dlopen(filename: *const c_char, flags: c_int) -> *mut c_void;
@@ -41,18 +64,6 @@ fn pin(lib: &Path) {
     // (not loadable) leaves Ipopt to report it at the solve. The handle is
     // deliberately never closed.
     unsafe { dlopen(name.as_ptr(), RTLD_NOW) };
-}
-
-/// Why [`path`] found none, for the error that refuses `ldl`.
-pub(crate) fn missing() -> String {
-    let need = "it needs HSLLoader's LSL_setMA27 (Ipopt 3.11) or the tactool-hsl library for Ipopt's `hsllib`";
-    match std::env::var_os(ENV) {
-        Some(p) => format!(
-            "{need}, and {ENV}={} is not a file",
-            Path::new(&p).display()
-        ),
-        None => format!("{need}: set {ENV}, or put {FILE} beside the executable"),
-    }
 }
 
 fn find(env: Option<OsString>, exe: Option<&Path>) -> Option<PathBuf> {

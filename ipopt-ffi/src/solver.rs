@@ -68,6 +68,12 @@ impl LinearSolver {
         self != Self::Ldl || ma27::AVAILABLE || hsllib::path().is_some()
     }
 
+    /// Why this build cannot use it (`None` when it can): what the refusal
+    /// of a solve with it says.
+    pub fn unavailable(self) -> Option<&'static str> {
+        (!self.is_available()).then(hsllib::missing)
+    }
+
     /// Whether a failure inside our LDLᵀ comes back as
     /// [`StopReason::LinearSolver`]: through `LSL_setMA27` it runs in this
     /// process's registry; loaded by Ipopt through `hsllib` it is another
@@ -446,21 +452,21 @@ impl Solver<'_> {
         let s = |k: &str, v: &str| (k.to_owned(), OptionValue::Str(v.to_owned()));
         Ok(match self.linear_solver {
             LinearSolver::Mumps => vec![s("linear_solver", "mumps")],
-            LinearSolver::Ldl if ma27::AVAILABLE => vec![
-                s("linear_solver", "ma27"),
-                // MC19 (Ipopt's scaling for MA27) comes from HSL: not here.
-                s("linear_system_scaling", "none"),
-            ],
-            LinearSolver::Ldl => match hsllib::path() {
-                // Ipopt 3.14 loads it (again for each solve) and finds the
-                // constraint rows from the pattern (`ma27`'s module docs).
-                Some(lib) => vec![
+            LinearSolver::Ldl => {
+                let mut o = vec![
                     s("linear_solver", "ma27"),
+                    // MC19 (Ipopt's scaling for MA27) comes from HSL: not here.
                     s("linear_system_scaling", "none"),
-                    s("hsllib", &lib.to_string_lossy()),
-                ],
-                None => return Err(SolveError::LinearSolverUnavailable(LinearSolver::Ldl)),
-            },
+                ];
+                if !ma27::AVAILABLE {
+                    // Ipopt 3.14 loads the library itself and finds the
+                    // constraint rows from the pattern (`ma27`'s module docs).
+                    let lib = hsllib::pinned()
+                        .ok_or(SolveError::LinearSolverUnavailable(LinearSolver::Ldl))?;
+                    o.push(s("hsllib", &lib.to_string_lossy()));
+                }
+                o
+            }
         })
     }
 }

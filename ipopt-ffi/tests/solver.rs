@@ -220,8 +220,8 @@ fn two_threads_solving_at_once_both_get_the_optimum() {
 
 #[test]
 fn both_linear_solvers_reach_the_optimum_alike() {
-    if !ipopt_ffi::LinearSolver::Ldl.is_available() {
-        eprintln!("skipped: our LDLᵀ is not available (no LSL_setMA27, no tactool-hsl library: ipopt_ffi::LinearSolver::is_available)");
+    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+        eprintln!("skipped: our LDLᵀ is not available: {why}");
         return;
     }
     let mut runs = Vec::new();
