@@ -129,12 +129,20 @@ suite() {
       apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-pip procps >/dev/null
       pip3 install -q --break-system-packages -r examples/python/requirements.txt
       echo "Ipopt $(pkg-config --modversion ipopt)"
-      cargo test --release --workspace --locked --no-fail-fast 2>&1 \
-        | grep -E "^test result|FAILED|panicked|skipped|^     Running|^error" || true
+      # --show-output: a test that returns early says so on stderr, which
+      # cargo shows only for failed tests otherwise.
+      cargo test --release --workspace --locked --no-fail-fast -- --show-output 2>&1 \
+        | grep -E "^test result|FAILED|panicked|^skipped|^     Running|^error" || true
       cargo run --release --quiet -- bench solver --no-peers --runs 3
     ' | tee /tmp/tactool-suite-trixie.log
   if grep -qE "test result: FAILED|^error" /tmp/tactool-suite-trixie.log; then
     fail "tests in Debian 13 (log: /tmp/tactool-suite-trixie.log)"
+  fi
+  # Our LDLᵀ is there (tactool-hsl's library): no test may return early for
+  # want of it. (The one that returns early on 3.14 by design says why:
+  # LinearSolver::reports_own_failures.)
+  if grep -q "^skipped: .*not available" /tmp/tactool-suite-trixie.log; then
+    fail "tests in Debian 13 returned early without our LDLᵀ (log: /tmp/tactool-suite-trixie.log)"
   fi
   log "suite in Debian 13: ok (log: /tmp/tactool-suite-trixie.log)"
 }

@@ -32,15 +32,14 @@ COPY kkt/Cargo.toml kkt/
 COPY hsl/Cargo.toml hsl/
 RUN mkdir -p src ipopt-ffi/src kkt/src hsl/src \
     && echo 'fn main() {}' > src/main.rs && touch src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
-    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool \
+    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked \
     && rm -rf src ipopt-ffi/src kkt/src hsl/src
-# Our code.
+# Our code. The workspace's default members are tactool and tactool-hsl,
+# whose library an Ipopt without LSL_setMA27 (3.14, Debian 13) loads to reach
+# our LDLᵀ (`hsllib`).
 COPY . .
-# The tactool-hsl library too: an Ipopt without LSL_setMA27 (3.14, Debian 13)
-# reaches our LDLᵀ through it (`hsllib`).
 RUN touch src/main.rs src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
-    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked --bin tactool \
-    && cargo build --release --locked -p tactool-hsl
+    && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked
 
 FROM ${BASE}
 ARG IPOPT_RUNTIME=coinor-libipopt1v5

@@ -4,6 +4,7 @@
 use super::episode::MpcLoopArgs;
 use crate::stats::{median, percentile};
 use crate::tools::start_listening;
+use ipopt_ffi::LinearSolver;
 use serde::Serialize;
 use std::process::{Command, Stdio};
 
@@ -20,6 +21,9 @@ pub struct RealtimeBenchArgs {
     pub rate: Option<f64>,
     #[command(flatten)]
     pub mpc: MpcLoopArgs,
+    /// The planner's KKT solver (its `serve --linear-solver`).
+    #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
+    pub linear_solver: LinearSolver,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -50,6 +54,7 @@ struct Latency {
 #[derive(Debug, Serialize)]
 struct Output {
     runs: usize,
+    linear_solver: String,
     successes: usize,
     /// Per control step: the answer's latency (asynchronous MPC) or the
     /// solve (blocking), over all episodes.
@@ -64,7 +69,9 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
     }
-    let (_server, planner) = start_listening(&["serve", "--listen", "127.0.0.1:0"])?;
+    let ls = a.linear_solver.to_string();
+    let (_server, planner) =
+        start_listening(&["serve", "--listen", "127.0.0.1:0", "--linear-solver", &ls])?;
     let out_dir = a.out.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()))
     });
@@ -174,6 +181,7 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
     }
     let out = Output {
         runs: a.runs,
+        linear_solver: ls,
         successes: episodes.iter().filter(|e| e.success).count(),
         latency_ms: Latency {
             p50: median(&latencies),
@@ -186,8 +194,14 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         println!(
-            "{} of {} episodes succeeded (slip {}°); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed",
-            out.successes, out.runs, a.slip_deg, out.latency_ms.p50, out.latency_ms.p95, out.misses
+            "{} of {} episodes succeeded (slip {}°, {}); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed",
+            out.successes,
+            out.runs,
+            a.slip_deg,
+            out.linear_solver,
+            out.latency_ms.p50,
+            out.latency_ms.p95,
+            out.misses
         );
     }
     Ok(if out.successes == out.runs { 0 } else { 1 })
