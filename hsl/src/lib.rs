@@ -5,7 +5,11 @@
 //! (`LSL_setMA27`) first. Both resolve the Fortran names (`ma27ad_`), some
 //! loaders the plain ones (`ma27ad`): both are exported.
 //!
-//! The routines are `ipopt_ffi::hsl`'s; this crate only names them.
+//! Besides, two hooks that an `ipopt-ffi` solve calls through the library's
+//! handle (`tactool_hsl_begin_solve_v1`, `tactool_hsl_end_solve_v1`): they
+//! tell this copy the problem's constraint rows and bring its failures back
+//! to the solve. The routines are `ipopt_ffi::hsl`'s; this crate only names
+//! them.
 use ipopt_ffi::hsl;
 use std::os::raw::c_int;
 
@@ -40,4 +44,21 @@ export! {
         ikeep: I, nsteps: I, maxfrt: I, iw1: I, icntl: I, cntl: R, info: I);
     ma27cd_, ma27cd => ma27cd(n: I, a: R, la: I, iw: I, liw: I, w: R, maxfrt: I, rhs: R,
         iw1: I, nsteps: I, icntl: I, cntl: R);
+}
+
+/// The start of an `ipopt-ffi` solve that uses this library: the problem's
+/// constraint rows, and the test hook (`ipopt_ffi::hsl`).
+#[no_mangle]
+pub extern "C" fn tactool_hsl_begin_solve_v1(constraints: usize, inject_panic: bool) {
+    hsl::tactool_hsl_begin_solve_v1(constraints, inject_panic)
+}
+
+/// The end of that solve: its first failure, if any (`ipopt_ffi::hsl`).
+///
+/// # Safety
+/// `buf` points to `cap` writable bytes (or `cap` is 0).
+#[no_mangle]
+pub unsafe extern "C" fn tactool_hsl_end_solve_v1(buf: *mut u8, cap: usize) -> usize {
+    // SAFETY: the caller's contract is the routine's.
+    unsafe { hsl::tactool_hsl_end_solve_v1(buf, cap) }
 }

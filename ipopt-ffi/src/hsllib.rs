@@ -7,7 +7,7 @@
 use std::ffi::{c_char, c_int, c_void, CString, OsString};
 use std::os::unix::ffi::OsStrExt;
 use std::path::{Path, PathBuf};
-use std::sync::{Once, OnceLock};
+use std::sync::OnceLock;
 
 /// The variable that names the library.
 const ENV: &str = "TACTOOL_HSLLIB";
@@ -44,26 +44,74 @@ pub(crate) fn missing() -> &'static str {
 /// with this handle held its close leaves the library mapped, so what the
 /// library keeps between solves (the analyses of a KKT pattern, which MPC
 /// steps repeat) survives. Ipopt's open finds the same file and so the same
-/// copy. Only a process that solves with it opens it.
-pub(crate) fn pinned() -> Option<&'static Path> {
-    static PIN: Once = Once::new();
+/// copy, whose [`Hooks`] this handle reaches. Only a process that solves
+/// with it opens it.
+pub(crate) fn pinned() -> Option<(&'static Path, Option<&'static Hooks>)> {
+    static PIN: OnceLock<Option<Hooks>> = OnceLock::new();
     let lib = path()?;
-    PIN.call_once(|| pin(lib));
-    Some(lib)
+    Some((lib, PIN.get_or_init(|| pin(lib)).as_ref()))
 }
 
-fn pin(lib: &Path) {
+/// The library's two solve hooks (`ipopt_ffi::hsl`'s
+/// `tactool_hsl_begin_solve_v1`, `tactool_hsl_end_solve_v1`): the copy Ipopt
+/// loads learns the problem's constraint rows, and its failures come back as
+/// [`crate::StopReason::LinearSolver`]. A library without them (another
+/// HSL) still solves; its failures are its own.
+pub(crate) struct Hooks {
+    begin: Begin,
+    end: End,
+}
+
+type Begin = extern "C" fn(usize, bool);
+type End = unsafe extern "C" fn(*mut u8, usize) -> usize;
+
+impl Hooks {
+    pub(crate) fn begin(&self, constraints: usize, inject_panic: bool) {
+        (self.begin)(constraints, inject_panic)
+    }
+
+    /// The solve's first failure in the library, if any.
+    pub(crate) fn end(&self) -> Option<String> {
+        let mut buf = [0u8; 1024];
+        // SAFETY: `buf` holds `buf.len()` writable bytes.
+        let len = unsafe { (self.end)(buf.as_mut_ptr(), buf.len()) };
+        (len > 0).then(|| String::from_utf8_lossy(&buf[..len.min(buf.len())]).into_owned())
+    }
+}
+
+fn pin(lib: &Path) -> Option<Hooks> {
     extern "C" {
         fn dlopen(filename: *const c_char, flags: c_int) -> *mut c_void;
+        fn dlsym(handle: *mut c_void, symbol: *const c_char) -> *mut c_void;
     }
     const RTLD_NOW: c_int = 2;
-    let Ok(name) = CString::new(lib.as_os_str().as_bytes()) else {
-        return;
-    };
+    let name = CString::new(lib.as_os_str().as_bytes()).ok()?;
     // SAFETY: `name` is NUL-terminated and outlives the call; a null result
     // (not loadable) leaves Ipopt to report it at the solve. The handle is
     // deliberately never closed.
-    unsafe { dlopen(name.as_ptr(), RTLD_NOW) };
+    let handle = unsafe { dlopen(name.as_ptr(), RTLD_NOW) };
+    if handle.is_null() {
+        return None;
+    }
+    // SAFETY: `handle` is live (never closed); the names are NUL-terminated.
+    let (begin, end) = unsafe {
+        (
+            dlsym(handle, c"tactool_hsl_begin_solve_v1".as_ptr()),
+            dlsym(handle, c"tactool_hsl_end_solve_v1".as_ptr()),
+        )
+    };
+    if begin.is_null() || end.is_null() {
+        return None;
+    }
+    // SAFETY: the symbols are tactool-hsl's, with these prototypes (the
+    // `_v1` in their names is the prototypes' version), and stay mapped for
+    // the process: the handle is never closed.
+    unsafe {
+        Some(Hooks {
+            begin: std::mem::transmute::<*mut c_void, Begin>(begin),
+            end: std::mem::transmute::<*mut c_void, End>(end),
+        })
+    }
 }
 
 fn find(env: Option<OsString>, exe: Option<&Path>) -> Option<PathBuf> {

@@ -27,10 +27,13 @@ mod status;
 mod sys;
 
 /// MA27's four routines backed by our KKT solver, for the `tactool-hsl`
-/// cdylib (an Ipopt that loads HSL routines from a library calls them).
+/// cdylib (an Ipopt that loads HSL routines from a library calls them), and
+/// the two hooks an `ipopt-ffi` solve calls in that library.
 #[doc(hidden)]
 pub mod hsl {
-    pub use crate::ma27::{ma27ad, ma27bd, ma27cd, ma27id};
+    pub use crate::ma27::{
+        ma27ad, ma27bd, ma27cd, ma27id, tactool_hsl_begin_solve_v1, tactool_hsl_end_solve_v1,
+    };
 }
 pub use problem::{Multipliers, Problem, StartingPoint};
 pub use solver::{Iteration, LinearSolver, OptionValue, Solution, SolveError, Solver, StopReason};

@@ -21,11 +21,12 @@
 //! Signs for the quasi-definite regularisation: Ipopt orders its augmented
 //! system (x, s, c, d), so the last m rows are the constraint rows (m = the
 //! problem's constraints, in the restoration phase too). Inside an
-//! `ipopt-ffi` solve [`begin_solve`] passes m; loaded by Ipopt on its own
-//! (`hsllib`, crate `tactool-hsl`) m is read off the pattern: the longest run
-//! of trailing rows with no entries among themselves (c and d rows couple only
-//! to x and s rows). A pattern whose last m rows are coupled gets no
-//! regularisation.
+//! `ipopt-ffi` solve [`begin_solve`] passes m (to the library's copy too,
+//! through `tactool_hsl_begin_solve_v1`); loaded by a program that does not
+//! (3.11's `libhsl.so` loader under another program) m is read off the
+//! pattern: the longest run of trailing rows with no entries among
+//! themselves (c and d rows couple only to x and s rows). A pattern whose
+//! last m rows are coupled gets no regularisation.
 //!
 //! Handles are ids, not indices: Ipopt frees its arrays without telling us,
 //! so the registry keeps the newest few factorizations and a stale id finds
@@ -118,6 +119,33 @@ pub(crate) fn end_solve() -> Option<String> {
     r.constraints = None;
     r.inject_panic = false;
     r.error.take()
+}
+
+/// `begin_solve` for the copy of these routines that Ipopt loads itself
+/// (`hsllib`, crate `tactool-hsl`): an `ipopt-ffi` solve calls it through
+/// the library's handle (`hsllib::Hooks`), so that the copy knows m and
+/// keeps its failures for the solve, as through `LSL_setMA27`.
+pub extern "C" fn tactool_hsl_begin_solve_v1(constraints: usize, inject_panic: bool) {
+    // Nothing in it panics; caught anyway: no unwinding through C.
+    let _ = catch_unwind(|| begin_solve(constraints, inject_panic));
+}
+
+/// `end_solve` for that copy: writes the first failure's UTF-8 bytes (at
+/// most `cap`) to `buf` and returns the failure's full length (0: none).
+///
+/// # Safety
+/// `buf` points to `cap` writable bytes (or `cap` is 0).
+pub unsafe extern "C" fn tactool_hsl_end_solve_v1(buf: *mut u8, cap: usize) -> usize {
+    let Ok(Some(msg)) = catch_unwind(end_solve) else {
+        return 0;
+    };
+    let n = msg.len().min(cap);
+    if n > 0 && !buf.is_null() {
+        // SAFETY: `buf` holds `cap` ≥ n bytes (the caller's contract); the
+        // message is ours, so the two do not overlap.
+        unsafe { std::ptr::copy_nonoverlapping(msg.as_ptr(), buf, n) };
+    }
+    msg.len()
 }
 
 fn fail(msg: String) {

@@ -77,9 +77,11 @@ impl LinearSolver {
     /// Whether a failure inside our LDLᵀ comes back as
     /// [`StopReason::LinearSolver`]: through `LSL_setMA27` it runs in this
     /// process's registry; loaded by Ipopt through `hsllib` it is another
-    /// copy, which says why on stderr (Ipopt still ends with an error).
+    /// copy, which reports through its hooks (a library without them says
+    /// why on stderr; Ipopt still ends with an error). Opens the library.
     pub fn reports_own_failures(self) -> bool {
-        self == Self::Ldl && ma27::AVAILABLE
+        self == Self::Ldl
+            && (ma27::AVAILABLE || hsllib::pinned().is_some_and(|(_, hooks)| hooks.is_some()))
     }
 
     /// The solvers of [`Self::ALL`] this build can use.
@@ -347,8 +349,16 @@ impl<'a> Solver<'a> {
         if self.linear_solver == LinearSolver::Ldl {
             ma27::register();
         }
+        // Where Ipopt loads our LDLᵀ itself, that copy too (its hooks).
+        let library = match self.linear_solver {
+            LinearSolver::Ldl if !ma27::AVAILABLE => hsllib::pinned().and_then(|(_, h)| h),
+            _ => None,
+        };
         ma27::begin_solve(m, self.inject_panic);
-        let _end = EndSolve;
+        if let Some(h) = library {
+            h.begin(m, self.inject_panic);
+        }
+        let _end = EndSolve(library);
         let log = ErrorLog::new();
         // SAFETY: the bound arrays hold n and m values (checked above);
         // Ipopt copies them; the callbacks have the C prototypes it expects.
@@ -424,7 +434,8 @@ impl<'a> Solver<'a> {
         };
         drop(handle);
         let status = (raw_status, t0.elapsed());
-        if let (None, Some(msg)) = (&ctx.stop, ma27::end_solve()) {
+        let failure = ma27::end_solve().or_else(|| library.and_then(hsllib::Hooks::end));
+        if let (None, Some(msg)) = (&ctx.stop, failure) {
             ctx.stop = Some(StopReason::LinearSolver(msg));
         }
         if Status::from_raw(status.0) == Status::InvalidOption {
@@ -459,9 +470,8 @@ impl Solver<'_> {
                     s("linear_system_scaling", "none"),
                 ];
                 if !ma27::AVAILABLE {
-                    // Ipopt 3.14 loads the library itself and finds the
-                    // constraint rows from the pattern (`ma27`'s module docs).
-                    let lib = hsllib::pinned()
+                    // Ipopt 3.14 loads the library itself (`hsllib`).
+                    let (lib, _) = hsllib::pinned()
                         .ok_or(SolveError::LinearSolverUnavailable(LinearSolver::Ldl))?;
                     o.push(s("hsllib", &lib.to_string_lossy()));
                 }
@@ -471,12 +481,16 @@ impl Solver<'_> {
     }
 }
 
-/// Frees the linear solver's factors on every path out of a solve.
-struct EndSolve;
+/// Frees the linear solver's factors on every path out of a solve (the
+/// library's too, when Ipopt loaded ours).
+struct EndSolve(Option<&'static hsllib::Hooks>);
 
 impl Drop for EndSolve {
     fn drop(&mut self) {
         ma27::end_solve();
+        if let Some(h) = self.0 {
+            h.end();
+        }
     }
 }
 

@@ -242,7 +242,7 @@ fn both_linear_solvers_reach_the_optimum_alike() {
 #[test]
 fn nan_or_panic_in_our_linear_solver_ends_the_solve_with_its_reason() {
     if !ipopt_ffi::LinearSolver::Ldl.reports_own_failures() {
-        eprintln!("skipped: our LDLᵀ does not run in this process's registry here (no LSL_setMA27: LinearSolver::reports_own_failures)");
+        eprintln!("skipped: our LDLᵀ's failures are not reported to the solve here (a library without tactool-hsl's hooks: LinearSolver::reports_own_failures)");
         return;
     }
     let p = Hs071 {
