@@ -99,6 +99,9 @@ run_one() {
   python3 -c "import sys; sys.exit(abs($obj - $R1_OBJECTIVE) > 1e-5)" || fail "$s: objective $obj, expected $R1_OBJECTIVE"
   [ "$(podman exec "$name" id -u)" = 65534 ] || fail "$s: not running as uid 65534"
   podman healthcheck run "$name" >/dev/null || fail "$s: HEALTHCHECK"
+  # The default KKT solver is our LDLᵀ (MA27's interface, in both images).
+  podman exec "$name" /usr/local/bin/tactool plan --print-level 5 2>&1 >/dev/null \
+    | grep -q "running with linear solver ma27" || fail "$s: the default KKT solver is not our LDLᵀ"
   # SIGTERM while a solve runs (N = 1200 with MUMPS, seconds): the solve
   # finishes, then the server exits 0.
   "$GRPCURL" -plaintext -max-time 60 -d '{"scenario":{"name":"box_stick","horizon":1200},"solver":{"linear_solver":"LINEAR_SOLVER_MUMPS"}}' \
@@ -111,7 +114,7 @@ run_one() {
   code=$(podman wait "$name")
   [ "$code" = 0 ] || fail "$s: exit status $code after SIGTERM"
   podman rm "$name" >/dev/null 2>&1
-  log "$s: list, health, objective $obj, uid 65534, HEALTHCHECK, SIGTERM drain: ok"
+  log "$s: list, health, objective $obj, uid 65534, HEALTHCHECK, ldl by default, SIGTERM drain: ok"
 }
 
 run() { for s in "${SUITES[@]}"; do run_one "$s"; done; }

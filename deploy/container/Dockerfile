@@ -46,9 +46,9 @@ ARG IPOPT_RUNTIME=coinor-libipopt1v5
 RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${IPOPT_RUNTIME} \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/target/release/tactool /usr/local/bin/tactool
-# Used only where Ipopt has no LSL_setMA27 (Debian 13): ipopt-ffi's hsllib.rs.
+# Used only where Ipopt has no LSL_setMA27 (Debian 13); found in
+# ../lib/tactool/ from the executable (ipopt-ffi's hsllib.rs).
 COPY --from=build /src/target/release/libtactool_hsl.so /usr/local/lib/tactool/libtactool_hsl.so
-ENV TACTOOL_HSLLIB=/usr/local/lib/tactool/libtactool_hsl.so
 # nobody:nogroup. The workers' socket goes to $TMPDIR (an emptyDir on
 # Kubernetes, where the root filesystem is read-only).
 USER 65534:65534

@@ -2,8 +2,10 @@
 //! `tactool-hsl` cdylib, which Ipopt loads itself through its `hsllib`
 //! option. Looked for once per process: `$TACTOOL_HSLLIB` if set (and
 //! nothing else then, so a wrong path is not hidden by another copy), else
-//! `libtactool_hsl.so` beside the executable or one directory up (cargo puts
-//! test binaries in `target/<profile>/deps/`, the library in both).
+//! `libtactool_hsl.so` beside the executable, one directory up (cargo puts
+//! test binaries in `target/<profile>/deps/`, the library in both) or in
+//! `../lib/tactool/` from it (an install: `/usr/local/bin/tactool`,
+//! `/usr/local/lib/tactool/libtactool_hsl.so`).
 use std::ffi::{c_char, c_int, c_void, CString, OsString};
 use std::os::unix::ffi::OsStrExt;
 use std::path::{Path, PathBuf};
@@ -120,11 +122,15 @@ fn find(env: Option<OsString>, exe: Option<&Path>) -> Option<PathBuf> {
         return p.is_file().then_some(p);
     }
     let dir = exe?.parent()?;
-    [Some(dir), dir.parent()]
-        .into_iter()
-        .flatten()
-        .map(|d| d.join(FILE))
-        .find(|p| p.is_file())
+    let up = dir.parent();
+    [
+        Some(dir.join(FILE)),
+        up.map(|d| d.join(FILE)),
+        up.map(|d| d.join("lib/tactool").join(FILE)),
+    ]
+    .into_iter()
+    .flatten()
+    .find(|p| p.is_file())
 }
 
 #[cfg(test)]
@@ -146,6 +152,18 @@ mod tests {
         let beside = deps.join(FILE);
         std::fs::write(&beside, b"").unwrap();
         assert_eq!(find(None, Some(&exe)), Some(beside.clone()));
+        // An install's lib/tactool/, after the other two.
+        let bin = dir.join("bin");
+        let lib = dir.join("lib/tactool");
+        std::fs::create_dir_all(&bin).unwrap();
+        std::fs::create_dir_all(&lib).unwrap();
+        let installed = bin.join("tactool");
+        assert_eq!(find(None, Some(&installed)), Some(up.clone()));
+        std::fs::remove_file(&up).unwrap();
+        assert_eq!(find(None, Some(&installed)), None);
+        std::fs::write(lib.join(FILE), b"").unwrap();
+        assert_eq!(find(None, Some(&installed)), Some(lib.join(FILE)));
+        std::fs::write(&up, b"").unwrap();
         // The variable names it; a missing file is no library, even with
         // one beside the executable.
         assert_eq!(find(Some(up.clone().into()), Some(&exe)), Some(up));
