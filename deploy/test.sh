@@ -100,8 +100,9 @@ run_one() {
   [ "$(podman exec "$name" id -u)" = 65534 ] || fail "$s: not running as uid 65534"
   podman healthcheck run "$name" >/dev/null || fail "$s: HEALTHCHECK"
   # The default KKT solver is our LDLᵀ (MA27's interface, in both images).
+  # (grep reads it all: with -q its early exit would fail the pipe.)
   podman exec "$name" /usr/local/bin/tactool plan --print-level 5 2>&1 >/dev/null \
-    | grep -q "running with linear solver ma27" || fail "$s: the default KKT solver is not our LDLᵀ"
+    | grep "running with linear solver ma27" >/dev/null || fail "$s: the default KKT solver is not our LDLᵀ"
   # SIGTERM while a solve runs (N = 1200 with MUMPS, seconds): the solve
   # finishes, then the server exits 0.
   "$GRPCURL" -plaintext -max-time 60 -d '{"scenario":{"name":"box_stick","horizon":1200},"solver":{"linear_solver":"LINEAR_SOLVER_MUMPS"}}' \
