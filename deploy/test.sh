@@ -142,11 +142,10 @@ suite() {
   if grep -qE "test result: FAILED|^error" /tmp/tactool-suite-trixie.log; then
     fail "tests in Debian 13 (log: /tmp/tactool-suite-trixie.log)"
   fi
-  # Our LDLᵀ is there (tactool-hsl's library): no test may return early for
-  # want of it. (The one that returns early on 3.14 by design says why:
-  # LinearSolver::reports_own_failures.)
-  if grep -q "^skipped: .*not available" /tmp/tactool-suite-trixie.log; then
-    fail "tests in Debian 13 returned early without our LDLᵀ (log: /tmp/tactool-suite-trixie.log)"
+  # Our LDLᵀ is there, with its hooks (tactool-hsl's library): no test may
+  # return early (each that can says "skipped: …" on stderr).
+  if grep -q "^skipped" /tmp/tactool-suite-trixie.log; then
+    fail "tests in Debian 13 returned early (log: /tmp/tactool-suite-trixie.log)"
   fi
   log "suite in Debian 13: ok (log: /tmp/tactool-suite-trixie.log)"
 }
