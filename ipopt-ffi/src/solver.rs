@@ -6,6 +6,7 @@ use crate::{hsllib, ma27};
 use std::any::Any;
 use std::ffi::CString;
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -62,8 +63,8 @@ impl LinearSolver {
     /// Whether this build can use it: `Ldl` reaches Ipopt through
     /// `LSL_setMA27` (HSLLoader.h, Ipopt 3.11); without it (Ipopt 3.14) it
     /// is the `tactool-hsl` library, loaded by Ipopt's `hsllib` option, when
-    /// this process finds one (`$TACTOOL_HSLLIB`, or `libtactool_hsl.so`
-    /// beside the executable or one directory up).
+    /// this process finds one (`$TACTOOL_HSLLIB`, else the places next to
+    /// the executable that `ipopt-ffi/src/hsllib.rs` lists).
     pub fn is_available(self) -> bool {
         self != Self::Ldl || ma27::AVAILABLE || hsllib::path().is_some()
     }
@@ -81,7 +82,15 @@ impl LinearSolver {
     /// why on stderr; Ipopt still ends with an error). Opens the library.
     pub fn reports_own_failures(self) -> bool {
         self == Self::Ldl
-            && (ma27::AVAILABLE || hsllib::pinned().is_some_and(|(_, hooks)| hooks.is_some()))
+            && (ma27::AVAILABLE || self.hsllib().is_some_and(|(_, hooks)| hooks.is_some()))
+    }
+
+    /// The library Ipopt loads for this solver (`hsllib`), pinned, and its
+    /// hooks: only for `Ldl` without `LSL_setMA27`, and only when found.
+    fn hsllib(self) -> Option<(&'static Path, Option<&'static hsllib::Hooks>)> {
+        (self == Self::Ldl && !ma27::AVAILABLE)
+            .then(hsllib::pinned)
+            .flatten()
     }
 
     /// The solvers of [`Self::ALL`] this build can use.
@@ -350,10 +359,7 @@ impl<'a> Solver<'a> {
             ma27::register();
         }
         // Where Ipopt loads our LDLᵀ itself, that copy too (its hooks).
-        let library = match self.linear_solver {
-            LinearSolver::Ldl if !ma27::AVAILABLE => hsllib::pinned().and_then(|(_, h)| h),
-            _ => None,
-        };
+        let library = self.linear_solver.hsllib().and_then(|(_, h)| h);
         ma27::begin_solve(m, self.inject_panic);
         if let Some(h) = library {
             h.begin(m, self.inject_panic);
@@ -471,7 +477,8 @@ impl Solver<'_> {
                 ];
                 if !ma27::AVAILABLE {
                     // Ipopt 3.14 loads the library itself (`hsllib`).
-                    let (lib, _) = hsllib::pinned()
+                    let (lib, _) = LinearSolver::Ldl
+                        .hsllib()
                         .ok_or(SolveError::LinearSolverUnavailable(LinearSolver::Ldl))?;
                     o.push(s("hsllib", &lib.to_string_lossy()));
                 }

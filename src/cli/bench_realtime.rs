@@ -54,7 +54,7 @@ struct Latency {
 #[derive(Debug, Serialize)]
 struct Output {
     runs: usize,
-    linear_solver: String,
+    linear_solver: &'static str,
     successes: usize,
     /// Per control step: the answer's latency (asynchronous MPC) or the
     /// solve (blocking), over all episodes.
@@ -69,9 +69,9 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
     }
-    let ls = a.linear_solver.to_string();
+    let ls = a.linear_solver.name();
     let (_server, planner) =
-        start_listening(&["serve", "--listen", "127.0.0.1:0", "--linear-solver", &ls])?;
+        start_listening(&["serve", "--listen", "127.0.0.1:0", "--linear-solver", ls])?;
     let out_dir = a.out.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()))
     });
