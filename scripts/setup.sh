@@ -42,4 +42,12 @@ python3 -m pip install -q --root-user-action=ignore -r examples/python/requireme
   -r bench/peers/requirements.txt
 
 pkg-config --modversion ipopt >/dev/null
+
+# Ipopt 3.14 (Debian 13) takes our LDLᵀ only as a library it loads
+# (`hsllib`); `cargo run` does not build another package's cdylib, so the
+# README's first `cargo run` would fall back to MUMPS without this.
+if pkg-config --atleast-version=3.14 ipopt; then
+  echo "setup: building libtactool_hsl.so (Ipopt 3.14 loads our LDLᵀ from it)"
+  cargo build --release --quiet -p tactool-hsl
+fi
 echo "setup: ok (Ipopt $(pkg-config --modversion ipopt), $(cargo --version))"
