@@ -1,4 +1,6 @@
 //! The tactile estimator on histories built from MODEL.md's kinematics.
+mod common;
+
 use tactool::estimator::{estimate, EstimatorConfig, Observation};
 use tactool::model::plan::plan;
 use tactool::model::transcription::kinematics;
@@ -116,8 +118,7 @@ fn slipping_contacts_make_the_estimate_invalid() {
 
 #[test]
 fn our_linear_solver_fits_as_mumps_does() {
-    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
-        eprintln!("skipped: our LDLᵀ is not available: {why}");
+    if !common::ldl_or_skip("the estimator with both solvers") {
         return;
     }
     // The estimator's least squares (no constraints: plain LDLᵀ, no

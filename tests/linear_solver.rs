@@ -33,8 +33,7 @@ fn assert_alike(what: &str, mumps: &Report, ldl: &Report) {
 
 #[test]
 fn r1_m1_m2_match_mumps() {
-    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
-        eprintln!("skipped: our LDLᵀ is not available: {why}");
+    if !common::ldl_or_skip("both solvers alike") {
         return;
     }
     let sc = Scenario::r1().unwrap();
@@ -63,8 +62,7 @@ fn r1_m1_m2_match_mumps() {
 
 #[test]
 fn library_combinations_match_mumps() {
-    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
-        eprintln!("skipped: our LDLᵀ is not available: {why}");
+    if !common::ldl_or_skip("both solvers alike") {
         return;
     }
     for (name, sc) in common::library_scenarios() {
@@ -75,8 +73,7 @@ fn library_combinations_match_mumps() {
 
 #[test]
 fn infeasible_plan_is_infeasible_with_both() {
-    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
-        eprintln!("skipped: our LDLᵀ is not available: {why}");
+    if !common::ldl_or_skip("both solvers alike") {
         return;
     }
     let sc = Scenario::r1().unwrap().with_horizon(40).unwrap();

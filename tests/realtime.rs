@@ -16,12 +16,11 @@ fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
     // fall behind (measured here beside other work: 120 of 171 steps), but
     // it must end the episode. No timing figure and no verdict are
     // asserted: on a loaded CI machine the control may suffer.
-    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
+    if !common::ldl_or_skip("real time") {
         // Without our LDLᵀ (LSL_setMA27 in Ipopt 3.11, or the tactool-hsl
         // library for 3.14's hsllib) the MPC runs on MUMPS: 116–190 ms a
         // step with 3.11's; with 3.14's (48 ms then) this test failed in
         // Debian 13's image, the loop falling behind its rate.
-        eprintln!("skipped: real time is measured with our LDLᵀ, not available here: {why}");
         return;
     }
     let planner = Server::start(&["--workers", "1"]);

@@ -358,8 +358,7 @@ fn with_spec(f: impl FnOnce(&mut pb::ScenarioSpec)) -> pb::PlanRequest {
 
 #[test]
 fn both_linear_solvers_answer_over_grpc_alike() {
-    if let Some(why) = ipopt_ffi::LinearSolver::Ldl.unavailable() {
-        eprintln!("skipped: our LDLᵀ is not available: {why}");
+    if !common::ldl_or_skip("both solvers over gRPC") {
         return;
     }
     let s = Server::start(&["--workers", "1", "--linear-solver", "mumps"]);

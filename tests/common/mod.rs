@@ -183,3 +183,14 @@ pub fn http_get(addr: &str, path: &str) -> String {
     s.read_to_string(&mut out).unwrap();
     out
 }
+
+/// Whether our LDLᵀ (`ldl`) can solve here. When it cannot, the test that
+/// needs it (for `what`) returns early and says so on a `skipped:` line,
+/// which `deploy/test.sh` fails the Debian 13 suite on.
+pub fn ldl_or_skip(what: &str) -> bool {
+    let why = ipopt_ffi::LinearSolver::Ldl.unavailable();
+    if let Some(why) = why {
+        eprintln!("skipped: {what}: our LDLᵀ is not available here: {why}");
+    }
+    why.is_none()
+}
