@@ -148,29 +148,22 @@ fn ours() -> Protocol {
     }
 }
 
-/// A 15° slip after contact: x̂ does not hold (`tests/mpc.rs`), every step
-/// of the paper's MPC from it is infeasible, and the loop loses B within
-/// about a second; stepping from the nearest holdable state recovers. (While
-/// the loops led the gripper's angle as well, this trial needed
-/// `--lead-force` too: the nearest state's force, sent with the lead's
-/// state, threw the object.)
+/// A 15° slip after contact: x̂ does not hold, and the nearest state that
+/// does needs about 4 N (F_max at A). Commanding that force with the lead
+/// knot's state throws the object (B lost within 0.3 s); the lead knot's
+/// own force, the MPC's plan for where the gripper is sent, does not.
 #[test]
-fn one_trial_of_a_fifteen_degree_slip_recovers_from_the_nearest_holdable_state() {
+fn one_trial_of_a_fifteen_degree_slip_recovers_with_the_lead_knots_force() {
     let sc = Scenario::r1().unwrap();
     let mut planner = InProcess::default();
     let c = cell("d1:15");
-    let paper = run_trial(
-        &c,
-        0,
-        ControllerKind::Closed,
-        &sc,
-        &protocol(),
-        &mut planner,
-    );
-    let f = paper.failure.expect("the paper's MPC cannot step from x̂");
+    let thrown = run_trial(&c, 0, ControllerKind::Closed, &sc, &ours(), &mut planner);
+    let f = thrown.failure.expect("knot 0's force throws the object");
     assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
-    assert!(f.t.unwrap() < 1.5, "{f:?}");
-    let r = run_trial(&c, 0, ControllerKind::Closed, &sc, &ours(), &mut planner);
+    assert!(f.t.unwrap() < 1.0, "{f:?}");
+    let mut lead = ours();
+    lead.off_paper.lead_force = true;
+    let r = run_trial(&c, 0, ControllerKind::Closed, &sc, &lead, &mut planner);
     assert!(r.success, "{:?}", r.failure);
 }
 
@@ -210,28 +203,23 @@ fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200
     }
 }
 
-/// Trial 3 of a 4 N contact at knot 40: the push knocks the object back
-/// past 0° (to about −1°) within a step, so the estimate turns invalid
-/// (rightly). B stays touched, so the estimator's restart follows the
-/// tool's tip: valid again within 0.3 s, within 1° of the truth, and the
-/// off-paper loop finishes. When the restart held the last valid angle as
-/// its prior, no later fit was valid and the MPC stepped from the old angle
-/// (measured at 3 N before the gripper's angle stopped being led: A slid
-/// past 5 mm; at 3 N the contact no longer knocks the object back this far).
+/// Trial 2 of the contact at knot 40: the push knocks the object back from
+/// 11° to about −2° within a step and A slides a few millimetres, so the
+/// estimate turns invalid (rightly). B stays touched, so the estimator's
+/// restart follows the tool's tip: valid again within 0.3 s, within 1° of
+/// the truth, and the off-paper loop finishes. When the restart held the
+/// last valid angle (11°) as its prior, no later fit was valid, the MPC
+/// stepped from 11° with the object at −2°, and A slid past 5 mm.
 #[test]
 fn after_the_contact_knocks_the_object_back_the_estimate_recovers_and_the_loop_finishes() {
     let sc = Scenario::r1().unwrap();
     let mut planner = InProcess::default();
-    let p = Protocol {
-        off_paper: ours().off_paper,
-        ..Protocol::new(4.0, 1).unwrap()
-    };
     let r = run_trial(
         &cell("d2:40"),
-        2,
+        1,
         ControllerKind::Closed,
         &sc,
-        &p,
+        &ours(),
         &mut planner,
     );
     let log = &r.episode.as_ref().expect("the episode ran").log;
@@ -382,10 +370,7 @@ fn bench_paper_runs_at_the_knot_time_asked_for() {
 }
 
 #[test]
-fn the_open_loop_commands_the_plans_gripper_angle_at_the_next_knot() {
-    // The lead (4 knots) is for the stiffness-controlled translation; the
-    // wrist takes its angle at once, so θ_G is the next knot's, as the
-    // closed loop's is its MPC's x_1.
+fn the_open_loop_commands_the_plans_gripper_angle_lead_knots_ahead() {
     let sc = Scenario::r1().unwrap();
     let plan = tactool::model::plan::plan(&sc, &tactool::model::SolveOptions::default())
         .unwrap()
@@ -401,7 +386,7 @@ fn the_open_loop_commands_the_plans_gripper_angle_at_the_next_knot() {
     let steps: Vec<_> = r.log.iter().filter(|s| s.knot < n).collect();
     assert!(steps.len() >= n - 1, "{} steps", steps.len());
     for s in steps {
-        let want = plan.theta_g[(s.knot + 1).min(n)];
+        let want = plan.theta_g[(s.knot + cfg.lead_knots).min(n)];
         assert!(
             (s.theta_g_cmd - want).abs() < 1e-6,
             "knot {}: {} against {want}",

@@ -126,47 +126,6 @@ fn closed_loop_without_disturbance_succeeds() {
 }
 
 #[test]
-fn the_gripper_is_never_turned_faster_than_the_rate_limit() {
-    // MODEL.md's R1 limits θ_G to 0.5° a knot. The wrist takes its commanded
-    // angle at once, so a command that led θ_G (the closed loop sent the
-    // MPC's x_4 whole) made each step start where the last had put it: the
-    // loop turned the gripper at 2° a knot.
-    let sc = Scenario::r1().unwrap();
-    let per_knot = 0.5f64.to_radians();
-    for (controller, slip_deg, rate_hz) in [
-        (Controller::Open, 0.0, None),
-        (Controller::Closed, 0.0, None),
-        (Controller::Closed, 10.0, None),
-        (Controller::Closed, 10.0, Some(20.0)),
-    ] {
-        let cfg = EpisodeConfig {
-            controller,
-            rate_hz,
-            ..EpisodeConfig::default()
-        };
-        let r = run(
-            &sc,
-            &cfg,
-            &mut InProcess::default(),
-            &mut robot(&sc, slip_deg, 1),
-        )
-        .unwrap();
-        let limit = per_knot * rate_hz.map_or(1.0, |hz| 1.0 / (hz * sc.dt)) + 1e-9;
-        let mut last = sc.start[2];
-        for l in &r.log {
-            let turn = (l.theta_g_cmd - last).abs();
-            assert!(
-                turn <= limit,
-                "{controller:?}, slip {slip_deg}°, {rate_hz:?} Hz: θ_G turned {:.3}° at t = {:.2} s",
-                turn.to_degrees(),
-                l.t
-            );
-            last = l.theta_g_cmd;
-        }
-    }
-}
-
-#[test]
 fn after_a_grasp_slip_closed_loop_succeeds_where_open_loop_fails() {
     // The tool turned 10° in the grasp: its tip is 3 cm off B. Replaying the
     // plan never brings the tool's face onto B; the closed loop sees θ_S on

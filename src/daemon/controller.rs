@@ -47,8 +47,7 @@ pub struct Setup<'a> {
     pub period: f64,
     /// The longest an MPC step may take (real-time robots only).
     pub budget: Option<Duration>,
-    /// The gripper is sent where S is this many knots ahead (the plan's, or
-    /// the MPC's); its angle goes one control step ahead (`Setup::commanded`).
+    /// The MPC's predicted state this many knots ahead is commanded.
     pub lead_knots: usize,
     /// An MPC step is solved at most once per this many knots; a loop
     /// faster than the knots commands from the newest answer in between.
@@ -111,19 +110,6 @@ impl Setup<'_> {
             kinematics(self.sc, x).p_s,
             [f[0] / self.k_grasp, f[1] / self.k_grasp],
         )
-    }
-
-    /// The state a command goes to, from a trajectory whose fractional knot
-    /// `now` is the present: θ_O and θ_T (which place S) `lead_knots` ahead,
-    /// for the stiffness-controlled translation lags its command; θ_G where
-    /// the trajectory is at the next control step (at one step per knot
-    /// MODEL.md's x_1), for the wrist takes its angle at once. Leading θ_G
-    /// further let each MPC step start where the last one's lead had put
-    /// it: with x_4 sent whole the closed loop turned the gripper at 4 Δ_G.
-    fn commanded(&self, traj: &Trajectory, now: f64) -> [f64; 3] {
-        let x = interpolate(traj, now + self.lead_knots.max(1) as f64).0;
-        let g = interpolate(traj, now + self.period / self.sc.dt).0;
-        [x[0], x[1], g[2]]
     }
 }
 
@@ -252,8 +238,8 @@ pub fn controller<'p>(
     }
 }
 
-/// Replays the plan with the pivot grip, commanding it as the closed loop
-/// commands its MPC's trajectory (`Setup::commanded`), from where
+/// Replays the plan with the pivot grip, commanding the knot
+/// `lead_knots` ahead (as the closed loop commands its MPC's), from where
 /// the gripper starts: the plan's gripper motion is offset by where the
 /// encoders put S at t = 0 against the plan's start (a robot replaying a
 /// trajectory does not re-localise; after a slip in the grasp this offset
@@ -270,7 +256,7 @@ impl Controller for OpenLoop {
     fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
         let knot = s.knot(tick.t);
         let next = (knot + s.lead_knots).min(s.last());
-        let x = s.commanded(s.plan, knot as f64);
+        let x = s.plan.state(next);
         let anchor = *self
             .anchor
             .get_or_insert_with(|| sub(tick.reading.p_s, kinematics(s.sc, s.plan.state(0)).p_s));
@@ -355,9 +341,8 @@ impl Tracker {
         if s.mpc_due(elapsed - t0) {
             return None;
         }
-        let now = (elapsed / s.sc.dt - *k0 as f64).max(0.0);
-        let x = s.commanded(traj, now);
-        let w = interpolate(traj, now + s.lead_knots.max(1) as f64).1;
+        let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
+        let (x, w) = interpolate(traj, j);
         Some(Action {
             rt: RealTimeLog {
                 misses: self.stats.misses,
@@ -389,7 +374,7 @@ impl Tracker {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                 let lead = s.lead_knots.clamp(1, step.trajectory.knots() - 1);
-                let x1 = s.commanded(&step.trajectory, 0.0);
+                let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held = (x1, w);
                 self.solved = Some((elapsed, k, step.trajectory));
@@ -580,7 +565,7 @@ impl Tracker {
                 let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
                 let age = (kf - *k0 as f64).max(0.0);
                 Some((
-                    s.commanded(traj, j - s.lead_knots as f64),
+                    interpolate(traj, j).0,
                     interpolate(traj, s.force_knot(age, j)).1,
                     age,
                 ))

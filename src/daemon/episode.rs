@@ -33,12 +33,11 @@ pub struct EpisodeConfig {
     pub hold: f64,
     /// Longest contact loss at B that still counts as success (s).
     pub max_b_loss: f64,
-    /// Both loops send the gripper where S is this many knots ahead (the
-    /// plan's, or the MPC's): the stiffness-controlled gripper lags its
-    /// command, and with x_1 alone (a quarter degree ahead) it never pushes
-    /// the object over (measured with K = 2000 N/m: θ_O stayed at 0.1° with
-    /// x_1, reached the goal with x_4). The wrist's angle does not lag and
-    /// is not led.
+    /// The closed loop commands the MPC's predicted state this many knots
+    /// ahead: the stiffness-controlled gripper lags its command, and with
+    /// x_1 alone (a quarter degree ahead) it never pushes the object over
+    /// (measured with K = 2000 N/m: θ_O stayed at 0.1° with x_1, reached the
+    /// goal with x_4).
     pub lead_knots: usize,
     /// On a real-time robot, the longest an MPC step may take before the
     /// loop holds its last command (a knot lasts 0.1 s on R1). A lockstep
