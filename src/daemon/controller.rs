@@ -3,7 +3,7 @@
 //! then tracks the plan with the tactile MPC ([`Phase::Tracking`]).
 use super::approach::Approach;
 use super::planner::{mpc_step, OffPaper, Planner, Step, Warm};
-use super::realtime::{arrived, index_in, interpolate, lead_share, predict, Job, RealTimeConfig};
+use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConfig};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c, sub};
@@ -296,11 +296,6 @@ struct Tracker {
     /// The blocking loop's last solved step: when (s since tracking began),
     /// its knot and trajectory.
     solved: Option<(f64, usize, Trajectory)>,
-    /// The lead's share of the last command's θ_G ([`lead_share`]). The
-    /// wrist takes its commanded angle at once, so the encoders read the
-    /// lead as a turn made; x̂ takes it off (the model's θ_G), or every step
-    /// would turn the gripper by `lead_knots` × Δ_G (2° a knot on R1).
-    lead_g: f64,
     stats: MpcStats,
 }
 
@@ -314,7 +309,6 @@ impl<'p> ClosedLoop<'p> {
                 warm_knot: 0,
                 held: (s.plan.state(0), s.plan.w_g[0]),
                 solved: None,
-                lead_g: 0.0,
                 stats: MpcStats::default(),
             },
         }
@@ -342,14 +336,13 @@ impl Tracker {
     /// Between the blocking loop's steps (a loop faster than
     /// [`Setup::mpc_every_knots`]): the last answer at the present time,
     /// interpolated; `None` when a step is due.
-    fn between(&mut self, s: &Setup, elapsed: f64) -> Option<Action> {
+    fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
         let (t0, k0, traj) = self.solved.as_ref()?;
         if s.mpc_due(elapsed - t0) {
             return None;
         }
         let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
         let (x, w) = interpolate(traj, j);
-        self.lead_g = lead_share(traj, j, s.lead_knots);
         Some(Action {
             rt: RealTimeLog {
                 misses: self.stats.misses,
@@ -363,7 +356,7 @@ impl Tracker {
     /// waiting for it.
     fn track(&mut self, s: &Setup, tick: &Tick, elapsed: f64, planner: &mut dyn Planner) -> Action {
         let k = s.knot(elapsed);
-        let x_hat = x_hat(tick, self.lead_g);
+        let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         self.move_warm_to(s, k);
         self.stats.since.get_or_insert_with(Instant::now);
@@ -384,7 +377,6 @@ impl Tracker {
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held = (x1, w);
-                self.lead_g = lead_share(&step.trajectory, lead as f64, lead);
                 self.solved = Some((elapsed, k, step.trajectory));
                 let command = Action::toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
@@ -464,15 +456,13 @@ impl Controller for ClosedLoop<'_> {
     }
 }
 
-/// x̂ = (θ_O estimated, θ_T = θ_G + θ_S + δ, θ_G − `lead_g`) from a tick:
-/// θ_T the tool's angle, θ_G the model's (the encoders' less the lead's
-/// share of the last command, [`Tracker::lead_g`]).
-fn x_hat(tick: &Tick, lead_g: f64) -> [f64; 3] {
+/// x̂ = (θ_O estimated, θ_T = θ_G + θ_S + δ, θ_G) from a tick.
+fn x_hat(tick: &Tick) -> [f64; 3] {
     let r = tick.reading;
     [
         tick.theta_o,
         r.theta_g + tick.obs.theta_s + tick.estimator.delta,
-        r.theta_g - lead_g,
+        r.theta_g,
     ]
 }
 
@@ -548,7 +538,7 @@ impl Tracker {
                 crate::stats::median(recent) / 1e3
             };
             let k_then = s.knot(elapsed + latency);
-            let x0 = x_hat(tick, self.lead_g);
+            let x0 = x_hat(tick);
             let x_pred = match &link.newest {
                 Some((k0, traj)) => predict(x0, traj, *k0, k_now, k_then),
                 None => predict(x0, s.plan, 0, k_now, k_then),
@@ -578,13 +568,11 @@ impl Tracker {
                     interpolate(traj, j).0,
                     interpolate(traj, s.force_knot(age, j)).1,
                     age,
-                    lead_share(traj, j, s.lead_knots),
                 ))
             });
         let command = match applied {
-            Some((x, w, age, lead_g)) => {
+            Some((x, w, age)) => {
                 rt.age_knots = age;
-                self.lead_g = lead_g;
                 self.held = (x, w);
                 Action::toward(s, x, w, k_now)
             }

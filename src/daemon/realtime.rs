@@ -151,15 +151,6 @@ pub fn interpolate(t: &Trajectory, j: f64) -> ([f64; 3], [f64; 2]) {
     (x, t.w_g[k0])
 }
 
-/// The lead's share of θ_G in a command from fractional knot `j` of an
-/// answer led `lead` knots: its θ_G less the answer's one knot after the
-/// command's present (at `j − lead + 1`), where the gripper would be at the
-/// next step without the lead.
-pub fn lead_share(t: &Trajectory, j: f64, lead: usize) -> f64 {
-    let next = j - lead.saturating_sub(1) as f64;
-    interpolate(t, j).0[2] - interpolate(t, next).0[2]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,20 +166,6 @@ mod tests {
             w_e: vec![[0.0; 2]; knots],
             w_to: vec![[0.0; 2]; knots],
         }
-    }
-
-    #[test]
-    fn the_leads_share_of_theta_g_is_what_the_command_is_ahead_of_the_next_knot() {
-        // θ_G = 50 − k/2 (R1's Δ_G in degrees): a command from knot 4 of an
-        // answer led 4 knots is 1.5 ahead of knot 1, from index 6.5 (an
-        // answer 2.5 knots old) ahead of 3.5; none without a lead; at the
-        // end (knot 10) the lead runs out: from index 12, 10 against 9.
-        let mut t = line(11);
-        t.theta_g = (0..11).map(|k| 50.0 - 0.5 * k as f64).collect();
-        assert_eq!(lead_share(&t, 4.0, 4), -1.5);
-        assert_eq!(lead_share(&t, 6.5, 4), -1.5);
-        assert_eq!(lead_share(&t, 4.0, 1), 0.0);
-        assert_eq!(lead_share(&t, 12.0, 4), -0.5);
     }
 
     #[test]
