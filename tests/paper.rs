@@ -396,6 +396,61 @@ fn the_open_loop_commands_the_plans_gripper_angle_lead_knots_ahead() {
     }
 }
 
+/// `sim --lead-knots 1` reaches both loops: the open loop then commands the
+/// plan's next knot (from `tactool plan --out`'s trajectory.csv, not the
+/// episode's own plan), where the default commands the fourth; 0 is refused.
+#[test]
+fn sim_commands_the_lead_it_is_given() {
+    let dir = std::env::temp_dir().join(format!("tactool-lead-{}", std::process::id()));
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_tactool"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let (plan_dir, sim_dir) = (dir.join("plan"), dir.join("sim"));
+    assert!(run(&["plan", "--out", plan_dir.to_str().unwrap()])
+        .status
+        .success());
+    let open = ["sim", "--controller", "open", "--lead-knots", "1", "--out"];
+    assert!(run(&[&open[..], &[sim_dir.to_str().unwrap()]].concat())
+        .status
+        .success());
+    // A CSV's column `name` as numbers.
+    let column = |file: std::path::PathBuf, name: &str| -> Vec<f64> {
+        let text = std::fs::read_to_string(file).unwrap();
+        let mut lines = text.lines();
+        let i = lines
+            .next()
+            .unwrap()
+            .split(',')
+            .position(|c| c == name)
+            .unwrap();
+        lines
+            .map(|l| l.split(',').nth(i).unwrap().parse().unwrap())
+            .collect()
+    };
+    let planned = column(plan_dir.join("trajectory.csv"), "theta_g");
+    let knots = column(sim_dir.join("steps.csv"), "knot");
+    let sent = column(sim_dir.join("steps.csv"), "theta_g_cmd");
+    let n = planned.len() - 1;
+    for (k, g) in knots
+        .iter()
+        .zip(&sent)
+        .filter(|(k, _)| (**k as usize) < n - 4)
+    {
+        let want = planned[*k as usize + 1];
+        assert!((g - want).abs() < 1e-9, "knot {k}: {g} against {want}");
+    }
+    let refused = run(&["sim", "--lead-knots", "0"]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("--lead-knots"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// Table II's planner limits: R1's F_max = 5 N cannot carry a 1000 g object
 /// (E_y ≥ m_O g = 9.81 N at A alone), 16 N is the least whole newton that
 /// plans it; R1's μ_C = 0.8 cannot plan 15 g whatever F_max, 0.9 can; the

@@ -163,7 +163,8 @@ pub enum MpcAsync {
     Auto,
 }
 
-/// How the closed loop runs its MPC (sim and daemon).
+/// How the closed loop runs its MPC, and the lead both loops command
+/// (sim, daemon, bench realtime).
 #[derive(Debug, clap::Args)]
 pub struct MpcLoopArgs {
     /// off: the loop waits for each MPC step; on: the MPC runs in its own
@@ -192,6 +193,17 @@ pub struct MpcLoopArgs {
         value_parser = knots
     )]
     pub mpc_every_knots: f64,
+    /// Both loops command the state this many knots ahead (the plan's, or
+    /// the MPC's), a lead for the tool's lag behind the gripper; MODEL.md
+    /// commands x_1, i.e. 1 (on R1 the closed loop then ends short of the
+    /// goal: README, "The lead and the rate limit").
+    #[arg(
+        long,
+        default_value_t = EpisodeConfig::default().lead_knots as u64,
+        value_name = "N",
+        value_parser = clap::value_parser!(u64).range(1..=40)
+    )]
+    pub lead_knots: u64,
     #[command(flatten)]
     pub off_paper: OffPaperArgs,
 }
@@ -242,6 +254,7 @@ impl MpcLoopArgs {
                 post_every_knots: self.mpc_every_knots,
                 ..cfg.realtime
             },
+            lead_knots: self.lead_knots as usize,
             off_paper: self.off_paper.off_paper(),
             ..cfg
         }
