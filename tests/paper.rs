@@ -434,12 +434,8 @@ fn sim_commands_the_lead_it_is_given() {
     let knots = column(sim_dir.join("steps.csv"), "knot");
     let sent = column(sim_dir.join("steps.csv"), "theta_g_cmd");
     let n = planned.len() - 1;
-    for (k, g) in knots
-        .iter()
-        .zip(&sent)
-        .filter(|(k, _)| (**k as usize) < n - 4)
-    {
-        let want = planned[*k as usize + 1];
+    for (k, g) in knots.iter().zip(&sent) {
+        let want = planned[(*k as usize + 1).min(n)];
         assert!((g - want).abs() < 1e-9, "knot {k}: {g} against {want}");
     }
     let refused = run(&["sim", "--lead-knots", "0"]);
