@@ -199,11 +199,11 @@ pub struct MpcLoopArgs {
     /// goal: README, "The lead and the rate limit").
     #[arg(
         long,
-        default_value_t = EpisodeConfig::default().lead_knots as u64,
+        default_value_t = EpisodeConfig::default().lead_knots,
         value_name = "N",
-        value_parser = clap::value_parser!(u64).range(1..=40)
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=40)
     )]
-    pub lead_knots: u64,
+    pub lead_knots: usize,
     #[command(flatten)]
     pub off_paper: OffPaperArgs,
 }
@@ -254,7 +254,7 @@ impl MpcLoopArgs {
                 post_every_knots: self.mpc_every_knots,
                 ..cfg.realtime
             },
-            lead_knots: self.lead_knots as usize,
+            lead_knots: self.lead_knots,
             off_paper: self.off_paper.off_paper(),
             ..cfg
         }
