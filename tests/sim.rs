@@ -287,6 +287,152 @@ fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
     assert!(r.mpc_latency_p50_ms >= 400.0, "{}", r.mpc_latency_p50_ms);
 }
 
+/// The lockstep simulator reporting a real-time clock: the loop gives each MPC
+/// step its budget, and the robot's time still moves only when waited for
+/// (0.1 s a step, whatever the step took: the episode's clock check is off).
+struct RealTimeClaim(SimRobot);
+
+impl tactool::robot::Robot for RealTimeClaim {
+    fn real_time(&self) -> bool {
+        true
+    }
+    fn tactile_reference(
+        &mut self,
+    ) -> Result<tactool::tactile::TactileFrame, tactool::robot::RobotError> {
+        self.0.tactile_reference()
+    }
+    fn grasp_stiffness(&mut self) -> Result<f64, tactool::robot::RobotError> {
+        self.0.grasp_stiffness()
+    }
+    fn read(&mut self) -> Result<tactool::robot::Reading, tactool::robot::RobotError> {
+        self.0.read()
+    }
+    fn command(
+        &mut self,
+        c: &tactool::robot::GripperCommand,
+    ) -> Result<(), tactool::robot::RobotError> {
+        self.0.command(c)
+    }
+    fn wait(&mut self, seconds: f64) -> Result<(), tactool::robot::RobotError> {
+        self.0.wait(seconds)
+    }
+    fn truth_log(&mut self) -> Result<Vec<tactool::sim::Truth>, tactool::robot::RobotError> {
+        self.0.truth_log()
+    }
+}
+
+/// Answers every MPC step `delay` after it is asked, whatever the loop's
+/// budget (as over a slow link): solved in full, or with `replay` the first
+/// step's solution again (solved, and cheap: answers dropped at every step
+/// leave each step far from its warm start); or at once with an error when
+/// `fail`. Counts the steps asked.
+struct Answering {
+    delay: Duration,
+    replay: bool,
+    fail: bool,
+    asked: usize,
+    first: Option<Step>,
+}
+
+impl Answering {
+    fn new(delay_ms: u64, replay: bool, fail: bool) -> Self {
+        Self {
+            delay: Duration::from_millis(delay_ms),
+            replay,
+            fail,
+            asked: 0,
+            first: None,
+        }
+    }
+}
+
+impl Planner for Answering {
+    fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
+        InProcess::default().plan(sc)
+    }
+    fn step(&mut self, step: MpcStep<'_>, _budget: Option<Duration>) -> anyhow::Result<Step> {
+        self.asked += 1;
+        anyhow::ensure!(!self.fail, "refused");
+        std::thread::sleep(self.delay);
+        if !self.replay {
+            return InProcess::default().step(step, None);
+        }
+        let first = match self.first.take() {
+            Some(s) => s,
+            None => InProcess::default().step(step, None)?,
+        };
+        anyhow::ensure!(first.solved, "the first step failed");
+        let again = Step {
+            trajectory: first.trajectory.clone(),
+            x: first.x.clone(),
+            multipliers: first.multipliers.clone(),
+            ..first
+        };
+        self.first = Some(first);
+        Ok(again)
+    }
+}
+
+/// (misses, late) of a closed-loop episode on R1 with this planner and step
+/// budget, blocking or asynchronous.
+fn misses(planner: &mut Answering, budget: Duration, asynchronous: bool) -> (usize, usize) {
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig {
+        controller: Controller::Closed,
+        mpc_async: Some(asynchronous),
+        step_budget: Some(budget),
+        clock: tactool::daemon::clock::ClockLimits {
+            max_jump: f64::INFINITY,
+            max_stall: f64::INFINITY,
+        },
+        ..EpisodeConfig::default()
+    };
+    let r = run(&sc, &cfg, planner, &mut RealTimeClaim(robot(&sc, 0.0, 1))).unwrap();
+    assert!(r.stopped.is_none(), "{:?}", r.stopped);
+    let last = r.log.last().unwrap();
+    assert_eq!((last.misses, last.late), (r.mpc_misses, r.mpc_late));
+    (r.mpc_misses, r.mpc_late)
+}
+
+#[test]
+fn a_miss_is_counted_late_only_when_its_answer_came_after_the_step_budget() {
+    let budget = Duration::from_millis(10);
+    for asynchronous in [false, true] {
+        // Every answer, solved, 12 ms after it was asked with a 10 ms budget:
+        // every one dropped, and late (the asynchronous loop may end with one
+        // still on its way).
+        let mut slow = Answering::new(12, true, false);
+        let (m, late) = misses(&mut slow, budget, asynchronous);
+        assert!(slow.asked > 10, "{} steps asked", slow.asked);
+        assert_eq!(m, late, "asynchronous: {asynchronous}");
+        assert!(
+            slow.asked - m <= usize::from(asynchronous),
+            "{m} of {}",
+            slow.asked
+        );
+        // Refused at once: every step a miss, none late.
+        let mut refusing = Answering::new(0, false, true);
+        let (m, late) = misses(&mut refusing, budget, asynchronous);
+        assert!(refusing.asked > 10, "{} steps asked", refusing.asked);
+        assert_eq!(late, 0, "asynchronous: {asynchronous}");
+        assert!(
+            refusing.asked - m <= usize::from(asynchronous),
+            "{m} of {}",
+            refusing.asked
+        );
+    }
+    // Slow answers within a generous budget: none late, and the steps that
+    // fail are few (R1's nominal run).
+    let mut slow = Answering::new(12, false, false);
+    let (m, late) = misses(&mut slow, Duration::from_secs(10), false);
+    assert_eq!(late, 0);
+    assert!(
+        slow.asked > 100 && m * 10 < slow.asked,
+        "{m} of {} missed",
+        slow.asked
+    );
+}
+
 /// The simulator run at the wall clock's pace (each wait sleeps), reporting
 /// the wall clock's time since its start (as a real-time robot does, whatever
 /// the machine's load), which misbehaves from `from` s on: it jumps ahead, or

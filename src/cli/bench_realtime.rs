@@ -40,7 +40,10 @@ struct Episode {
     final_theta_o_deg: f64,
     latency_p50_ms: f64,
     latency_p95_ms: f64,
+    /// Answers dropped (late or failed), and of them late (past the step
+    /// budget).
     misses: usize,
+    late: usize,
     max_age_knots: f64,
     steps: usize,
 }
@@ -60,6 +63,7 @@ struct Output {
     /// solve (blocking), over all episodes.
     latency_ms: Latency,
     misses: usize,
+    late: usize,
     episodes: Vec<Episode>,
 }
 
@@ -159,17 +163,19 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
             latency_p50_ms: median(&lat),
             latency_p95_ms: percentile(&lat, 0.95),
             misses: r["mpc_misses"].as_u64().unwrap_or(0) as usize,
+            late: r["mpc_late"].as_u64().unwrap_or(0) as usize,
             max_age_knots: num(&r["max_age_knots"]),
             steps: r["steps"].as_u64().unwrap_or(0) as usize,
         };
         eprintln!(
-            "[{}/{}] {} θ_O {:.2}°, latency p50 {:.1} ms, {} missed{}",
+            "[{}/{}] {} θ_O {:.2}°, latency p50 {:.1} ms, {} missed ({} late){}",
             i + 1,
             a.runs,
             if e.success { "success" } else { "FAILED " },
             e.final_theta_o_deg,
             e.latency_p50_ms,
             e.misses,
+            e.late,
             e.failure
                 .as_ref()
                 .map(|f| format!(": {f}"))
@@ -189,20 +195,22 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
             p95: percentile(&latencies, 0.95),
         },
         misses: episodes.iter().map(|e| e.misses).sum(),
+        late: episodes.iter().map(|e| e.late).sum(),
         episodes,
     };
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         println!(
-            "{} of {} episodes succeeded (slip {}°, {}); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed",
+            "{} of {} episodes succeeded (slip {}°, {}); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed, {} of them late",
             out.successes,
             out.runs,
             a.slip_deg,
             out.linear_solver,
             out.latency_ms.p50,
             out.latency_ms.p95,
-            out.misses
+            out.misses,
+            out.late
         );
     }
     Ok(if out.successes == out.runs { 0 } else { 1 })

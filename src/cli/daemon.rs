@@ -100,9 +100,10 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
             // applied answer's age and the misses.
             let mpc = if l.age_knots.is_finite() || l.misses > 0 || l.holding {
                 format!(
-                    "MPC answer {:.1} knots old, {} missed{}",
+                    "MPC answer {:.1} knots old, {} missed ({} late){}",
                     l.age_knots,
                     l.misses,
+                    l.late,
                     if l.holding { ", HOLDING" } else { "" }
                 )
             } else {

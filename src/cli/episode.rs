@@ -304,6 +304,7 @@ struct Summary<'a> {
     mpc_latency_p50_ms: f64,
     mpc_latency_p95_ms: f64,
     mpc_misses: usize,
+    mpc_late: usize,
     max_age_knots: f64,
     steps: usize,
     stopped: &'a Option<String>,
@@ -324,6 +325,7 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
             mpc_latency_p50_ms: r.mpc_latency_p50_ms,
             mpc_latency_p95_ms: r.mpc_latency_p95_ms,
             mpc_misses: r.mpc_misses,
+            mpc_late: r.mpc_late,
             max_age_knots: r.max_age_knots,
             steps: r.steps,
             stopped: &r.stopped,
@@ -356,10 +358,10 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
 pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
-    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,holding\n");
+    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,late,holding\n");
     for l in &r.log {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             l.t,
             l.knot,
             l.theta_o_true,
@@ -378,6 +380,7 @@ pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()>
             l.latency_ms,
             l.age_knots,
             l.misses,
+            l.late,
             l.holding
         );
     }

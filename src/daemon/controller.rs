@@ -97,6 +97,12 @@ impl Setup<'_> {
         self.sc.segment_for(i, theta_o).ok()
     }
 
+    /// Whether an answer `latency` after its step was asked came too late:
+    /// past the step budget (never on a lockstep robot, which has none).
+    fn late(&self, latency: Duration) -> bool {
+        self.budget.is_some_and(|b| latency > b)
+    }
+
     /// Whether an MPC answer can be used: solved, with this layout's sizes.
     fn usable(&self, step: &Step) -> bool {
         step.solved && self.layout.fits(&step.x, &step.multipliers)
@@ -179,8 +185,10 @@ pub struct RealTimeLog {
     pub latency_ms: f64,
     /// Knots since the applied answer's knot 0 (NaN: none applied).
     pub age_knots: f64,
-    /// Answers dropped so far (late or failed).
+    /// Answers dropped so far (late or failed), and of them the late ones
+    /// (past the step budget; the rest came in time, failed).
     pub misses: usize,
+    pub late: usize,
     /// The loop holds a safe command (too many misses in a row, or no
     /// answer young enough).
     pub holding: bool,
@@ -192,6 +200,7 @@ impl Default for RealTimeLog {
             latency_ms: f64::NAN,
             age_knots: f64::NAN,
             misses: 0,
+            late: 0,
             holding: false,
         }
     }
@@ -204,9 +213,28 @@ pub struct MpcStats {
     pub solve_ms: Vec<f64>,
     /// Wall-clock time of the first step.
     pub since: Option<Instant>,
-    /// Latencies of the asynchronous MPC's answers (ms), and its misses.
+    /// Latencies of the asynchronous MPC's answers (ms), and its misses
+    /// ([`RealTimeLog::misses`], [`RealTimeLog::late`]).
     pub latency_ms: Vec<f64>,
     pub misses: usize,
+    pub late: usize,
+}
+
+impl MpcStats {
+    /// Counts a dropped answer.
+    fn miss(&mut self, late: bool) {
+        self.misses += 1;
+        self.late += usize::from(late);
+    }
+
+    /// The counts so far, for a step's log.
+    fn log(&self) -> RealTimeLog {
+        RealTimeLog {
+            misses: self.misses,
+            late: self.late,
+            ..RealTimeLog::default()
+        }
+    }
 }
 
 /// A control law: one [`Action`] per control step.
@@ -344,10 +372,7 @@ impl Tracker {
         let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
         let (x, w) = interpolate(traj, j);
         Some(Action {
-            rt: RealTimeLog {
-                misses: self.stats.misses,
-                ..RealTimeLog::default()
-            },
+            rt: self.stats.log(),
             ..Action::toward(s, x, w, s.knot(elapsed))
         })
     }
@@ -368,9 +393,11 @@ impl Tracker {
             warm: self.warm.clone(),
             grasp_weight: s.off_paper.grasp_weight,
         };
+        let asked = Instant::now();
         let answer = mpc_step(planner, step, s.budget, s.off_paper.nearest);
+        let late = s.late(asked.elapsed());
         let (command, solve_ms, iterations, held) = match answer {
-            Ok(step) if s.usable(&step) => {
+            Ok(step) if !late && s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                 let lead = s.lead_knots.clamp(1, step.trajectory.knots() - 1);
@@ -390,7 +417,7 @@ impl Tracker {
             // from x̂ could be solved, and the loop held a stale force until
             // the end (measured on R1 with a 0.5 N contact for 1.5 s).
             other => {
-                self.stats.misses += 1;
+                self.stats.miss(late);
                 self.solved = None;
                 self.restart_from_plan(s, k);
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
@@ -405,9 +432,8 @@ impl Tracker {
             solve_ms,
             iterations,
             rt: RealTimeLog {
-                misses: self.stats.misses,
                 holding: held,
-                ..RealTimeLog::default()
+                ..self.stats.log()
             },
             ..command
         }
@@ -508,9 +534,9 @@ impl Tracker {
             let ms = a.latency.as_secs_f64() * 1e3;
             self.stats.latency_ms.push(ms);
             rt.latency_ms = ms;
-            let in_time = s.budget.is_none_or(|b| a.latency <= b);
+            let late = s.late(a.latency);
             match a.result {
-                Ok(step) if in_time && s.usable(&step) => {
+                Ok(step) if !late && s.usable(&step) => {
                     self.stats.solve_ms.push(step.solve_ms);
                     self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                     self.warm_knot = a.knot;
@@ -518,7 +544,7 @@ impl Tracker {
                     link.consecutive_misses = 0;
                 }
                 _ => {
-                    self.stats.misses += 1;
+                    self.stats.miss(late);
                     link.consecutive_misses += 1;
                     self.restart_from_plan(s, a.knot);
                 }
@@ -587,7 +613,8 @@ impl Tracker {
                 Action::toward(s, x, w, k_now)
             }
         };
-        rt.misses = self.stats.misses;
+        let counts = self.stats.log();
+        (rt.misses, rt.late) = (counts.misses, counts.late);
         Action { rt, ..command }
     }
 }

@@ -106,10 +106,12 @@ pub struct StepLog {
     pub iterations: u32,
     /// The asynchronous MPC: the latency of an answer that arrived at this
     /// step (ms; NaN: none), the age of the applied answer (knots; NaN: none
-    /// applied), the misses so far, and whether the loop holds a safe command.
+    /// applied), the misses so far and of them the late ones (past the step
+    /// budget; the others failed), and whether the loop holds a safe command.
     pub latency_ms: f64,
     pub age_knots: f64,
     pub misses: usize,
+    pub late: usize,
     pub holding: bool,
 }
 
@@ -128,10 +130,12 @@ pub struct EpisodeResult {
     pub mpc_median_ms: f64,
     pub mpc_rate_hz: f64,
     /// The asynchronous MPC's answers: latency median and p95 (ms; NaN when
-    /// blocking), answers dropped, and the oldest answer applied (knots).
+    /// blocking), answers dropped (late or failed), of them late (past the
+    /// step budget), and the oldest answer applied (knots).
     pub mpc_latency_p50_ms: f64,
     pub mpc_latency_p95_ms: f64,
     pub mpc_misses: usize,
+    pub mpc_late: usize,
     pub max_age_knots: f64,
     pub steps: usize,
     /// Why the loop stopped before the episode's end (the robot's clock
@@ -267,6 +271,7 @@ pub fn run_episode_with(
         mpc_latency_p50_ms: crate::stats::median(&stats.latency_ms),
         mpc_latency_p95_ms: crate::stats::percentile(&stats.latency_ms, 0.95),
         mpc_misses: stats.misses,
+        mpc_late: stats.late,
         max_age_knots: log
             .iter()
             .map(|l| l.age_knots)
@@ -389,6 +394,7 @@ fn control_loop(
             latency_ms: a.rt.latency_ms,
             age_knots: a.rt.age_knots,
             misses: a.rt.misses,
+            late: a.rt.late,
             holding: a.rt.holding,
         });
         if let Some(l) = log.last() {
