@@ -105,9 +105,10 @@ pub struct StepLog {
     pub solve_ms: f64,
     pub iterations: u32,
     /// The asynchronous MPC: the latency of an answer that arrived at this
-    /// step (ms; NaN: none), the age of the applied answer (knots; NaN: none
-    /// applied), the misses so far and of them the late ones (past the step
-    /// budget; the others failed), and whether the loop holds a safe command.
+    /// step (ms; NaN: none) and the age of the applied answer (knots; NaN:
+    /// none applied). Either loop: the misses so far and of them the late
+    /// ones (past the step budget; the others failed), and whether the loop
+    /// holds a safe command.
     pub latency_ms: f64,
     pub age_knots: f64,
     pub misses: usize,
@@ -129,9 +130,10 @@ pub struct EpisodeResult {
     pub max_estimator_error_deg: f64,
     pub mpc_median_ms: f64,
     pub mpc_rate_hz: f64,
-    /// The asynchronous MPC's answers: latency median and p95 (ms; NaN when
-    /// blocking), answers dropped (late or failed), of them late (past the
-    /// step budget), and the oldest answer applied (knots).
+    /// The asynchronous MPC's answer latency, median and p95 (ms; NaN when
+    /// blocking); the answers either loop dropped (late or failed) and of
+    /// them the late ones (past the step budget); the oldest answer the
+    /// asynchronous loop applied (knots).
     pub mpc_latency_p50_ms: f64,
     pub mpc_latency_p95_ms: f64,
     pub mpc_misses: usize,
