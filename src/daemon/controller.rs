@@ -227,12 +227,12 @@ impl MpcStats {
         self.late += usize::from(late);
     }
 
-    /// The counts so far, for a step's log.
-    fn log(&self) -> RealTimeLog {
+    /// A step's log with the counts so far.
+    fn counted(&self, rt: RealTimeLog) -> RealTimeLog {
         RealTimeLog {
             misses: self.misses,
             late: self.late,
-            ..RealTimeLog::default()
+            ..rt
         }
     }
 }
@@ -372,7 +372,7 @@ impl Tracker {
         let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
         let (x, w) = interpolate(traj, j);
         Some(Action {
-            rt: self.stats.log(),
+            rt: self.stats.counted(RealTimeLog::default()),
             ..Action::toward(s, x, w, s.knot(elapsed))
         })
     }
@@ -431,10 +431,10 @@ impl Tracker {
         Action {
             solve_ms,
             iterations,
-            rt: RealTimeLog {
+            rt: self.stats.counted(RealTimeLog {
                 holding: held,
-                ..self.stats.log()
-            },
+                ..RealTimeLog::default()
+            }),
             ..command
         }
     }
@@ -613,8 +613,9 @@ impl Tracker {
                 Action::toward(s, x, w, k_now)
             }
         };
-        let counts = self.stats.log();
-        (rt.misses, rt.late) = (counts.misses, counts.late);
-        Action { rt, ..command }
+        Action {
+            rt: self.stats.counted(rt),
+            ..command
+        }
     }
 }
