@@ -2,6 +2,7 @@
 mod common;
 use common::server::Server;
 use std::time::Duration;
+use tactool::daemon::realtime::RealTimeConfig;
 use tactool::daemon::{
     run_episode as run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess,
     Planner, Step,
@@ -256,29 +257,28 @@ impl tactool::daemon::Planner for Stalled {
     }
 }
 
-#[test]
-fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
+/// R1's closed loop with the MPC off the loop, on the lockstep plant.
+fn asynchronous_on_lockstep(planner: &mut (dyn Planner + Send)) -> EpisodeResult {
     let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
         controller: Controller::Closed,
         mpc_async: Some(true),
         ..EpisodeConfig::default()
     };
+    run(&sc, &cfg, planner, &mut robot(&sc, 0.0, 1)).unwrap()
+}
+
+#[test]
+fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
     let t0 = std::time::Instant::now();
-    let r = run(
-        &sc,
-        &cfg,
-        &mut Stalled(InProcess::default()),
-        &mut robot(&sc, 0.0, 1),
-    )
-    .unwrap();
+    let r = asynchronous_on_lockstep(&mut Stalled(InProcess::default()));
     // Every step of the episode ran: the loop did not wait for the solver
     // (171 steps at 0.4 s would take over a minute).
     assert_eq!(r.steps, 171);
     assert!(t0.elapsed().as_secs_f64() < 40.0, "{:?}", t0.elapsed());
     // On the lockstep plant an answer is many knots old when it arrives:
     // none is applied, and the loop says it holds.
-    let max_age = cfg.realtime.max_age_knots as f64;
+    let max_age = RealTimeConfig::default().max_age_knots as f64;
     assert!(r
         .log
         .iter()
@@ -373,9 +373,15 @@ impl Planner for Answering {
     }
 }
 
-/// (misses, late) of a closed-loop episode on R1 with this planner and step
-/// budget, blocking or asynchronous.
-fn misses(planner: &mut Answering, budget: Duration, asynchronous: bool) -> (usize, usize) {
+/// A closed-loop episode on R1 (tool slipped `slip_deg` before contact) with
+/// this planner and step budget, blocking or asynchronous, on the lockstep
+/// plant claiming real time, with the clock checks off.
+fn claimed_real_time(
+    planner: &mut Answering,
+    budget: Duration,
+    asynchronous: bool,
+    slip_deg: f64,
+) -> EpisodeResult {
     let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
         controller: Controller::Closed,
@@ -387,8 +393,15 @@ fn misses(planner: &mut Answering, budget: Duration, asynchronous: bool) -> (usi
         },
         ..EpisodeConfig::default()
     };
-    let r = run(&sc, &cfg, planner, &mut RealTimeClaim(robot(&sc, 0.0, 1))).unwrap();
+    let robot = &mut RealTimeClaim(robot(&sc, slip_deg, 1));
+    let r = run(&sc, &cfg, planner, robot).unwrap();
     assert!(r.stopped.is_none(), "{:?}", r.stopped);
+    r
+}
+
+/// (misses, late) of such an episode without slip.
+fn misses(planner: &mut Answering, budget: Duration, asynchronous: bool) -> (usize, usize) {
+    let r = claimed_real_time(planner, budget, asynchronous, 0.0);
     let last = r.log.last().unwrap();
     assert_eq!((last.misses, last.late), (r.mpc_misses, r.mpc_late));
     (r.mpc_misses, r.mpc_late)
@@ -431,6 +444,66 @@ fn a_miss_is_counted_late_only_when_its_answer_came_after_the_step_budget() {
         "{m} of {} missed",
         slow.asked
     );
+}
+
+#[test]
+fn with_every_step_refused_both_loops_turn_the_grasp_back_to_the_plans_angle() {
+    let sc = Scenario::r1().unwrap();
+    let (plan, _) = InProcess::default().plan(&sc).unwrap();
+    let last = plan.knots() - 1;
+    let plan_grasp = |k: usize| plan.theta_t[k.min(last)] - plan.theta_g[k.min(last)];
+    // How far the estimated grasp angle θ_T − θ_G is from the plan's (°), at
+    // each step the loop holds.
+    let off = |asynchronous| -> Vec<f64> {
+        let refusing = &mut Answering::new(0, false, true);
+        let r = claimed_real_time(refusing, Duration::from_secs(10), asynchronous, 10.0);
+        r.log
+            .iter()
+            .filter(|l| l.holding)
+            .map(|l| (l.theta_s_est - plan_grasp(l.knot)).to_degrees())
+            .collect()
+    };
+    let mean = |v: &[f64]| tactool::stats::mean_ci95(v).0;
+    let (blocking, asynchronous) = (off(false), off(true));
+    for (name, off) in [("blocking", &blocking), ("asynchronous", &asynchronous)] {
+        // The 10° slip before contact leaves the grasp well off the plan's
+        // when tracking begins; holding turns it back at the rate limit, to
+        // within the pads' compliance (the hold aims the command, not the
+        // measured angle, at the plan's).
+        assert!(off.len() > 100, "{name}: {} steps held", off.len());
+        assert!(off[0].abs() > 10.0, "{name}: {:.1}° off at first", off[0]);
+        let end = mean(&off[off.len() - 20..]);
+        assert!(end.abs() < 3.0, "{name}: {end:.1}° off at the end");
+    }
+    // One hold for both loops: they end at the same angle.
+    let gap =
+        mean(&blocking[blocking.len() - 20..]) - mean(&asynchronous[asynchronous.len() - 20..]);
+    assert!(gap.abs() < 0.5, "the loops end {gap:.2}° apart");
+}
+
+#[test]
+fn after_the_plans_end_the_async_loop_still_applies_its_answers() {
+    // Answers at once (the first solution, replayed): each is about a knot
+    // old when applied, on the plateau after the plan's last knot too, where
+    // answers stamped with that knot grew older every step and none was
+    // applied once --max-age-knots had passed.
+    let r = asynchronous_on_lockstep(&mut Answering::new(0, true, false));
+    // The steps more than --max-age-knots after the plan's last knot: an
+    // answer stamped with that knot would be too old at every one of them.
+    let (horizon, max_age) = (
+        Scenario::r1().unwrap().horizon,
+        RealTimeConfig::default().max_age_knots,
+    );
+    let late: Vec<_> = r
+        .log
+        .iter()
+        .filter(|l| l.knot > horizon + max_age)
+        .collect();
+    assert!(late.len() >= 5, "{} steps that late", late.len());
+    // One holds only when no answer came for max_age knots: with answers at
+    // once, only on a busy machine.
+    let held = late.iter().filter(|l| l.holding).count();
+    assert!(held <= 1, "{held} of {} steps held", late.len());
 }
 
 /// The simulator run at the wall clock's pace (each wait sleeps), reporting

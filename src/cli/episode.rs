@@ -179,8 +179,8 @@ pub struct MpcLoopArgs {
     /// An MPC answer older than this many knots is not applied.
     #[arg(long, default_value_t = RealTimeConfig::default().max_age_knots, value_name = "N")]
     pub max_age_knots: usize,
-    /// After this many dropped MPC answers in a row the loop holds its last
-    /// command (and says so).
+    /// After this many dropped MPC answers in a row the asynchronous loop
+    /// holds as the blocking one does at a miss (and says so).
     #[arg(long, default_value_t = RealTimeConfig::default().max_misses, value_name = "N")]
     pub max_misses: usize,
     /// Solve an MPC step at most once per this many knots; a loop faster

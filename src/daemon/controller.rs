@@ -80,9 +80,17 @@ impl Setup<'_> {
         self.sc.horizon
     }
 
-    /// The knot at `t` seconds.
+    /// The knot at `t` seconds, counted on past the plan's end: what an MPC
+    /// answer is stamped with, so that its age is the time since. (Stamped
+    /// with the plan's last knot instead, every answer on the plateau after
+    /// the plan's end was too old to apply after `--max-age-knots`.)
+    fn knot_at(&self, t: f64) -> usize {
+        (t / self.sc.dt).round() as usize
+    }
+
+    /// The plan's knot at `t` seconds (its last after the end).
     fn knot(&self, t: f64) -> usize {
-        ((t / self.sc.dt).round() as usize).min(self.last())
+        self.knot_at(t).min(self.last())
     }
 
     /// The segment's scenario an MPC step from θ_O solves when the loop is
@@ -316,13 +324,14 @@ pub struct ClosedLoop<'p> {
 
 /// What the tracking phase carries from step to step.
 struct Tracker {
-    /// The next MPC step's warm start, at knot `warm_knot`.
+    /// The next MPC step's warm start, at knot `warm_knot` (as answers are
+    /// stamped: [`Setup::knot_at`]).
     warm: Warm,
     warm_knot: usize,
     /// The last MPC command (target state and force), held when a step fails.
     held: ([f64; 3], [f64; 2]),
     /// The blocking loop's last solved step: when (s since tracking began),
-    /// its knot and trajectory.
+    /// its stamp ([`Setup::knot_at`]) and trajectory.
     solved: Option<(f64, usize, Trajectory)>,
     stats: MpcStats,
 }
@@ -377,13 +386,28 @@ impl Tracker {
         })
     }
 
+    /// What either loop commands with no answer to apply: the gripper kept
+    /// where it was sent, with the force last applied, and turned so that the
+    /// grasp's angle θ_T − θ_G goes back towards the plan's at knot `k`, at
+    /// the rate limit. Holding the last answer instead kept failing: after a
+    /// contact the MPC had let the grasp turn to θ_T − θ_G ≈ 54° (the plan
+    /// keeps it within 27°), where no step from x̂ could be solved, and the
+    /// loop held a stale force until the end (measured on R1 with a 0.5 N
+    /// contact for 1.5 s).
+    fn hold(&self, s: &Setup, tick: &Tick, k: usize) -> Action {
+        let target = x_hat(tick)[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
+        let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
+        let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
+        Action::pivot(tick.command.0, tick.command.1 + turn, self.held.1, k)
+    }
+
     /// One MPC step at the plan's knot `k` (`elapsed` s into tracking),
     /// waiting for it.
     fn track(&mut self, s: &Setup, tick: &Tick, elapsed: f64, planner: &mut dyn Planner) -> Action {
-        let k = s.knot(elapsed);
+        let (k, stamp) = (s.knot(elapsed), s.knot_at(elapsed));
         let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
-        self.move_warm_to(s, k);
+        self.move_warm_to(s, stamp);
         self.stats.since.get_or_insert_with(Instant::now);
         let segment = s.segment(tick.segment, x_hat[0]);
         let step = MpcStep {
@@ -404,28 +428,17 @@ impl Tracker {
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held = (x1, w);
-                self.solved = Some((elapsed, k, step.trajectory));
+                self.solved = Some((elapsed, stamp, step.trajectory));
                 let command = Action::toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
             }
-            // No answer within the step's budget, or a failed one: count the
-            // miss, keep the gripper where it was sent, and turn it so that
-            // the grasp's angle θ_T − θ_G goes back towards the plan's at this
-            // knot, at the rate limit. Holding the last answer instead kept
-            // failing: after a contact the MPC had let the grasp turn to
-            // θ_T − θ_G ≈ 54° (the plan keeps it within 27°), where no step
-            // from x̂ could be solved, and the loop held a stale force until
-            // the end (measured on R1 with a 0.5 N contact for 1.5 s).
+            // No answer within the step's budget, or a failed one.
             other => {
                 self.stats.miss(late);
                 self.solved = None;
-                self.restart_from_plan(s, k);
+                self.restart_from_plan(s, stamp);
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
-                let target = x_hat[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
-                let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
-                let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
-                let command = Action::pivot(tick.command.0, tick.command.1 + turn, self.held.1, k);
-                (command, ms, its, true)
+                (self.hold(s, tick, k), ms, its, true)
             }
         };
         Action {
@@ -563,11 +576,11 @@ impl Tracker {
             } else {
                 crate::stats::median(recent) / 1e3
             };
-            let k_then = s.knot(elapsed + latency);
+            let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
             let x0 = x_hat(tick);
             let x_pred = match &link.newest {
-                Some((k0, traj)) => predict(x0, traj, *k0, k_now, k_then),
-                None => predict(x0, s.plan, 0, k_now, k_then),
+                Some((k0, traj)) => predict(x0, traj, *k0, k_at, k_then),
+                None => predict(x0, s.plan, 0, k_at, k_then),
             };
             self.move_warm_to(s, k_then);
             let job = Job {
@@ -609,8 +622,7 @@ impl Tracker {
             }
             None => {
                 rt.holding = true;
-                let (x, w) = self.held;
-                Action::toward(s, x, w, k_now)
+                self.hold(s, tick, k_now)
             }
         };
         Action {

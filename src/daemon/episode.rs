@@ -29,7 +29,8 @@ pub struct EpisodeConfig {
     /// with `seed`.
     pub tactile_model: Option<SlipRegression>,
     pub seed: u64,
-    /// Seconds the last command is held after the plan's end.
+    /// Seconds the episode runs on after the plan's end (the open loop holds
+    /// the plan's last knot; the closed loop's reference is the goal).
     pub hold: f64,
     /// Longest contact loss at B that still counts as success (s).
     pub max_b_loss: f64,
@@ -39,8 +40,8 @@ pub struct EpisodeConfig {
     /// (measured with K = 2000 N/m: θ_O stayed at 0.1° with x_1, reached the
     /// goal with x_4).
     pub lead_knots: usize,
-    /// On a real-time robot, the longest an MPC step may take before the
-    /// loop holds its last command (a knot lasts 0.1 s on R1). A lockstep
+    /// On a real-time robot, the longest an MPC step may take: a later
+    /// answer is dropped as a miss (a knot lasts 0.1 s on R1). A lockstep
     /// robot waits for the loop, so its steps have no limit and its runs are
     /// the same whatever the machine's load.
     pub step_budget: Option<std::time::Duration>,

@@ -1,6 +1,6 @@
 //! The MPC off the control loop: on a robot whose clock runs on its own, the
 //! loop posts a step to a solver thread and goes on commanding at its rate;
-//! each answer comes back stamped with the plan knot its knot 0 stands for,
+//! each answer comes back stamped with the knot its knot 0 stands for,
 //! and the loop applies the newest one at the knot that matches the time.
 //!
 //! - **Delay compensation**: a step is posted for the knot at which its
@@ -17,7 +17,8 @@
 //!   slip the push oscillated and lost B (4 and 5 of 10 episodes).
 //! - **Misses**: an answer later than the step budget, or failed, is dropped
 //!   and counted; after [`RealTimeConfig::max_misses`] in a row the loop
-//!   holds a safe command (the last one, firm grip) and says so.
+//!   holds as the blocking loop does at each miss (the gripper where it was
+//!   sent, the grasp turned back towards the plan's angle) and says so.
 use super::planner::{Planner, Step};
 use crate::model::mpc::MpcStep;
 use crate::model::{Scenario, Trajectory};
@@ -54,7 +55,8 @@ pub struct Job {
     pub x_hat: [f64; 3],
     pub reference: Vec<f64>,
     pub warm: Option<crate::model::mpc::WarmStart>,
-    /// The plan knot the step's knot 0 stands for.
+    /// The knot the step's knot 0 stands for, counted on past the plan's
+    /// end (its age is the time since).
     pub knot: usize,
     pub budget: Option<Duration>,
     /// The segment's scenario when the object hands its pivot over (`None`:
@@ -113,7 +115,7 @@ pub fn arrived(answers: &Receiver<Answer>) -> (Vec<Answer>, bool) {
 
 /// The state predicted for `knot_then`: the estimate `x_hat` (at
 /// `knot_now`) plus the motion `trajectory` makes between the two knots,
-/// its knot 0 standing for plan knot `knot0` (held at its ends).
+/// its knot 0 standing for knot `knot0` (held at its ends).
 pub fn predict(
     x_hat: [f64; 3],
     trajectory: &Trajectory,
@@ -127,8 +129,8 @@ pub fn predict(
     std::array::from_fn(|i| x_hat[i] + b[i] - a[i])
 }
 
-/// Where in an answer whose knot 0 stands for plan knot `knot0` the loop is
-/// at fractional plan knot `knot_now` (plus `lead` knots): `None` when the
+/// Where in an answer whose knot 0 stands for knot `knot0` the loop is
+/// at fractional knot `knot_now` (plus `lead` knots): `None` when the
 /// answer is older than `max_age` knots.
 pub fn index_in(knot0: usize, knot_now: f64, lead: usize, max_age: usize) -> Option<f64> {
     let age = knot_now - knot0 as f64;
