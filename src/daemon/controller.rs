@@ -328,8 +328,8 @@ struct Tracker {
     /// stamped: [`Setup::knot_at`]).
     warm: Warm,
     warm_knot: usize,
-    /// The last MPC command (target state and force), held when a step fails.
-    held: ([f64; 3], [f64; 2]),
+    /// The force of the last MPC command, which [`Tracker::hold`] keeps.
+    held_force: [f64; 2],
     /// The blocking loop's last solved step: when (s since tracking began),
     /// its stamp ([`Setup::knot_at`]) and trajectory.
     solved: Option<(f64, usize, Trajectory)>,
@@ -344,7 +344,7 @@ impl<'p> ClosedLoop<'p> {
             tracker: Tracker {
                 warm: Some(WarmStart::at(s.plan_x.to_vec(), None)),
                 warm_knot: 0,
-                held: (s.plan.state(0), s.plan.w_g[0]),
+                held_force: s.plan.w_g[0],
                 solved: None,
                 stats: MpcStats::default(),
             },
@@ -398,7 +398,7 @@ impl Tracker {
         let target = x_hat(tick)[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
         let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
         let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
-        Action::pivot(tick.command.0, tick.command.1 + turn, self.held.1, k)
+        Action::pivot(tick.command.0, tick.command.1 + turn, self.held_force, k)
     }
 
     /// One MPC step at the plan's knot `k` (`elapsed` s into tracking),
@@ -427,7 +427,7 @@ impl Tracker {
                 let lead = s.lead_knots.clamp(1, step.trajectory.knots() - 1);
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
-                self.held = (x1, w);
+                self.held_force = w;
                 self.solved = Some((elapsed, stamp, step.trajectory));
                 let command = Action::toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
@@ -612,7 +612,7 @@ impl Tracker {
         let command = match applied {
             Some((x, w, age)) => {
                 rt.age_knots = age;
-                self.held = (x, w);
+                self.held_force = w;
                 Action::toward(s, x, w, k_now)
             }
             // Nothing young enough yet (the first answer is on its way):
