@@ -283,6 +283,43 @@ fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() 
 }
 
 #[test]
+fn past_the_goal_with_the_grasp_turned_50_degrees_the_pads_cone_is_crossed_and_the_step_fails() {
+    // A state R1's closed loop reaches on the plateau after the plan's end
+    // (`tactool sim --slip-deg 0 --out DIR`: θ_T 155.19°, θ_G 105.73°, the
+    // grasp turned to θ_S ≈ 49.5° by MODEL.md's free θ_G), at the goal and
+    // 0.23° past it, where θ_O overshoots.
+    let sc = Scenario::r1().unwrap();
+    let (th_t, th_g) = (155.185f64.to_radians(), 105.734f64.to_radians());
+    let at = |deg: f64| [deg.to_radians(), th_t, th_g];
+    // Cone C (the pads' friction, μ_C g_y − g_x ≥ 0) at the forces the
+    // statics fix, solved by elimination: a few mN inside at the goal, a few
+    // outside past it, and the binding inequality there.
+    let cone_c = |x| {
+        let v = holding_forces(&sc, x);
+        sc.friction.mu_c * v[1] - v[0]
+    };
+    let (goal, past) = (at(20.0), at(20.23));
+    assert!(
+        cone_c(goal) > 0.005 && cone_c(goal) < 0.02,
+        "{}",
+        cone_c(goal)
+    );
+    assert!(
+        cone_c(past) < -0.002 && cone_c(past) > -0.02,
+        "{}",
+        cone_c(past)
+    );
+    assert_eq!(holding_margin(&sc, past), cone_c(past));
+    // A step pinned to the state past the goal cannot be solved; one from
+    // the goal can.
+    let reference = vec![sc.goal; 20];
+    let r = cold_step(&sc, past, &reference, 0.0);
+    assert_eq!(r.outcome, Outcome::Infeasible, "{}", r.ipopt_status);
+    let r = cold_step(&sc, goal, &reference, 0.0);
+    assert_eq!(r.outcome, Outcome::Solved, "{}", r.ipopt_status);
+}
+
+#[test]
 fn the_models_holding_margin_is_the_one_the_statics_give_by_elimination() {
     // Over angles inside and outside R1's bounds, including its start and
     // the 15° slip, the model's margin (what `--mpc-nearest` checks before a
