@@ -673,6 +673,28 @@ impl Planner for CountingUnholdable {
 }
 
 #[test]
+fn on_the_lockstep_plant_every_failed_step_starts_from_a_state_the_model_cannot_hold() {
+    // R1's slip-free closed loop misses steps on the plateau and, in some
+    // episodes (seed 2 with Ipopt 3.11: from knot 76), well before it. Each is
+    // a step asked from an x̂ outside what the model holds at rest (its knot 0
+    // is pinned there), none a solve that failed from a state that holds.
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig {
+        controller: Controller::Closed,
+        seed: 2,
+        ..EpisodeConfig::default()
+    };
+    let mut planner = CountingUnholdable {
+        inner: InProcess::default(),
+        unholdable: 0,
+    };
+    let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, 2)).unwrap();
+    assert!(r.success, "{:?}", r.failure);
+    assert!(r.mpc_misses > 0, "no step missed");
+    assert_eq!(planner.unholdable, r.mpc_misses);
+}
+
+#[test]
 fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_holds() {
     // With 8 iterations a step from an x̂ the model cannot hold (the grasp's
     // cone C just crossed on the plateau) still returns an iterate, whose
