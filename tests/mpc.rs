@@ -1,10 +1,8 @@
 //! SolveMpcStep: M1 and M2 of MODEL.md, checked independently.
 mod common;
 use std::process::Command;
-use tactool::model::mpc::{
-    holding_margin as model_margin, nearest_holdable, reference_from_plan, run_cases, solve_step,
-    MpcStep,
-};
+use tactool::model::holding::{holding, Inequality};
+use tactool::model::mpc::{nearest_holdable, reference_from_plan, run_cases, solve_step, MpcStep};
 use tactool::model::plan::plan;
 use tactool::model::{Outcome, Scenario, SolveOptions};
 
@@ -310,6 +308,8 @@ fn past_the_goal_with_the_grasp_turned_50_degrees_the_pads_cone_is_crossed_and_t
         cone_c(past)
     );
     assert_eq!(holding_margin(&sc, past), cone_c(past));
+    let h = holding(&sc, past);
+    assert!(!h.holds() && h.binding == Inequality::ConeC, "{h:?}");
     // A step pinned to the state past the goal cannot be solved; one from
     // the goal can.
     let reference = vec![sc.goal; 20];
@@ -319,13 +319,27 @@ fn past_the_goal_with_the_grasp_turned_50_degrees_the_pads_cone_is_crossed_and_t
     assert_eq!(r.outcome, Outcome::Solved, "{}", r.ipopt_status);
 }
 
+/// The least slack of the cones and F_max at the forces the elimination
+/// gives, with the inequality it belongs to (MODEL.md's names).
+fn binding(sc: &Scenario, th: [f64; 3]) -> (f64, &'static str) {
+    let v = holding_forces(sc, th);
+    let cones = common::cones(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
+    let names = ["cone A", "cone B", "cone C", "cone V"];
+    let rows = cones.iter().enumerate().map(|(i, &c)| (c, names[i / 2]));
+    rows.chain(v.iter().map(|f| (sc.f_max - f.abs(), "F_max")))
+        .fold((f64::INFINITY, ""), |m, c| if c.0 < m.0 { c } else { m })
+}
+
 #[test]
-fn the_models_holding_margin_is_the_one_the_statics_give_by_elimination() {
+fn the_models_holding_is_the_one_the_statics_give_by_elimination() {
     // Over angles inside and outside R1's bounds, including its start and
-    // the 15° slip, the model's margin (what `--mpc-nearest` checks before a
-    // step) is the independent one, and so is its sign.
+    // the 15° slip, the model's holding (what `--mpc-nearest` checks before
+    // a step, and `steps.csv`'s `asked_margin_n`, `asked_binding`) is the
+    // independent one: its margin, the inequality that sets it, and whether
+    // the state holds.
     let sc = Scenario::r1().unwrap();
     let (mut holds, mut not) = (0, 0);
+    let mut named = std::collections::BTreeSet::new();
     for i in 0..8 {
         for j in 0..10 {
             for k in 0..10 {
@@ -334,12 +348,20 @@ fn the_models_holding_margin_is_the_one_the_statics_give_by_elimination() {
                     (85.0 + 10.5 * j as f64).to_radians(),
                     (85.0 + 10.5 * k as f64).to_radians(),
                 ];
-                let (ours, theirs) = (model_margin(&sc, x), holding_margin(&sc, x));
+                let ours = holding(&sc, x);
+                let (margin, name) = binding(&sc, x);
                 assert!(
-                    (ours - theirs).abs() <= 1e-9 * (1.0 + theirs.abs()),
-                    "{x:?}: {ours} vs {theirs}"
+                    (ours.margin - margin).abs() <= 1e-9 * (1.0 + margin.abs()),
+                    "{x:?}: {} vs {margin}",
+                    ours.margin
                 );
-                if theirs >= 0.0 {
+                assert_eq!(ours.holds(), holding_margin(&sc, x) >= 0.0, "{x:?}");
+                let within = (0..3).all(|i| x[i] >= sc.bounds[i].lo && x[i] <= sc.bounds[i].hi);
+                assert_eq!(ours.within_bounds, within, "{x:?}");
+                let expected = if within { name } else { "bounds" };
+                assert_eq!(ours.binding.name(), expected, "{x:?}");
+                named.insert(expected);
+                if ours.holds() {
                     holds += 1;
                 } else {
                     not += 1;
@@ -348,9 +370,13 @@ fn the_models_holding_margin_is_the_one_the_statics_give_by_elimination() {
         }
     }
     assert!(holds > 20 && not > 20, "{holds} hold, {not} do not");
-    assert!(model_margin(&sc, sc.start) > 0.0);
+    // The grid reaches more than one binding inequality, out of bounds too.
+    assert!(named.len() >= 3 && named.contains("bounds"), "{named:?}");
+    assert!(holding(&sc, sc.start).holds());
+    // The 15° slip: over F_max at A (the README's 5.8 N).
     let slipped = [sc.start[0], sc.start[1] + 15f64.to_radians(), sc.start[2]];
-    assert!(model_margin(&sc, slipped) < 0.0);
+    let h = holding(&sc, slipped);
+    assert!(!h.holds() && h.binding == Inequality::ForceLimit, "{h:?}");
 }
 
 #[test]

@@ -7,7 +7,8 @@ use tactool::daemon::{
     run_episode as run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess,
     Planner, Step,
 };
-use tactool::model::mpc::{holds, MpcStep};
+use tactool::model::holding::holding;
+use tactool::model::mpc::MpcStep;
 use tactool::model::{Scenario, Trajectory};
 use tactool::robot::{Disturbances, SimRobot};
 use tactool::service::client::GrpcPlanner;
@@ -665,7 +666,7 @@ impl Planner for CountingUnholdable {
         self.inner.plan(sc)
     }
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
-        if !holds(step.scenario, step.x_hat) {
+        if !holding(step.scenario, step.x_hat).holds() {
             self.unholdable += 1;
         }
         self.inner.step(step, budget)
@@ -678,6 +679,8 @@ fn on_the_lockstep_plant_every_failed_step_starts_from_a_state_the_model_cannot_
     // episodes (seed 2 with Ipopt 3.11: from knot 76), well before it. Each is
     // a step asked from an x̂ outside what the model holds at rest (its knot 0
     // is pinned there), none a solve that failed from a state that holds.
+    // The step log says so too, and names the inequality crossed: the pads'
+    // cone C, as on the plateau (tests/mpc.rs).
     let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
         controller: Controller::Closed,
@@ -692,6 +695,32 @@ fn on_the_lockstep_plant_every_failed_step_starts_from_a_state_the_model_cannot_
     assert!(r.success, "{:?}", r.failure);
     assert!(r.mpc_misses > 0, "no step missed");
     assert_eq!(planner.unholdable, r.mpc_misses);
+    let mut before = 0;
+    for l in &r.log {
+        let missed = l.misses > before;
+        before = l.misses;
+        assert_eq!(missed, l.asked_margin_n < 0.0, "knot {}: {l:?}", l.knot);
+        if missed {
+            assert_eq!(l.asked_binding, Some("cone C"), "knot {}", l.knot);
+        }
+    }
+    // `steps.csv` carries both, row for row.
+    let dir = std::env::temp_dir().join(format!("tactool-asked-{}", std::process::id()));
+    tactool::cli::episode::write(&dir, &sc, &r).unwrap();
+    let text = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
+    assert_eq!(text.lines().count(), r.log.len() + 1);
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name| header.iter().position(|c| *c == name).unwrap();
+    let (m, b) = (col("asked_margin_n"), col("asked_binding"));
+    for (line, l) in lines.zip(&r.log) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "{line}");
+        let margin: f64 = cells[m].parse().unwrap();
+        assert!(margin == l.asked_margin_n || margin.is_nan() && l.asked_margin_n.is_nan());
+        assert_eq!(cells[b], l.asked_binding.unwrap_or(""));
+    }
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 #[test]

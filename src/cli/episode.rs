@@ -358,10 +358,10 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
 pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
-    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,late,holding\n");
+    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,late,holding,asked_margin_n,asked_binding\n");
     for l in &r.log {
         csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             l.t,
             l.knot,
             l.theta_o_true,
@@ -381,7 +381,9 @@ pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()>
             l.age_knots,
             l.misses,
             l.late,
-            l.holding
+            l.holding,
+            l.asked_margin_n,
+            l.asked_binding.unwrap_or("")
         );
     }
     std::fs::write(dir.join("steps.csv"), csv)?;

@@ -7,6 +7,7 @@ use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConf
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c, sub};
+use crate::model::holding::{holding, Holding};
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::pivots;
 use crate::model::transcription::{kinematics, Layout};
@@ -159,6 +160,10 @@ pub struct Action {
     /// The MPC step's time and iterations (NaN / 0 without one).
     pub solve_ms: f64,
     pub iterations: u32,
+    /// How the state an MPC step was asked from at this tick (x̂, or the
+    /// asynchronous loop's prediction) sits against what the model can hold
+    /// (None: no step asked).
+    pub asked: Option<Holding>,
     pub rt: RealTimeLog,
 }
 
@@ -176,6 +181,7 @@ impl Action {
             contact: true,
             solve_ms: f64::NAN,
             iterations: 0,
+            asked: None,
             rt: RealTimeLog::default(),
         }
     }
@@ -410,8 +416,10 @@ impl Tracker {
         self.move_warm_to(s, stamp);
         self.stats.since.get_or_insert_with(Instant::now);
         let segment = s.segment(tick.segment, x_hat[0]);
+        let scenario = segment.as_ref().unwrap_or(s.sc);
+        let from = holding(scenario, x_hat);
         let step = MpcStep {
-            scenario: segment.as_ref().unwrap_or(s.sc),
+            scenario,
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
@@ -444,6 +452,7 @@ impl Tracker {
         Action {
             solve_ms,
             iterations,
+            asked: Some(from),
             rt: self.stats.counted(RealTimeLog {
                 holding: held,
                 ..RealTimeLog::default()
@@ -474,6 +483,7 @@ impl Controller for ClosedLoop<'_> {
                 contact: false,
                 solve_ms: 0.0,
                 iterations: 0,
+                asked: None,
                 rt: RealTimeLog::default(),
             },
             // The closed loop's clock starts when B is touched.
@@ -541,6 +551,7 @@ impl Tracker {
     /// being solved, command from the newest answer at the present knot.
     fn track_async(&mut self, s: &Setup, tick: &Tick, since: f64, link: &mut AsyncMpc) -> Action {
         let mut rt = RealTimeLog::default();
+        let mut asked = None;
         let (answers, gone) = arrived(&link.answers);
         for a in answers {
             link.in_flight = false;
@@ -592,6 +603,7 @@ impl Tracker {
                 segment: s.segment(tick.segment, x_pred[0]),
                 off_paper: s.off_paper,
             };
+            asked = Some(holding(job.segment.as_ref().unwrap_or(s.sc), x_pred));
             self.stats.since.get_or_insert_with(Instant::now);
             link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
         }
@@ -626,6 +638,7 @@ impl Tracker {
             }
         };
         Action {
+            asked,
             rt: self.stats.counted(rt),
             ..command
         }

@@ -115,6 +115,12 @@ pub struct StepLog {
     pub misses: usize,
     pub late: usize,
     pub holding: bool,
+    /// The state an MPC step was asked from at this step (x̂; the
+    /// asynchronous loop's prediction): its margin against what the model
+    /// can hold (N, negative: it cannot, and the step is infeasible) and
+    /// the inequality that sets it (NaN / None: no step asked).
+    pub asked_margin_n: f64,
+    pub asked_binding: Option<&'static str>,
 }
 
 /// The outcome, with the judge's verdict.
@@ -399,6 +405,8 @@ fn control_loop(
             misses: a.rt.misses,
             late: a.rt.late,
             holding: a.rt.holding,
+            asked_margin_n: a.asked.map_or(f64::NAN, |h| h.margin),
+            asked_binding: a.asked.map(|h| h.binding.name()),
         });
         if let Some(l) = log.last() {
             on_step(l);

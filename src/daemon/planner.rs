@@ -1,7 +1,8 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::mpc::{holds, nearest_holdable, MpcStep, WarmStart};
+use crate::model::holding::holding;
+use crate::model::mpc::{nearest_holdable, MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
 use std::time::{Duration, Instant};
@@ -31,7 +32,7 @@ pub struct OffPaper {
 }
 
 /// A step from x̂ or, with `nearest` and when x̂ does not hold
-/// ([`holds`]), from the state nearest x̂ that does
+/// ([`holds`](crate::model::holding::Holding::holds)), from the state nearest x̂ that does
 /// ([`nearest_holdable`], solved here, within `budget`).
 ///
 /// A step is infeasible whenever x̂ is (its knot 0 is x̂): after a grasp
@@ -49,7 +50,7 @@ pub fn mpc_step(
     budget: Option<Duration>,
     nearest: bool,
 ) -> anyhow::Result<Step> {
-    if !nearest || holds(step.scenario, step.x_hat) {
+    if !nearest || holding(step.scenario, step.x_hat).holds() {
         return planner.step(step, budget);
     }
     let started = Instant::now();

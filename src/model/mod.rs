@@ -2,6 +2,7 @@
 //! and the two problems (PlanTrajectory, SolveMpcStep).
 pub mod blocks;
 pub mod geometry;
+pub mod holding;
 pub mod limits;
 pub mod mpc;
 pub mod pivots;

@@ -1,11 +1,10 @@
 //! SolveMpcStep and the reference cases M1 and M2 (MODEL.md).
-use super::blocks::{KnotCost, KnotStatics, NZ, N_CONE, N_EQ};
+use super::blocks::{KnotCost, NZ};
 use super::limits;
 use super::scenario::Scenario;
 use super::solve::{solve, ModelError, Report, SolveOptions};
 use super::trajectory::Trajectory;
-use super::transcription::{build, knot_guess, knot_vector, statics_forces, Ends, Layout};
-use crate::nlp::Block;
+use super::transcription::{build, knot_guess, Ends, Layout};
 use ipopt_ffi::{Multipliers, StartingPoint};
 
 /// MODEL.md's M1: the step at this knot of the plan ...
@@ -138,38 +137,12 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     solve(started, &nlp, &StartingPoint { x, multipliers }, opts, warm)
 }
 
-/// How far inside what the model can hold at rest the state `x` is: the
-/// least slack of knot 0's inequalities (the four cones, F_max, the angle
-/// bounds) at the forces its statics fix (E1-E6 have one solution), negative
-/// when `x` does not hold. A step from such an x̂ is infeasible.
-pub fn holding_margin(sc: &Scenario, x: [f64; 3]) -> f64 {
-    let Some(forces) = statics_forces(sc, x) else {
-        return f64::NEG_INFINITY; // singular statics: no forces hold it
-    };
-    let z = knot_vector(x, forces);
-    let mut out = [0.0; N_EQ + N_CONE];
-    KnotStatics::new(sc).eval(&z, &mut out);
-    let within = (0..3).map(|i| (x[i] - sc.bounds[i].lo).min(sc.bounds[i].hi - x[i]));
-    out[N_EQ..]
-        .iter()
-        .copied()
-        .chain(z[3..].iter().map(|f| sc.f_max - f.abs()))
-        .chain(within)
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// Whether the model can hold `x` at rest: [`holding_margin`] non-negative,
-/// up to rounding (a margin closer to 0 than 1e-9 holds).
-pub fn holds(sc: &Scenario, x: [f64; 3]) -> bool {
-    holding_margin(sc, x) >= -1e-9
-}
-
 /// The state nearest `x_hat` (in radians, all three angles alike) that the
 /// model can hold at rest: knot 0's statics and cones with x_0 free within
 /// the bounds. `None` when there is none (the solve fails).
 ///
 /// Not part of MODEL.md's SolveMpcStep: a controller asks for it when x̂
-/// does not hold ([`holding_margin`]), because a step is infeasible whenever
+/// does not hold ([`super::holding`]), because a step is infeasible whenever
 /// x̂ is (its knot 0 is pinned to x̂), and an estimate just outside the model's feasible set
 /// (R1 with its tool slipped 15° at the start: holding it would take more than
 /// F_max at A) then gets no command at all.

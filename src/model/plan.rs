@@ -1,5 +1,6 @@
 //! PlanTrajectory: from x_s to θ_{O,g} over N knots (MODEL.md).
-use super::blocks::{KnotCost, KnotStatics, N_CONE, N_EQ};
+use super::blocks::KnotCost;
+use super::holding::holding;
 use super::pivots::Pivot;
 use super::scenario::Scenario;
 use super::solve::{solve, ModelError, Outcome, Report, SolveOptions};
@@ -210,20 +211,12 @@ pub fn plan_segments(sc: &Scenario, opts: &SolveOptions) -> Result<Plan, ModelEr
     })
 }
 
-/// How well the statics at angles `x` sit inside the cones: the smallest of
-/// the eight cone values and of F_max − |force| (newtons), with the forces
-/// of [`knot_guess`] and the pivot of the segment x's θ_O is on. Negative:
-/// nothing holds the bodies at `x` (no plan can start or end there).
+/// How well the statics at angles `x` sit inside the cones and F_max
+/// ([`holding`]'s margin, newtons) on the pivot of the segment x's θ_O is on.
+/// Negative: nothing holds the bodies at `x` (no plan can start or end there).
 pub fn hold_margin(sc: &Scenario, x: [f64; 3]) -> f64 {
-    use crate::nlp::Block;
-    let Ok(seg) = sc.segment_at(x[0]) else {
-        return f64::NEG_INFINITY;
-    };
-    let z = knot_guess(&seg, x);
-    let mut out = [0.0; N_EQ + N_CONE];
-    KnotStatics::new(&seg).eval(&z, &mut out);
-    let force = z[3..].iter().fold(0.0_f64, |m, f| m.max(f.abs()));
-    out[N_EQ..].iter().fold(sc.f_max - force, |m, &c| m.min(c))
+    sc.segment_at(x[0])
+        .map_or(f64::NEG_INFINITY, |seg| holding(&seg, x).margin)
 }
 
 /// A start for objects that R1's tool angle cannot hold: the tool angle
