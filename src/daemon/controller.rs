@@ -384,7 +384,8 @@ impl Tracker {
         if s.mpc_due(elapsed - t0) {
             return None;
         }
-        let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0) + s.lead_knots.max(1) as f64;
+        // No age bound: the next step is due (above) long before it is old.
+        let j = index_in(*k0, elapsed / s.sc.dt, s.lead_knots.max(1), usize::MAX)?;
         let (x, w) = interpolate(traj, j);
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
