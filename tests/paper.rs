@@ -4,7 +4,7 @@ use std::process::Command;
 use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess, OffPaper};
 use tactool::model::geometry::{add, rot_c};
 use tactool::model::Scenario;
-use tactool::paper::{cells, run_trial, Draw, Protocol, CONTACT_FORCE};
+use tactool::paper::{cells, run_trial, Draw, Outcome, Protocol, CONTACT_FORCE};
 use tactool::robot::{Disturbances, Robot, SimRobot};
 use tactool::sim::{SlipAt, Start};
 
@@ -184,8 +184,27 @@ fn one_trial_of_a_twenty_degree_slip_recovers_only_from_the_nearest_holdable_sta
     assert!(nearest.success, "{:?}", nearest.failure);
 }
 
+/// How far the object's vertex B is from the tool's tip (m) at `t` s into
+/// trial `i`'s episode, from the ground truth and the scenario's geometry
+/// (A where the trial's draw put it), not from the simulator's `slide_b`;
+/// with it the gripper's angle θ_G, and the estimate's error (rad) and
+/// validity at the control step nearest `t`.
+fn at_time(sc: &Scenario, p: &Protocol, i: usize, r: &Outcome, t: f64) -> (f64, f64, f64, bool) {
+    let e = r.episode.as_ref().expect("the episode ran");
+    let near = |a: f64, b: f64| (a - t).abs().total_cmp(&(b - t).abs());
+    let truth = e.truth.iter().min_by(|a, b| near(a.t, b.t)).unwrap();
+    let step = e.log.iter().min_by(|a, b| near(a.t, b.t)).unwrap();
+    let a = add(sc.object.p_a, [Draw::new(p.seed + i as u64).shift_m, 0.0]);
+    let b = add(a, rot_c(truth.theta_o, sc.r_b_o()));
+    let tip = add(truth.p_s, rot_c(truth.theta_t, sc.tool.tip));
+    let off = ((b[0] - tip[0]).powi(2) + (b[1] - tip[1]).powi(2)).sqrt();
+    let err = step.theta_o_est - step.theta_o_true;
+    (off, truth.theta_g, err, step.estimator_valid)
+}
+
 /// What the paper's tables say of the closed loop, which the off-paper loop
-/// does in these cells (README, "The paper's experiments").
+/// does in these cells (README, "The paper's experiments"). Believing 200 g,
+/// its gripper stays near 122° and B near the tool's tip (see the next test).
 #[test]
 fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_succeeds() {
     let sc = Scenario::r1().unwrap();
@@ -200,7 +219,44 @@ fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200
             &mut planner,
         );
         assert!(closed.success, "{id}: {:?}", closed.failure);
+        if id == "mass:0.2" {
+            let (off, theta_g, _, _) = at_time(&sc, &ours(), 0, &closed, 3.0);
+            assert!(
+                off < 1.5e-3 && theta_g > 115f64.to_radians(),
+                "{off} m, θ_G {theta_g} rad"
+            );
+        }
     }
+}
+
+/// Believing 200 g (Table II), the paper's MPC turns the gripper from 135°
+/// to about 106° within 3 s (MODEL.md's cost leaves θ_G free) and pushes
+/// with a 200 g object's forces on the plant's 100 g one: B slides about
+/// 4 mm along the tool's face. The estimator, which takes B at the tool's
+/// tip, then fits a consistent circle through the wrong point (its r_O and
+/// p_A are free): valid, and about 1° low. Later B slides past the judge's
+/// 5 mm and is lost.
+#[test]
+fn believing_200_g_the_papers_mpc_lets_b_slide_along_the_tools_face_and_the_estimate_reads_low() {
+    let (sc, p) = (Scenario::r1().unwrap(), protocol());
+    let mut planner = InProcess::default();
+    let r = run_trial(
+        &cell("mass:0.2"),
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &p,
+        &mut planner,
+    );
+    let (off, theta_g, err, valid) = at_time(&sc, &p, 0, &r, 3.0);
+    assert!(off > 2.5e-3, "B {off} m from the tip");
+    assert!(theta_g < 110f64.to_radians(), "θ_G {theta_g} rad");
+    assert!(
+        valid && err < -0.8f64.to_radians(),
+        "valid {valid}, error {err} rad"
+    );
+    let f = r.failure.expect("the paper's MPC loses this trial");
+    assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
 }
 
 /// Trial 2 of the contact at knot 40: the push knocks the object back from
