@@ -331,6 +331,7 @@ fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_the_closed_loop_s
 
 #[test]
 fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
+    let episodes = std::env::temp_dir().join(format!("tactool-episodes-{}", std::process::id()));
     let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
         .args([
             "bench",
@@ -340,10 +341,33 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
             "--cells",
             "d1:15,mass:1.0",
             "--json",
+            "--episodes",
+            episodes.to_str().unwrap(),
         ])
         .output()
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // `--episodes` keeps each trial's log, and it tells the same outcome.
+    for (dir, cell) in [
+        ("d1_15", &v["disturbance1"]["15"]),
+        ("mass_1.0", &v["mass"]["1.0"]),
+    ] {
+        for c in ["open", "closed"] {
+            let trial = episodes.join(dir).join(format!("{c}-1"));
+            let e: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(trial.join("episode.json")).unwrap())
+                    .unwrap();
+            assert_eq!(
+                e["success"].as_bool().map(u64::from),
+                cell[c].as_u64(),
+                "{dir} {c}"
+            );
+            assert!(!e["truth"].as_array().unwrap().is_empty());
+            let csv = std::fs::read_to_string(trial.join("steps.csv")).unwrap();
+            assert_eq!(csv.lines().count(), e["log"].as_array().unwrap().len() + 1);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&episodes);
     let cell = &v["disturbance1"]["15"];
     assert_eq!(cell["trials"], 1);
     let wins = cell["open"].as_u64().unwrap() + cell["closed"].as_u64().unwrap();
@@ -397,6 +421,10 @@ fn bench_paper_refuses_an_unknown_cell_and_out_of_range_flags_naming_them() {
         (
             &["--knot-seconds", "0"],
             "--knot-seconds = 0: must be in [0.001, 10] s",
+        ),
+        (
+            &["--episodes", "Cargo.toml"],
+            "--episodes Cargo.toml: exists and is not a directory",
         ),
     ] {
         let (code, err) = refused(args);

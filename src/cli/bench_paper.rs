@@ -37,6 +37,11 @@ pub struct PaperBenchArgs {
     /// Fig. mpc_result (PNG, SVG, CSV) and results.json into DIR.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Also write each trial's step log into `DIR/<cell>/<open|closed>-<trial>`
+    /// (`steps.csv` and `episode.json`, with the ground truth, as `sim
+    /// --out` writes them; the cell's ':' as '_', e.g. DIR/mass_0.2/closed-1).
+    #[arg(long, value_name = "DIR")]
+    pub episodes: Option<PathBuf>,
     /// Seconds per knot: R1's 0.1 by default; the paper's robot ran 1 s
     /// knots (160 s trajectories, contacts at 40 s and 150 s). The knots,
     /// the rate limits per knot and the disturbances' knots stay the same.
@@ -58,6 +63,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         a.contact_force
     );
     super::check_out_dir(a.out.as_deref())?;
+    super::check_dir("--episodes", a.episodes.as_deref())?;
     let trials = a.trials as usize;
     let r1 = match a.knot_seconds {
         Some(dt) => Scenario::r1()?.with_dt(dt)?,
@@ -74,7 +80,27 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     let figure_episodes = if a.out.is_some() { 3 * trials } else { 0 };
     let mut progress = Progress::new(selected.len() * trials * 2 + figure_episodes);
     let mut tick = |_: usize, _: usize, what: &str| progress.step(what);
-    let results = run_cells(&selected, trials, &r1, &protocol, &mut planner, &mut tick);
+    let mut unwritten = None;
+    let mut keep = |cell: &cells::Cell, i: usize, c: ControllerKind, e: &_| {
+        let Some(root) = &a.episodes else { return };
+        let name = format!("{}-{}", c.name(), i + 1);
+        let dir = root.join(cell.id().replace(':', "_")).join(name);
+        if let Err(err) = super::episode::write_log(&dir, e) {
+            unwritten.get_or_insert(err);
+        }
+    };
+    let results = run_cells(
+        &selected,
+        trials,
+        &r1,
+        &protocol,
+        &mut planner,
+        &mut tick,
+        &mut keep,
+    );
+    if let Some(err) = unwritten {
+        return Err(err.context("--episodes: cannot write a trial's log"));
+    }
     let figures = match &a.out {
         Some(dir) => figures::write(dir, trials, &r1, &protocol, &mut planner, &mut tick)?,
         None => Vec::new(),

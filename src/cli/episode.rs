@@ -356,6 +356,13 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
 
 /// The step log as CSV and JSON, and the plots.
 pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
+    write_log(dir, r)?;
+    plots(dir, sc, r)
+}
+
+/// The step log: `steps.csv` (one row per control step) and `episode.json`
+/// (the summary, the log and the ground truth) into `dir`, created if need be.
+pub fn write_log(dir: &Path, r: &EpisodeResult) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
     let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,late,holding,asked_margin_n,asked_binding\n");
@@ -388,6 +395,11 @@ pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()>
     }
     std::fs::write(dir.join("steps.csv"), csv)?;
     std::fs::write(dir.join("episode.json"), serde_json::to_string(r)?)?;
+    Ok(())
+}
+
+/// An episode's plots (θ_O, θ_S, θ_G, w_G, the scene) into `dir`.
+fn plots(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
     let deg = |name: &'static str, f: &dyn Fn(&StepLog) -> f64| Series {
         name,
         points: r.log.iter().map(|l| (l.t, f(l).to_degrees())).collect(),

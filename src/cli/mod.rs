@@ -39,9 +39,14 @@ pub(crate) use arg_ensure;
 /// `--out DIR`, checked before any work: an existing path must be a
 /// directory (it is created otherwise).
 pub fn check_out_dir(dir: Option<&std::path::Path>) -> Result<(), InvalidArg> {
+    check_dir("--out", dir)
+}
+
+/// [`check_out_dir`] for a directory flag of another name.
+pub fn check_dir(flag: &str, dir: Option<&std::path::Path>) -> Result<(), InvalidArg> {
     match dir {
         Some(d) if d.exists() && !d.is_dir() => Err(InvalidArg(format!(
-            "--out {}: exists and is not a directory",
+            "{flag} {}: exists and is not a directory",
             d.display()
         ))),
         _ => Ok(()),

@@ -121,7 +121,8 @@ pub fn run_trial(
 }
 
 /// Runs `trials` trials of every cell, open and closed, calling `progress`
-/// after each episode with (episodes done, episodes in all, what ran).
+/// after each episode with (episodes done, episodes in all, what ran), and
+/// `episode` with each episode that ran (its cell, trial from 0, controller).
 pub fn run_cells(
     cells: &[Cell],
     trials: usize,
@@ -129,6 +130,7 @@ pub fn run_cells(
     p: &Protocol,
     planner: &mut (dyn Planner + Send),
     progress: &mut dyn FnMut(usize, usize, &str),
+    episode: &mut dyn FnMut(&Cell, usize, ControllerKind, &EpisodeResult),
 ) -> Vec<CellResult> {
     let total = cells.len() * trials * 2;
     let mut done = 0;
@@ -154,6 +156,9 @@ pub fn run_cells(
                     *wins += usize::from(o.success);
                     finals.push(o.final_theta_o_deg);
                     r.failures.extend(o.failure);
+                    if let Some(e) = &o.episode {
+                        episode(cell, i, c, e);
+                    }
                     done += 1;
                     progress(done, total, &format!("{} trial {} {c:?}", cell.id(), i + 1));
                 }
