@@ -209,18 +209,23 @@ fn holding_forces(sc: &Scenario, th: [f64; 3]) -> [f64; 6] {
     std::array::from_fn(|i| a[i][6] / a[i][i])
 }
 
+/// The least slack of the cones and F_max at the forces the elimination
+/// gives, with the inequality it belongs to (MODEL.md's names).
+fn binding(sc: &Scenario, th: [f64; 3]) -> (f64, &'static str) {
+    let v = holding_forces(sc, th);
+    let cones = common::cones(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
+    let names = ["cone A", "cone B", "cone C", "cone V"];
+    let rows = cones.iter().enumerate().map(|(i, &c)| (c, names[i / 2]));
+    rows.chain(v.iter().map(|f| (sc.f_max - f.abs(), "F_max")))
+        .fold((f64::INFINITY, ""), |m, c| if c.0 < m.0 { c } else { m })
+}
+
 /// How far the angles `th` are inside the model's feasible set at rest
 /// (negative: outside): [`holding_forces`] against the cones, F_max and the
 /// bounds.
 fn holding_margin(sc: &Scenario, th: [f64; 3]) -> f64 {
-    let v = holding_forces(sc, th);
-    let cones = common::cones(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
     let within = (0..3).map(|i| (th[i] - sc.bounds[i].lo).min(sc.bounds[i].hi - th[i]));
-    cones
-        .into_iter()
-        .chain(v.iter().map(|f| sc.f_max - f.abs()))
-        .chain(within)
-        .fold(f64::INFINITY, f64::min)
+    within.fold(binding(sc, th).0, f64::min)
 }
 
 #[test]
@@ -317,17 +322,6 @@ fn past_the_goal_with_the_grasp_turned_50_degrees_the_pads_cone_is_crossed_and_t
     assert_eq!(r.outcome, Outcome::Infeasible, "{}", r.ipopt_status);
     let r = cold_step(&sc, goal, &reference, 0.0);
     assert_eq!(r.outcome, Outcome::Solved, "{}", r.ipopt_status);
-}
-
-/// The least slack of the cones and F_max at the forces the elimination
-/// gives, with the inequality it belongs to (MODEL.md's names).
-fn binding(sc: &Scenario, th: [f64; 3]) -> (f64, &'static str) {
-    let v = holding_forces(sc, th);
-    let cones = common::cones(sc, th, [v[0], v[1]], [v[2], v[3]], [v[4], v[5]]);
-    let names = ["cone A", "cone B", "cone C", "cone V"];
-    let rows = cones.iter().enumerate().map(|(i, &c)| (c, names[i / 2]));
-    rows.chain(v.iter().map(|f| (sc.f_max - f.abs(), "F_max")))
-        .fold((f64::INFINITY, ""), |m, c| if c.0 < m.0 { c } else { m })
 }
 
 #[test]

@@ -6,21 +6,26 @@ use tactool::model::geometry::{add, rot_c};
 use tactool::model::Scenario;
 use tactool::paper::{cells, run_trial, Draw, Outcome, Protocol, CONTACT_FORCE};
 use tactool::robot::{Disturbances, Robot, SimRobot};
-use tactool::sim::{SlipAt, Start};
+use tactool::sim::{SlipAt, Start, Truth};
 
 /// The bench's default protocol.
 fn protocol() -> Protocol {
     Protocol::new(CONTACT_FORCE, 1).unwrap()
 }
 
-/// Where the tool's tip and the object's vertex B are, from the ground
-/// truth and the scenario's geometry (not from the simulator's own
-/// `slide_b`).
-fn tip_and_b(sc: &Scenario, robot: &mut SimRobot) -> ([f64; 2], [f64; 2], f64) {
-    let r = robot.read().unwrap();
-    let t = r.truth.unwrap();
+/// Where the tool's tip and the object's vertex B are in the ground truth
+/// `t`, from the scenario's geometry with A at `p_a` (not from the
+/// simulator's own `slide_b`).
+fn tip_and_b_in(sc: &Scenario, t: &Truth, p_a: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     let tip = add(t.p_s, rot_c(t.theta_t, sc.tool.tip));
-    let b = add(sc.object.p_a, rot_c(t.theta_o, sc.r_b_o()));
+    (tip, add(p_a, rot_c(t.theta_o, sc.r_b_o())))
+}
+
+/// [`tip_and_b_in`] the robot's present ground truth, A where the scenario
+/// puts it, with θ_S.
+fn tip_and_b(sc: &Scenario, robot: &mut SimRobot) -> ([f64; 2], [f64; 2], f64) {
+    let t = robot.read().unwrap().truth.unwrap();
+    let (tip, b) = tip_and_b_in(sc, &t, sc.object.p_a);
     (tip, b, t.theta_s)
 }
 
@@ -195,8 +200,7 @@ fn at_time(sc: &Scenario, p: &Protocol, i: usize, r: &Outcome, t: f64) -> (f64, 
     let truth = e.truth.iter().min_by(|a, b| near(a.t, b.t)).unwrap();
     let step = e.log.iter().min_by(|a, b| near(a.t, b.t)).unwrap();
     let a = add(sc.object.p_a, [Draw::new(p.seed + i as u64).shift_m, 0.0]);
-    let b = add(a, rot_c(truth.theta_o, sc.r_b_o()));
-    let tip = add(truth.p_s, rot_c(truth.theta_t, sc.tool.tip));
+    let (tip, b) = tip_and_b_in(sc, truth, a);
     let off = ((b[0] - tip[0]).powi(2) + (b[1] - tip[1]).powi(2)).sqrt();
     let err = step.theta_o_est - step.theta_o_true;
     (off, truth.theta_g, err, step.estimator_valid)
@@ -233,8 +237,8 @@ fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200
 /// to about 106° within 3 s (MODEL.md's cost leaves θ_G free) and pushes
 /// with a 200 g object's forces on the plant's 100 g one: B slides about
 /// 4 mm along the tool's face. The estimator, which takes B at the tool's
-/// tip, then fits a consistent circle through the wrong point (its r_O and
-/// p_A are free): valid, and about 1° low. Later B slides past the judge's
+/// tip, then fits a circle through points a few mm from B (its r_O and p_A
+/// fitted, with weak priors at the model's values): valid, and about 1° low. Later B slides past the judge's
 /// 5 mm and is lost.
 #[test]
 fn believing_200_g_the_papers_mpc_lets_b_slide_along_the_tools_face_and_the_estimate_reads_low() {

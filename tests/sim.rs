@@ -706,7 +706,7 @@ fn on_the_lockstep_plant_every_failed_step_starts_from_a_state_the_model_cannot_
     }
     // `steps.csv` carries both, row for row.
     let dir = std::env::temp_dir().join(format!("tactool-asked-{}", std::process::id()));
-    tactool::cli::episode::write(&dir, &sc, &r).unwrap();
+    tactool::cli::episode::write_log(&dir, &r).unwrap();
     let text = std::fs::read_to_string(dir.join("steps.csv")).unwrap();
     assert_eq!(text.lines().count(), r.log.len() + 1);
     let mut lines = text.lines();

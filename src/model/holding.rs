@@ -65,21 +65,23 @@ impl Holding {
 /// the segment's scenario).
 pub fn holding(sc: &Scenario, x: [f64; 3]) -> Holding {
     let within_bounds = (0..3).all(|i| (sc.bounds[i].lo..=sc.bounds[i].hi).contains(&x[i]));
-    let bound = |h: Holding| Holding {
+    let (margin, binding) = match statics_forces(sc, x) {
+        Some(forces) => least_slack(sc, x, forces),
+        None => (f64::NEG_INFINITY, Inequality::Statics),
+    };
+    Holding {
+        margin,
         binding: if within_bounds {
-            h.binding
+            binding
         } else {
             Inequality::Bound
         },
-        ..h
-    };
-    let Some(forces) = statics_forces(sc, x) else {
-        return bound(Holding {
-            margin: f64::NEG_INFINITY,
-            binding: Inequality::Statics,
-            within_bounds,
-        });
-    };
+        within_bounds,
+    }
+}
+
+/// The least slack of the cones and F_max at `forces`, and its inequality.
+fn least_slack(sc: &Scenario, x: [f64; 3], forces: [[f64; 2]; 3]) -> (f64, Inequality) {
     let z = knot_vector(x, forces);
     let mut out = [0.0; N_EQ + N_CONE];
     KnotStatics::new(sc).eval(&z, &mut out);
@@ -97,19 +99,13 @@ pub fn holding(sc: &Scenario, x: [f64; 3]) -> Holding {
     let limits = z[3..]
         .iter()
         .map(|f| (sc.f_max - f.abs(), Inequality::ForceLimit));
-    let (margin, binding) =
-        cones
-            .chain(limits)
-            .fold((f64::INFINITY, Inequality::Statics), |m, c| {
-                if c.0 < m.0 {
-                    c
-                } else {
-                    m
-                }
-            });
-    bound(Holding {
-        margin,
-        binding,
-        within_bounds,
-    })
+    cones
+        .chain(limits)
+        .fold((f64::INFINITY, Inequality::Statics), |m, c| {
+            if c.0 < m.0 {
+                c
+            } else {
+                m
+            }
+        })
 }
