@@ -235,3 +235,35 @@ fn after_an_invalid_fit_while_touching_the_estimate_follows_the_tip_again() {
         }
     }
 }
+
+/// A slide of A along the table moves B, near the top of its circle about
+/// A, almost along that circle, and each sample's own θ_O,k takes that part
+/// up: the fit keeps the pivot and reads the slide's share along B's turn,
+/// s sin(θ_O + β) / r_O, as rotation. So a few millimetres of slide, as a
+/// contact at knot 40 gives (the object knocked back from 11° to 4°, A
+/// pushed 4.9 mm towards the tool, then turned on to 22.5°), leave a valid
+/// estimate about 2° low (README, "The paper's experiments"); only the
+/// radial share shows in the residual, and 8 mm is caught.
+#[test]
+fn a_few_millimetres_of_a_sliding_along_the_table_read_as_rotation() {
+    let sc = Scenario::r1().unwrap();
+    let cfg = EstimatorConfig::for_scenario(&sc);
+    let (beta, r_o) = (0.12f64.atan2(0.06), 0.06f64.hypot(0.12));
+    let fit = |shift: f64| {
+        let mut h: Vec<Observation> = (0..=44).map(|i| at(&sc, 0.25 * i as f64)).collect();
+        h.extend((0..=74).map(|i| {
+            let mut o = at(&sc, 4.0 + 0.25 * i as f64);
+            o.p_s[0] += shift;
+            o
+        }));
+        estimate(&cfg, &h).unwrap()
+    };
+    let shift = 4.9e-3;
+    let e = fit(shift);
+    assert!(e.valid, "{:?}", e.reason);
+    let read = e.current().to_degrees() - 22.5;
+    let along = -(shift * (22.5f64.to_radians() + beta).sin() / r_o).to_degrees();
+    assert!((read - along).abs() < 0.15, "{read}° against {along}°");
+    assert!(e.p_a[0].hypot(e.p_a[1]) < 1e-3, "pivot {:?}", e.p_a);
+    assert!(!fit(8e-3).valid);
+}

@@ -404,3 +404,46 @@ fn mpc_step_cli_reports_m1_and_m2() {
     sorted.sort_by(f64::total_cmp);
     assert_eq!(m2["median_iterations"].as_f64().unwrap(), sorted[2]);
 }
+
+/// Believing 200 g (Table II's planner: F_max 20 N, μ_C 1.0), the gripper
+/// angles at which the model holds the object with the tool unturned in the
+/// grasp (θ_T − θ_G 0.4°, where the plant's pads keep it until they slip)
+/// start higher the further the object has turned: from θ_O 15° to 19°
+/// their least rises from about 129° to 147°, over 1° a knot at R1's θ_O
+/// rate, more than twice the gripper's rate limit (at 100 g it does not).
+/// With the tool turned 14° in the grasp, as the plan has it on the plateau,
+/// they start about 20° lower. An MPC that holds the grasp angle
+/// (`--mpc-grasp-weight`) on a plant whose pads keep the tool from turning
+/// therefore falls behind (README, "Off the paper"). Solved by elimination.
+#[test]
+fn believing_200_g_an_unturned_grasp_needs_the_gripper_to_turn_faster_than_it_may() {
+    let r1 = Scenario::r1().unwrap();
+    let mut spec = r1.spec().clone();
+    spec.object.mass = 0.2;
+    spec.f_max = tactool::paper::trial::MASS_F_MAX;
+    spec.friction.mu_c = tactool::paper::trial::MASS_MU_C;
+    let sc = Scenario::try_from(spec).unwrap();
+    // The least gripper angle (deg, over 90°–180° by 0.01°) that holds θ_O
+    // with the tool turned `grasp` degrees in the grasp.
+    let least = |theta_o: f64, grasp: f64| {
+        (0..=9000).map(|i| 90.0 + 0.01 * i as f64).find(|&g| {
+            let x = [theta_o, g + grasp, g].map(f64::to_radians);
+            holding_margin(&sc, x) >= 0.0
+        })
+    };
+    let (lo15, lo19) = (least(15.0, 0.4).unwrap(), least(19.0, 0.4).unwrap());
+    let knots = 4f64.to_radians() / sc.rate[0];
+    let per_knot = (lo19 - lo15) / knots;
+    assert!(
+        per_knot > 2.0 * sc.rate[2].to_degrees(),
+        "{lo15}° → {lo19}°: {per_knot}°/knot"
+    );
+    // Trial 1's first miss (θ̂_O 18.55°, θ_S 0.36°, the gripper sent to
+    // 144.8°) is outside cone C; with the plan's turn of the tool it holds.
+    let at_miss = [18.55f64, 145.16, 144.8].map(f64::to_radians);
+    assert_eq!(binding(&sc, at_miss).1, "cone C");
+    assert!(holding_margin(&sc, at_miss) < 0.0);
+    let turned = least(18.55, 14.0).unwrap();
+    assert!((120.0..135.0).contains(&turned), "{turned}°");
+    assert!(holding_margin(&sc, [18.55f64, 158.8, 144.8].map(f64::to_radians)) > 0.0);
+}
