@@ -73,12 +73,52 @@ fn band(name: &'static str, mb: &[(f64, f64, f64)]) -> Band {
     }
 }
 
-/// One experiment's episodes, the times its trials lost B, its contacts.
+/// One experiment's episodes, its trials' broken contacts (which, when),
+/// its unexpected contacts.
 struct Set {
     name: &'static str,
     runs: Vec<EpisodeResult>,
-    losses: Vec<f64>,
+    breaks: Vec<(&'static str, f64)>,
     contacts: Vec<Mark>,
+}
+
+impl Set {
+    /// The disturbances, then a mark per contact that broke in some trial,
+    /// at the median of its times.
+    fn marks(&self) -> Vec<Mark> {
+        let mut marks = self.contacts.clone();
+        for (contact, what) in [("B", "B lost"), ("A", "A slid or lifted")] {
+            let t: Vec<f64> = self
+                .breaks
+                .iter()
+                .filter(|b| b.0 == contact)
+                .map(|b| b.1)
+                .collect();
+            if !t.is_empty() {
+                marks.push(Mark {
+                    name: format!("{what} (median of {})", t.len()),
+                    x: crate::stats::median(&t),
+                });
+            }
+        }
+        marks
+    }
+
+    /// Where its charts' y-axis stops spanning the data: the first broken
+    /// contact. After it the estimate diverges and the object may be
+    /// knocked over, and a band of hundreds of degrees would flatten the
+    /// rest.
+    fn first_break(&self) -> Option<f64> {
+        self.breaks.iter().map(|b| b.1).min_by(f64::total_cmp)
+    }
+}
+
+/// The y-axis label: says when the axis leaves out what came after a break.
+fn y_label(first_break: Option<f64>) -> &'static str {
+    match first_break {
+        Some(_) => "degrees (axis: before the first broken contact)",
+        None => "degrees",
+    }
 }
 
 /// A mark at the start of each of `cell`'s contacts.
@@ -110,16 +150,11 @@ pub fn write(
     let mut sets: Vec<Set> = Vec::new();
     for (n, (name, controller, cell)) in experiments().into_iter().enumerate() {
         let mut runs = Vec::new();
-        let mut losses = Vec::new();
+        let mut breaks = Vec::new();
         for i in 0..trials {
             let o = run_trial(&cell, i, controller, r1, p, planner);
-            if let Some(t) = o
-                .failure
-                .as_ref()
-                .filter(|f| f.contact == Some("B"))
-                .and_then(|f| f.t)
-            {
-                losses.push(t);
+            if let Some(f) = &o.failure {
+                breaks.extend(f.contact.zip(f.t));
             }
             runs.extend(o.episode);
             progress(
@@ -132,7 +167,7 @@ pub fn write(
         sets.push(Set {
             name,
             runs,
-            losses,
+            breaks,
             contacts: contact_marks(&cell, r1.dt),
         });
     }
@@ -152,24 +187,17 @@ pub fn write(
         for &(t, m, h) in mb {
             csv += &format!("{stem},{t},{m},{h},{}\n", set.runs.len());
         }
-        let (name, losses) = (set.name, &set.losses);
-        let mut marks = set.contacts.clone();
-        if !losses.is_empty() {
-            marks.push(Mark {
-                name: format!("B lost (median of {})", losses.len()),
-                x: crate::stats::median(losses),
-            });
-        }
         let plot = Plot {
             series: &[line("mean", mb)],
             bands: &[band("95 % confidence", mb)],
-            marks: &marks,
+            marks: &set.marks(),
+            y_from_before: set.first_break(),
         };
         chart(
             dir,
             stem,
-            &format!("θ_O estimation error: {name}"),
-            "degrees",
+            &format!("θ_O estimation error: {}", set.name),
+            y_label(set.first_break()),
             &plot,
         )?;
         files.extend(["png", "svg"].map(|e| dir.join(format!("{stem}.{e}"))));
@@ -178,7 +206,8 @@ pub fn write(
     std::fs::write(&path, csv)?;
     files.push(path);
     // Fig. mpc_result: the closed loop under both contacts.
-    let (runs, marks) = (&sets[2].runs, &sets[2].contacts);
+    let (set, runs) = (&sets[2], &sets[2].runs);
+    let marks = set.marks();
     let (plan, _) = planner.plan(r1)?;
     let o = mean_band(runs, |l| l.theta_o_true.to_degrees());
     let g = mean_band(runs, |l| l.theta_g_cmd.to_degrees());
@@ -222,13 +251,58 @@ pub fn write(
         let plot = Plot {
             series: &[reference, line("mean of the trials", mean)],
             bands: &[band("95 % confidence", mean)],
-            marks,
+            marks: &marks,
+            y_from_before: set.first_break(),
         };
-        chart(dir, stem, title, "degrees", &plot)?;
+        chart(dir, stem, title, y_label(set.first_break()), &plot)?;
         files.extend(["png", "svg"].map(|e| dir.join(format!("{stem}.{e}"))));
     }
     let path = dir.join("mpc_result.csv");
     std::fs::write(&path, csv)?;
     files.push(path);
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set(breaks: Vec<(&'static str, f64)>) -> Set {
+        Set {
+            name: "x",
+            runs: vec![],
+            breaks,
+            contacts: vec![Mark {
+                name: "contact (knot 40)".into(),
+                x: 4.0,
+            }],
+        }
+    }
+
+    #[test]
+    fn every_broken_contact_is_marked_at_its_median_time() {
+        let s = set(vec![("B", 4.5), ("A", 15.3), ("B", 6.0), ("B", 5.5)]);
+        let marks: Vec<(String, f64)> = s.marks().into_iter().map(|m| (m.name, m.x)).collect();
+        assert_eq!(
+            marks,
+            [
+                ("contact (knot 40)".to_string(), 4.0),
+                ("B lost (median of 3)".to_string(), 5.5),
+                ("A slid or lifted (median of 1)".to_string(), 15.3),
+            ]
+        );
+        assert_eq!(set(vec![]).marks().len(), 1);
+    }
+
+    #[test]
+    fn the_axis_stops_at_the_first_broken_contact() {
+        let first = set(vec![("A", 15.3), ("B", 4.5)]).first_break();
+        assert_eq!(first, Some(4.5));
+        assert_eq!(set(vec![]).first_break(), None);
+        assert_eq!(
+            y_label(first),
+            "degrees (axis: before the first broken contact)"
+        );
+        assert_eq!(y_label(None), "degrees");
+    }
 }

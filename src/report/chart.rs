@@ -29,6 +29,10 @@ pub struct Plot<'a> {
     pub series: &'a [Series],
     pub bands: &'a [Band],
     pub marks: &'a [Mark],
+    /// The y-axis spans only the data before this x (`None`: all of it);
+    /// what lies beyond is drawn at its edge (plotters clamps to the
+    /// plotting area).
+    pub y_from_before: Option<f64>,
 }
 
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -104,13 +108,25 @@ fn bounds(plot: &Plot) -> ((f64, f64), (f64, f64)) {
         .iter()
         .flat_map(|s| s.points.iter().copied())
         .chain(bands);
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for (x, y) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    let (mut x0, mut x1) = (f64::MAX, f64::MIN);
+    let (mut y, mut y_before) = ((f64::MAX, f64::MIN), (f64::MAX, f64::MIN));
+    let cut = plot.y_from_before.unwrap_or(f64::INFINITY);
+    for (x, v) in pts.filter(|(x, y)| x.is_finite() && y.is_finite()) {
+        (x0, x1) = (x0.min(x), x1.max(x));
+        y = (y.0.min(v), y.1.max(v));
+        if x < cut {
+            y_before = (y_before.0.min(v), y_before.1.max(v));
+        }
     }
     if x0 > x1 {
         return ((0.0, 1.0), (0.0, 1.0));
     }
+    // No data before the cut: the whole extent.
+    let (y0, y1) = if y_before.0 <= y_before.1 {
+        y_before
+    } else {
+        y
+    };
     let pad = ((y1 - y0) * 0.05).max(1e-6);
     ((x0, x1.max(x0 + 1e-9)), (y0 - pad, y1 + pad))
 }
@@ -184,4 +200,74 @@ fn draw<DB: DrawingBackend>(
         .map_err(draw_err)?;
     root.present().map_err(draw_err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The y-axis `bounds` gives a plot of `points` cut at `before`.
+    fn y_axis(points: Vec<(f64, f64)>, before: Option<f64>) -> (f64, f64) {
+        let series = [Series { name: "s", points }];
+        let plot = Plot {
+            series: &series,
+            y_from_before: before,
+            ..Plot::default()
+        };
+        bounds(&plot).1
+    }
+
+    #[test]
+    fn the_y_axis_spans_the_data_before_the_cut_padded_by_five_percent() {
+        let pts = vec![(0.0, -1.0), (1.0, 2.0), (2.0, 100.0)];
+        let near = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() + (a.1 - b.1).abs() < 1e-9;
+        // All of it: −1 to 100, padded by 101 × 0.05.
+        let all = y_axis(pts.clone(), None);
+        assert!(near(all, (-6.05, 105.05)), "{all:?}");
+        // Before x = 1.5: −1 to 2, padded by 3 × 0.05.
+        let cut = y_axis(pts.clone(), Some(1.5));
+        assert!(near(cut, (-1.15, 2.15)), "{cut:?}");
+        // Nothing before the cut: all of it.
+        assert_eq!(y_axis(pts.clone(), Some(-1.0)), all);
+        assert_eq!(y_axis(vec![], Some(1.0)), (0.0, 1.0));
+    }
+
+    #[test]
+    fn data_beyond_the_y_axis_is_drawn_at_its_edge() {
+        let dir = std::env::temp_dir().join(format!("tactool-chart-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let series = [Series {
+            name: "s",
+            points: vec![(0.0, -1.0), (1.0, 0.5), (2.0, -1e3), (3.0, 1e3)],
+        }];
+        let bands = [Band {
+            name: "b",
+            points: vec![(0.0, -1.0, 1.0), (3.0, -1e3, 1e3)],
+        }];
+        let plot = Plot {
+            series: &series,
+            bands: &bands,
+            y_from_before: Some(1.5),
+            ..Plot::default()
+        };
+        chart(&dir, "clipped", "t", "y", &plot).unwrap();
+        let svg = std::fs::read_to_string(dir.join("clipped.svg")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        // Every drawn vertex inside the canvas (900 × 520), and the axes'
+        // labels those of x in 0–3 and y near ±1, not ±1000.
+        let coords: Vec<f64> = svg
+            .split(['"', ' ', ','])
+            .filter_map(|t| t.parse::<f64>().ok())
+            .collect();
+        assert!(
+            coords.iter().all(|&c| (-1.0..=901.0).contains(&c)),
+            "{coords:?}"
+        );
+        let labels: Vec<f64> = svg
+            .split("</text>")
+            .filter_map(|t| t.rsplit('>').next()?.trim().parse::<f64>().ok())
+            .collect();
+        assert!(labels.len() > 4, "{labels:?}");
+        assert!(labels.iter().all(|v| v.abs() <= 3.0), "{labels:?}");
+    }
 }
