@@ -44,3 +44,39 @@ fn the_proto_states_the_same_ranges() {
         assert!(proto.contains(&line), "planner.proto lacks {line:?}");
     }
 }
+
+/// `bench/pad-torque.patch`, the README's experiment with the pads' torque
+/// in the model, still applies to the tree: each hunk's context and
+/// removed lines are in its file, in order, as `git apply` needs them.
+#[test]
+fn the_pad_torque_experiments_patch_still_applies() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let patch = std::fs::read_to_string(root.join("bench/pad-torque.patch")).expect("the patch");
+    let mut hunks = 0;
+    for file in patch
+        .split("\ndiff --git ")
+        .filter(|f| !f.trim().is_empty())
+    {
+        let path = file
+            .lines()
+            .find_map(|l| l.strip_prefix("+++ b/"))
+            .expect("a +++ line");
+        let text = std::fs::read_to_string(root.join(path)).expect(path);
+        for hunk in file.split("\n@@ ").skip(1) {
+            let before: Vec<&str> = hunk
+                .lines()
+                .skip(1)
+                .filter_map(|l| l.strip_prefix(' ').or_else(|| l.strip_prefix('-')))
+                .collect();
+            assert!(
+                text.contains(&(before.join("\n") + "\n")),
+                "{path}: the hunk at @@ {} no longer applies",
+                hunk.lines().next().unwrap_or("")
+            );
+            hunks += 1;
+        }
+    }
+    assert!(hunks > 0, "no hunk in the patch");
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
+    assert!(readme.contains("git apply bench/pad-torque.patch"));
+}
