@@ -417,12 +417,7 @@ fn mpc_step_cli_reports_m1_and_m2() {
 /// therefore falls behind (README, "Off the paper"). Solved by elimination.
 #[test]
 fn believing_200_g_an_unturned_grasp_needs_the_gripper_to_turn_faster_than_it_may() {
-    let r1 = Scenario::r1().unwrap();
-    let mut spec = r1.spec().clone();
-    spec.object.mass = 0.2;
-    spec.f_max = tactool::paper::trial::MASS_F_MAX;
-    spec.friction.mu_c = tactool::paper::trial::MASS_MU_C;
-    let sc = Scenario::try_from(spec).unwrap();
+    let sc = tactool::paper::trial::believed_mass(&Scenario::r1().unwrap(), 0.2).unwrap();
     // The least gripper angle (deg, over 90°–180° by 0.01°) that holds θ_O
     // with the tool turned `grasp` degrees in the grasp.
     let least = |theta_o: f64, grasp: f64| {

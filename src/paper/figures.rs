@@ -187,17 +187,18 @@ pub fn write(
         for &(t, m, h) in mb {
             csv += &format!("{stem},{t},{m},{h},{}\n", set.runs.len());
         }
+        let first_break = set.first_break();
         let plot = Plot {
             series: &[line("mean", mb)],
             bands: &[band("95 % confidence", mb)],
             marks: &set.marks(),
-            y_from_before: set.first_break(),
+            y_from_before: first_break,
         };
         chart(
             dir,
             stem,
             &format!("θ_O estimation error: {}", set.name),
-            y_label(set.first_break()),
+            y_label(first_break),
             &plot,
         )?;
         files.extend(["png", "svg"].map(|e| dir.join(format!("{stem}.{e}"))));
@@ -206,8 +207,8 @@ pub fn write(
     std::fs::write(&path, csv)?;
     files.push(path);
     // Fig. mpc_result: the closed loop under both contacts.
-    let (set, runs) = (&sets[2], &sets[2].runs);
-    let marks = set.marks();
+    let set = &sets[2];
+    let (runs, marks, first_break) = (&set.runs, set.marks(), set.first_break());
     let (plan, _) = planner.plan(r1)?;
     let o = mean_band(runs, |l| l.theta_o_true.to_degrees());
     let g = mean_band(runs, |l| l.theta_g_cmd.to_degrees());
@@ -252,9 +253,9 @@ pub fn write(
             series: &[reference, line("mean of the trials", mean)],
             bands: &[band("95 % confidence", mean)],
             marks: &marks,
-            y_from_before: set.first_break(),
+            y_from_before: first_break,
         };
-        chart(dir, stem, title, y_label(set.first_break()), &plot)?;
+        chart(dir, stem, title, y_label(first_break), &plot)?;
         files.extend(["png", "svg"].map(|e| dir.join(format!("{stem}.{e}"))));
     }
     let path = dir.join("mpc_result.csv");

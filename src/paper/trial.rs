@@ -3,7 +3,7 @@
 //! plant with the open or the closed loop.
 use super::cells::{Cell, Kind};
 use crate::daemon::{run_episode, ControllerKind, EpisodeConfig, EpisodeResult, OffPaper, Planner};
-use crate::model::Scenario;
+use crate::model::{Scenario, ScenarioError};
 use crate::robot::{Disturbances, SimRobot};
 use crate::sim::{Push, SlipAt, Start};
 use crate::tactile::{Noise, SlipRegression};
@@ -31,6 +31,16 @@ pub const HOLD_KNOTS: f64 = 10.0;
 /// friction). The plant is unchanged: its grasp is a spring, not a cone.
 pub const MASS_F_MAX: f64 = 20.0;
 pub const MASS_MU_C: f64 = 1.0;
+
+/// Table II's planner: `r1` believing the object weighs `kg`, with
+/// [`MASS_F_MAX`] and [`MASS_MU_C`].
+pub fn believed_mass(r1: &Scenario, kg: f64) -> Result<Scenario, ScenarioError> {
+    let mut spec = r1.spec().clone();
+    spec.object.mass = kg;
+    spec.f_max = MASS_F_MAX;
+    spec.friction.mu_c = MASS_MU_C;
+    Scenario::try_from(spec)
+}
 
 /// How a bench run is set up (the same for every cell).
 #[derive(Debug, Clone)]
@@ -132,11 +142,7 @@ pub fn setup(cell: &Cell, d: &Draw, r1: &Scenario, p: &Protocol) -> anyhow::Resu
                 .collect();
         }
         Kind::BelievedMass(kg) => {
-            let mut spec = r1.spec().clone();
-            spec.object.mass = *kg;
-            spec.f_max = MASS_F_MAX;
-            spec.friction.mu_c = MASS_MU_C;
-            planner = Scenario::try_from(spec)?;
+            planner = believed_mass(r1, *kg)?;
             // The plant keeps R1's object (its mass is passed as the plant's).
             plant = planner.clone();
             dist.plant_mass = Some(r1.object.mass);
