@@ -131,6 +131,13 @@ fn bounds(plot: &Plot) -> ((f64, f64), (f64, f64)) {
     ((x0, x1.max(x0 + 1e-9)), (y0 - pad, y1 + pad))
 }
 
+/// The runs of consecutive points that `ok` accepts: a step without a
+/// finite value (no trial had one) leaves a gap, where plotters would draw
+/// it at the plot's edge.
+fn finite_runs<T>(points: &[T], ok: impl Fn(&T) -> bool) -> impl Iterator<Item = &[T]> {
+    points.split(move |p| !ok(p)).filter(|run| !run.is_empty())
+}
+
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     title: &str,
@@ -154,14 +161,16 @@ fn draw<DB: DrawingBackend>(
         .map_err(draw_err)?;
     for (i, b) in plot.bands.iter().enumerate() {
         let color = Palette99::pick(i).mix(0.25);
-        let ok = |v: &&(f64, f64, f64)| v.1.is_finite() && v.2.is_finite();
-        let upper = b.points.iter().filter(ok).map(|&(x, _, hi)| (x, hi));
-        let lower = b.points.iter().filter(ok).rev().map(|&(x, lo, _)| (x, lo));
+        let runs = finite_runs(&b.points, |&(x, lo, hi)| {
+            x.is_finite() && lo.is_finite() && hi.is_finite()
+        });
+        let polygons = runs.map(|run| {
+            let upper = run.iter().map(|&(x, _, hi)| (x, hi));
+            let lower = run.iter().rev().map(|&(x, lo, _)| (x, lo));
+            Polygon::new(upper.chain(lower).collect::<Vec<_>>(), color.filled())
+        });
         chart
-            .draw_series(std::iter::once(Polygon::new(
-                upper.chain(lower).collect::<Vec<_>>(),
-                color.filled(),
-            )))
+            .draw_series(polygons)
             .map_err(draw_err)?
             .label(b.name)
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], color.filled()));
@@ -181,11 +190,10 @@ fn draw<DB: DrawingBackend>(
     }
     for (i, s) in plot.series.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
+        let runs = finite_runs(&s.points, |&(x, y)| x.is_finite() && y.is_finite());
+        let lines = runs.map(|run| PathElement::new(run.to_vec(), color.stroke_width(2)));
         chart
-            .draw_series(LineSeries::new(
-                s.points.iter().copied(),
-                color.stroke_width(2),
-            ))
+            .draw_series(lines)
             .map_err(draw_err)?
             .label(s.name)
             .legend(move |(x, y)| {
@@ -230,6 +238,84 @@ mod tests {
         // Nothing before the cut: all of it.
         assert_eq!(y_axis(pts.clone(), Some(-1.0)), all);
         assert_eq!(y_axis(vec![], Some(1.0)), (0.0, 1.0));
+    }
+
+    /// The SVG of `plot`, drawn into a temporary directory.
+    fn svg_of(stem: &str, plot: &Plot) -> String {
+        let dir = std::env::temp_dir().join(format!("tactool-chart-{stem}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        chart(&dir, stem, "t", "y", plot).unwrap();
+        let svg = std::fs::read_to_string(dir.join(format!("{stem}.svg"))).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        svg
+    }
+
+    /// The vertices of each `<polyline>` in `svg` drawn 2 px wide (the
+    /// series' lines and their legend samples; the mesh is 1 px).
+    fn polylines(svg: &str) -> Vec<Vec<(f64, f64)>> {
+        svg.split("<polyline")
+            .skip(1)
+            .filter(|p| p.contains("stroke-width=\"2\""))
+            .filter_map(|p| {
+                let pts = p.split("points=\"").nth(1)?.split('"').next()?;
+                Some(
+                    pts.split_whitespace()
+                        .filter_map(|xy| {
+                            let (x, y) = xy.split_once(',')?;
+                            Some((x.parse().ok()?, y.parse().ok()?))
+                        })
+                        .collect(),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_step_without_a_finite_value_leaves_a_gap_in_its_line() {
+        // x 0–4, y 0–2 but for x = 2, where no trial had a value.
+        let series = [Series {
+            name: "s",
+            points: vec![
+                (0.0, 0.0),
+                (1.0, 1.0),
+                (2.0, f64::NAN),
+                (3.0, 2.0),
+                (4.0, 1.0),
+            ],
+        }];
+        let bands = [Band {
+            name: "b",
+            points: vec![
+                (0.0, -0.1, 0.1),
+                (1.0, 0.9, 1.1),
+                (2.0, f64::NAN, f64::NAN),
+                (3.0, 1.9, 2.1),
+            ],
+        }];
+        let plot = Plot {
+            series: &series,
+            bands: &bands,
+            ..Plot::default()
+        };
+        let svg = svg_of("gap", &plot);
+        // The series' line is drawn in two pieces of two vertices each (the
+        // legend's sample is a third polyline of two), none at x = 2.
+        let lines = polylines(&svg);
+        assert_eq!(lines.len(), 3, "{lines:?}");
+        assert!(lines.iter().all(|l| l.len() == 2), "{lines:?}");
+        // The two pieces: x 0–1 and x 3–4, so one's end lies left of the
+        // other's start with a gap of two x-units between them (a unit is
+        // the first piece's width; the legend's sample is 18 px wide).
+        let mut pieces: Vec<&Vec<(f64, f64)>> =
+            lines.iter().filter(|l| l[1].0 - l[0].0 > 30.0).collect();
+        pieces.sort_by(|a, b| a[0].0.total_cmp(&b[0].0));
+        assert_eq!(pieces.len(), 2, "{lines:?}");
+        let unit = pieces[0][1].0 - pieces[0][0].0;
+        let gap = pieces[1][0].0 - pieces[0][1].0;
+        assert!((gap / unit - 2.0).abs() < 0.05, "gap {gap}, unit {unit}");
+        // The band: one polygon per finite run, 4 vertices (x 0–1) and 2 (x 3).
+        let polygons = svg.matches("<polygon").count();
+        assert_eq!(polygons, 2, "{svg}");
     }
 
     #[test]
