@@ -148,6 +148,7 @@ fn ours() -> Protocol {
             grasp_weight: 0.01,
             nearest: true,
             lead_force: false,
+            relative: false,
         },
         ..protocol()
     }
@@ -261,6 +262,64 @@ fn believing_200_g_the_papers_mpc_lets_b_slide_along_the_tools_face_and_the_esti
     );
     let f = r.failure.expect("the paper's MPC loses this trial");
     assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
+}
+
+/// Believing 15 g, trial 4 of the paper's closed loop never tips the object:
+/// every step is solved from a valid estimate, and the gripper comes to rest.
+/// Each step plans θ_O up at its rate limit, but the command is the model's
+/// p_S of the lead state, and the model's p_S at x̂ lies about 1 mm off the
+/// plant's (x̂ reads θ_O low, and B sits on the tool's face, not at its
+/// tip): about what the lead advances, so the command is where the gripper
+/// already is. Sent from the measured S instead (`--mpc-relative`), the
+/// same trial tips the object.
+#[test]
+fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_plants() {
+    let (sc, p) = (Scenario::r1().unwrap(), protocol());
+    let mut planner = InProcess::default();
+    let c = cell("mass:0.015");
+    let r = run_trial(&c, 3, ControllerKind::Closed, &sc, &p, &mut planner);
+    let f = r
+        .failure
+        .as_ref()
+        .expect("the paper's MPC loses this trial");
+    assert_eq!(f.kind, "goal", "{}", f.why);
+    let e = r.episode.as_ref().expect("the episode ran");
+    assert!(e.log.iter().all(|l| l.misses == 0 && l.estimator_valid));
+    let most = e.truth.iter().map(|t| t.theta_o).fold(f64::MIN, f64::max);
+    assert!(most < 0.5f64.to_radians(), "θ_O reached {most} rad");
+    // At rest but for the estimate's jitter: over the last 10 s the gripper
+    // stays within 1.5 mm of where it ends.
+    let end = e.truth.last().unwrap();
+    let late = e.truth.iter().filter(|t| t.t > end.t - 10.0);
+    let moved = late
+        .map(|t| (t.p_g[0] - end.p_g[0]).hypot(t.p_g[1] - end.p_g[1]))
+        .fold(0.0, f64::max);
+    assert!(moved < 1.5e-3, "the gripper moved {moved} m");
+    // The model's p_S at the last x̂ (θ_T = θ_G + θ̂_S: R1's grasp starts
+    // unturned) against the plant's S: over 0.5 mm, and under what the
+    // lead's 4 knots at the rate limit (0.25°/knot) move B about A (the
+    // tool turns with it, so S moves less).
+    let l = e.log.last().unwrap();
+    let x_hat = [l.theta_o_est, l.theta_g_cmd + l.theta_s_est, l.theta_g_cmd];
+    let s_model = tactool::model::transcription::kinematics(&sc, x_hat).p_s;
+    let off = (s_model[0] - end.p_s[0]).hypot(s_model[1] - end.p_s[1]);
+    let advance = sc.r_b_o().iter().map(|v| v * v).sum::<f64>().sqrt() * 1f64.to_radians();
+    assert!(l.theta_o_est < end.theta_o, "x̂ {} rad", l.theta_o_est);
+    assert!(
+        off > 5e-4 && off < advance,
+        "p_S {off} m off, the lead advances B {advance} m"
+    );
+    let relative = Protocol {
+        off_paper: OffPaper {
+            relative: true,
+            ..OffPaper::default()
+        },
+        ..protocol()
+    };
+    let r = run_trial(&c, 3, ControllerKind::Closed, &sc, &relative, &mut planner);
+    let e = r.episode.as_ref().expect("the episode ran");
+    let most = e.truth.iter().map(|t| t.theta_o).fold(f64::MIN, f64::max);
+    assert!(most > 10f64.to_radians(), "θ_O reached {most} rad");
 }
 
 /// Trial 2 of the contact at knot 40: the push knocks the object back from
