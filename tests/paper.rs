@@ -3,7 +3,9 @@
 use std::process::Command;
 use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess, OffPaper};
 use tactool::model::geometry::{add, rot_c};
-use tactool::model::Scenario;
+use tactool::model::mpc::{reference_from_plan, solve_step, MpcStep};
+use tactool::model::transcription::kinematics;
+use tactool::model::{Scenario, SolveOptions};
 use tactool::paper::{cells, run_trial, Draw, Outcome, Protocol, CONTACT_FORCE};
 use tactool::robot::{Disturbances, Robot, SimRobot};
 use tactool::sim::{SlipAt, Start, Truth};
@@ -148,7 +150,6 @@ fn ours() -> Protocol {
             grasp_weight: 0.01,
             nearest: true,
             lead_force: false,
-            relative: false,
         },
         ..protocol()
     }
@@ -267,17 +268,22 @@ fn believing_200_g_the_papers_mpc_lets_b_slide_along_the_tools_face_and_the_esti
 /// Believing 15 g, trial 4 of the paper's closed loop never tips the object:
 /// every step is solved from a valid estimate, and the gripper comes to rest.
 /// Each step plans θ_O up at its rate limit, but the command is the model's
-/// p_S of the lead state, and the model's p_S at x̂ lies about 1 mm off the
-/// plant's (x̂ reads θ_O low, and B sits on the tool's face, not at its
-/// tip): about what the lead advances, so the command is where the gripper
-/// already is. Sent from the measured S instead (`--mpc-relative`), the
-/// same trial tips the object.
+/// p_S of the lead state (plus the force over K), and the model's p_S at x̂
+/// lies about 1 mm off the plant's (x̂ reads θ_O low, and B sits on the
+/// tool's face, not at its tip): about what the lead moves S, so the command
+/// is where the gripper already is.
 #[test]
 fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_plants() {
     let (sc, p) = (Scenario::r1().unwrap(), protocol());
     let mut planner = InProcess::default();
-    let c = cell("mass:0.015");
-    let r = run_trial(&c, 3, ControllerKind::Closed, &sc, &p, &mut planner);
+    let r = run_trial(
+        &cell("mass:0.015"),
+        3,
+        ControllerKind::Closed,
+        &sc,
+        &p,
+        &mut planner,
+    );
     let f = r
         .failure
         .as_ref()
@@ -290,36 +296,57 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     // At rest but for the estimate's jitter: over the last 10 s the gripper
     // stays within 1.5 mm of where it ends.
     let end = e.truth.last().unwrap();
-    let late = e.truth.iter().filter(|t| t.t > end.t - 10.0);
-    let moved = late
-        .map(|t| (t.p_g[0] - end.p_g[0]).hypot(t.p_g[1] - end.p_g[1]))
+    let moved = e
+        .truth
+        .iter()
+        .filter(|t| t.t > end.t - 10.0)
+        .map(|t| dist(t.p_g, end.p_g))
         .fold(0.0, f64::max);
     assert!(moved < 1.5e-3, "the gripper moved {moved} m");
-    // The model's p_S at the last x̂ (θ_T = θ_G + θ̂_S: R1's grasp starts
-    // unturned) against the plant's S: over 0.5 mm, and under what the
-    // lead's 4 knots at the rate limit (0.25°/knot) move B about A (the
-    // tool turns with it, so S moves less).
+
+    // The last step again, through the model alone: from the last x̂
+    // (θ_T = θ_G + θ̂_S: R1's grasp starts unturned), tracking the plan's
+    // plateau, with the planner's believed 15 g.
+    let believed = tactool::paper::trial::believed_mass(&sc, 0.015).unwrap();
+    let opts = SolveOptions::default();
+    let plan = tactool::model::plan::plan(&believed, &opts).unwrap().report;
     let l = e.log.last().unwrap();
     let x_hat = [l.theta_o_est, l.theta_g_cmd + l.theta_s_est, l.theta_g_cmd];
-    let s_model = tactool::model::transcription::kinematics(&sc, x_hat).p_s;
-    let off = (s_model[0] - end.p_s[0]).hypot(s_model[1] - end.p_s[1]);
-    let advance = sc.r_b_o().iter().map(|v| v * v).sum::<f64>().sqrt() * 1f64.to_radians();
-    assert!(l.theta_o_est < end.theta_o, "x̂ {} rad", l.theta_o_est);
-    assert!(
-        off > 5e-4 && off < advance,
-        "p_S {off} m off, the lead advances B {advance} m"
-    );
-    let relative = Protocol {
-        off_paper: OffPaper {
-            relative: true,
-            ..OffPaper::default()
-        },
-        ..protocol()
+    let reference =
+        reference_from_plan(&plan.trajectory.theta_o, believed.horizon, believed.horizon);
+    let step = MpcStep {
+        scenario: &believed,
+        x_hat,
+        reference: &reference,
+        warm: None,
+        grasp_weight: 0.0,
     };
-    let r = run_trial(&c, 3, ControllerKind::Closed, &sc, &relative, &mut planner);
-    let e = r.episode.as_ref().expect("the episode ran");
-    let most = e.truth.iter().map(|t| t.theta_o).fold(f64::MIN, f64::max);
-    assert!(most > 10f64.to_radians(), "θ_O reached {most} rad");
+    let t = solve_step(&step, &opts).unwrap().trajectory;
+    // It plans θ_O up at the rate limit, 1° over the lead's 4 knots.
+    assert!((t.theta_o[4] - x_hat[0] - 1f64.to_radians()).abs() < 0.05f64.to_radians());
+    let s_of = |x| kinematics(&believed, x).p_s;
+    // The model's p_S at x̂ is 0.5–1.5 mm off the plant's S, and the lead
+    // moves it by about as much.
+    let (s_hat, s_lead) = (s_of(x_hat), s_of(t.state(4)));
+    let off = dist(s_hat, end.p_s);
+    let advance = dist(s_hat, s_lead);
+    assert!((5e-4..1.5e-3).contains(&off), "p_S {off} m off the plant's");
+    assert!(
+        (off / advance - 1.0).abs() < 0.3,
+        "off {off} m, advance {advance} m"
+    );
+    // Along the push: the lead's p_S is nearer the plant's S than half the
+    // lead's advance, so that the command, that p_S plus the force over K,
+    // asks the plant's S for less than half the planned advance.
+    let near = dist(s_lead, end.p_s);
+    assert!(
+        near < 0.5 * advance,
+        "p_S(x_4) {near} m from the plant's, advance {advance} m"
+    );
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// Trial 2 of the contact at knot 40: the push knocks the object back from

@@ -743,7 +743,6 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
                 grasp_weight: 0.01,
                 nearest,
                 lead_force: false,
-                relative: false,
             },
             ..EpisodeConfig::default()
         };

@@ -149,7 +149,6 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &
             "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
             "mpc_nearest": a.off_paper.mpc_nearest,
             "lead_force": a.off_paper.lead_force,
-            "mpc_relative": a.off_paper.mpc_relative,
             "contact": {
                 "force_n": a.contact_force,
                 "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
@@ -165,14 +164,6 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &
         }),
     );
     Value::Object(top)
-}
-
-fn on(b: bool) -> &'static str {
-    if b {
-        "on"
-    } else {
-        "off"
-    }
 }
 
 /// One "k/n" or "N/A".
@@ -195,11 +186,10 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
     let off = a.off_paper.off_paper();
     if off != crate::daemon::OffPaper::default() {
         println!(
-            "The controller is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, the MPC's motion sent from the measured S {}.",
+            "The controller is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}.",
             off.grasp_weight,
-            on(off.nearest),
-            on(off.lead_force),
-            on(off.relative)
+            if off.nearest { "on" } else { "off" },
+            if off.lead_force { "on" } else { "off" }
         );
     }
     for (title, groups) in [

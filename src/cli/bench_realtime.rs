@@ -128,9 +128,6 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         if a.mpc.off_paper.lead_force {
             cmd.arg("--lead-force");
         }
-        if a.mpc.off_paper.mpc_relative {
-            cmd.arg("--mpc-relative");
-        }
         if let Some(r) = a.rate {
             cmd.args(["--rate", &r.to_string()]);
         }

@@ -227,11 +227,6 @@ pub struct OffPaperArgs {
     /// present knot's force.
     #[arg(long)]
     pub lead_force: bool,
-    /// Off the paper's controller (experimental; closed loop): send the
-    /// gripper the MPC's motion from where the robot measures S, not to the
-    /// model's p_S of the lead state (which x̂'s error moves).
-    #[arg(long)]
-    pub mpc_relative: bool,
 }
 
 impl OffPaperArgs {
@@ -240,7 +235,6 @@ impl OffPaperArgs {
             grasp_weight: self.mpc_grasp_weight,
             nearest: self.mpc_nearest,
             lead_force: self.lead_force,
-            relative: self.mpc_relative,
         }
     }
 }

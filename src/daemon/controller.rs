@@ -117,17 +117,6 @@ impl Setup<'_> {
         step.solved && self.layout.fits(&step.x, &step.multipliers)
     }
 
-    /// What a closed-loop command's p_S is moved by: nothing, or with
-    /// [`OffPaper::relative`] where the robot measures S (`measured`) less
-    /// where the model puts it at the answer's present state `x_now`.
-    fn anchor(&self, x_now: [f64; 3], measured: [f64; 2]) -> [f64; 2] {
-        if self.off_paper.relative {
-            sub(measured, kinematics(self.sc, x_now).p_s)
-        } else {
-            [0.0; 2]
-        }
-    }
-
     /// The gripper position for a knot: p_S from the kinematics plus the
     /// planned force over the grasp stiffness (the paper's stiffness control).
     fn gripper_position(&self, x: [f64; 3], w_g: [f64; 2]) -> [f64; 2] {
@@ -197,10 +186,9 @@ impl Action {
         }
     }
 
-    /// [`Action::pivot`] towards the state `x` carrying `w_g`, its p_S
-    /// moved by `anchor` ([`Setup::anchor`]).
-    fn toward(s: &Setup, x: [f64; 3], w_g: [f64; 2], anchor: [f64; 2], ref_knot: usize) -> Self {
-        Self::pivot(add(s.gripper_position(x, w_g), anchor), x[2], w_g, ref_knot)
+    /// [`Action::pivot`] towards the state `x` carrying `w_g`.
+    fn toward(s: &Setup, x: [f64; 3], w_g: [f64; 2], ref_knot: usize) -> Self {
+        Self::pivot(s.gripper_position(x, w_g), x[2], w_g, ref_knot)
     }
 }
 
@@ -391,19 +379,17 @@ impl Tracker {
     /// Between the blocking loop's steps (a loop faster than
     /// [`Setup::mpc_every_knots`]): the last answer at the present time,
     /// interpolated; `None` when a step is due.
-    fn between(&self, s: &Setup, tick: &Tick, elapsed: f64) -> Option<Action> {
+    fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
         let (t0, k0, traj) = self.solved.as_ref()?;
         if s.mpc_due(elapsed - t0) {
             return None;
         }
         // No age bound: the next step is due (above) long before it is old.
-        let lead = s.lead_knots.max(1);
-        let j = index_in(*k0, elapsed / s.sc.dt, lead, usize::MAX)?;
+        let j = index_in(*k0, elapsed / s.sc.dt, s.lead_knots.max(1), usize::MAX)?;
         let (x, w) = interpolate(traj, j);
-        let anchor = s.anchor(interpolate(traj, j - lead as f64).0, tick.reading.p_s);
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
-            ..Action::toward(s, x, w, anchor, s.knot(elapsed))
+            ..Action::toward(s, x, w, s.knot(elapsed))
         })
     }
 
@@ -451,9 +437,8 @@ impl Tracker {
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held_force = w;
-                let anchor = s.anchor(step.trajectory.state(0), tick.reading.p_s);
                 self.solved = Some((elapsed, stamp, step.trajectory));
-                let command = Action::toward(s, x1, w, anchor, k);
+                let command = Action::toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
             }
             // No answer within the step's budget, or a failed one.
@@ -506,7 +491,7 @@ impl Controller for ClosedLoop<'_> {
             Phase::Tracking { since } => match &mut self.mpc {
                 MpcLink::Blocking(planner) => {
                     let elapsed = tick.t - since;
-                    match self.tracker.between(s, tick, elapsed) {
+                    match self.tracker.between(s, elapsed) {
                         Some(a) => a,
                         None => self.tracker.track(s, tick, elapsed, &mut **planner),
                     }
@@ -634,15 +619,14 @@ impl Tracker {
                 Some((
                     interpolate(traj, j).0,
                     interpolate(traj, s.force_knot(age, j)).1,
-                    s.anchor(interpolate(traj, age).0, tick.reading.p_s),
                     age,
                 ))
             });
         let command = match applied {
-            Some((x, w, anchor, age)) => {
+            Some((x, w, age)) => {
                 rt.age_knots = age;
                 self.held_force = w;
-                Action::toward(s, x, w, anchor, k_now)
+                Action::toward(s, x, w, k_now)
             }
             // Nothing young enough yet (the first answer is on its way):
             // keep the gripper where it is commanded.

@@ -29,13 +29,6 @@ pub struct OffPaper {
     /// which, sent with the lead's state, threw the object; the lead knot's
     /// force is the one planned for where the gripper is sent.
     pub lead_force: bool,
-    /// Send the gripper the MPC's motion from where the robot measures S,
-    /// not to the model's p_S of the lead state: p_S(x_lead) − p_S(x_now) +
-    /// the measured S (closed loop only). The model's p_S at x̂ lies off
-    /// the plant's by x̂'s error and by where B sits on the tool's face:
-    /// after a slip or believing 15 g, about 1 mm, the whole advance of
-    /// a 4-knot lead, and the loop stalled with the object untipped.
-    pub relative: bool,
 }
 
 /// A step from x̂ or, with `nearest` and when x̂ does not hold
