@@ -31,6 +31,11 @@ fn tip_and_b(sc: &Scenario, robot: &mut SimRobot) -> ([f64; 2], [f64; 2], f64) {
     (tip, b, t.theta_s)
 }
 
+/// The distance between two points (m).
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 #[test]
 fn a_slip_after_contact_starts_with_the_slipped_tool_face_on_b_and_the_pads_show_it() {
     let sc = Scenario::r1().unwrap();
@@ -48,7 +53,7 @@ fn a_slip_after_contact_starts_with_the_slipped_tool_face_on_b_and_the_pads_show
         let (tip, b, theta_s) = tip_and_b(&sc, &mut robot);
         // The face is set 0.2 mm into B, along its normal: the tip is 0.2 mm
         // from B, and the contact exists.
-        let gap = (tip[0] - b[0]).hypot(tip[1] - b[1]);
+        let gap = dist(tip, b);
         assert!((gap - 2e-4).abs() < 1e-6, "{slip_deg}°: tip {gap} m from B");
         // θ_S is the slip, and the pads' frame gives it back through the
         // regression (fitted on another calibration run) within 0.5°.
@@ -87,7 +92,7 @@ fn a_slip_before_contact_leaves_the_tip_off_b_by_the_chord_of_the_slip() {
     let mut robot = SimRobot::new(&sc, &d, 3, 30.0);
     let (tip, b, _) = tip_and_b(&sc, &mut robot);
     let chord = 2.0 * 0.18 * 5f64.to_radians().sin();
-    let gap = (tip[0] - b[0]).hypot(tip[1] - b[1]);
+    let gap = dist(tip, b);
     assert!((gap - chord).abs() < 3e-4, "{gap} against {chord}");
 }
 
@@ -203,7 +208,7 @@ fn at_time(sc: &Scenario, p: &Protocol, i: usize, r: &Outcome, t: f64) -> (f64, 
     let step = e.log.iter().min_by(|a, b| near(a.t, b.t)).unwrap();
     let a = add(sc.object.p_a, [Draw::new(p.seed + i as u64).shift_m, 0.0]);
     let (tip, b) = tip_and_b_in(sc, truth, a);
-    let off = ((b[0] - tip[0]).powi(2) + (b[1] - tip[1]).powi(2)).sqrt();
+    let off = dist(b, tip);
     let err = step.theta_o_est - step.theta_o_true;
     (off, truth.theta_g, err, step.estimator_valid)
 }
@@ -343,10 +348,6 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
         near < 0.5 * advance,
         "p_S(x_4) {near} m from the plant's, advance {advance} m"
     );
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// Trial 2 of the contact at knot 40: the push knocks the object back from
