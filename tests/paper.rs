@@ -276,7 +276,7 @@ fn believing_200_g_the_papers_mpc_lets_b_slide_along_the_tools_face_and_the_esti
 /// p_S of the lead state (plus the force over K), and the model's p_S at x̂
 /// lies about 1 mm off the plant's (x̂ reads θ_O low, and B sits on the
 /// tool's face, not at its tip): about what the lead moves S, so the command
-/// is where the gripper already is.
+/// is where the gripper already is. With a lead of 8 knots it is not.
 #[test]
 fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_plants() {
     let (sc, p) = (Scenario::r1().unwrap(), protocol());
@@ -348,6 +348,21 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
         near < 0.5 * advance,
         "p_S(x_4) {near} m from the plant's, advance {advance} m"
     );
+    // A lead of 8 knots asks twice that advance, past the offset: the same
+    // trial tips the object and succeeds.
+    let longer = Protocol {
+        lead_knots: 8,
+        ..protocol()
+    };
+    let r = run_trial(
+        &cell("mass:0.015"),
+        3,
+        ControllerKind::Closed,
+        &sc,
+        &longer,
+        &mut planner,
+    );
+    assert!(r.success, "{:?}", r.failure);
 }
 
 /// Trial 2 of the contact at knot 40: the push knocks the object back from

@@ -50,6 +50,8 @@ pub struct PaperBenchArgs {
     /// The KKT solver.
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
+    #[command(flatten)]
+    pub lead: super::episode::LeadArgs,
     /// The closed loop's MPC as `sim`'s (default: the paper's).
     #[command(flatten)]
     pub off_paper: super::episode::OffPaperArgs,
@@ -71,6 +73,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     };
     let protocol = Protocol {
         off_paper: a.off_paper.off_paper(),
+        lead_knots: a.lead.lead_knots,
         ..Protocol::new(a.contact_force, a.seed)?
     };
     let mut planner = InProcess {
@@ -149,6 +152,7 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &
             "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
             "mpc_nearest": a.off_paper.mpc_nearest,
             "lead_force": a.off_paper.lead_force,
+            "lead_knots": a.lead.lead_knots,
             "contact": {
                 "force_n": a.contact_force,
                 "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
@@ -190,6 +194,13 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
             off.grasp_weight,
             if off.nearest { "on" } else { "off" },
             if off.lead_force { "on" } else { "off" }
+        );
+    }
+    let lead = crate::daemon::EpisodeConfig::default().lead_knots;
+    if a.lead.lead_knots != lead {
+        println!(
+            "Both loops command the state {} knots ahead (default {lead}).",
+            a.lead.lead_knots
         );
     }
     for (title, groups) in [

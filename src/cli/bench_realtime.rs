@@ -106,7 +106,7 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         .args(["--max-age-knots", &a.mpc.max_age_knots.to_string()])
         .args(["--max-misses", &a.mpc.max_misses.to_string()])
         .args(["--mpc-every-knots", &a.mpc.mpc_every_knots.to_string()])
-        .args(["--lead-knots", &a.mpc.lead_knots.to_string()])
+        .args(["--lead-knots", &a.mpc.lead.lead_knots.to_string()])
         .args([
             "--mpc-grasp-weight",
             &a.mpc.off_paper.mpc_grasp_weight.to_string(),

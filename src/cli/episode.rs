@@ -193,6 +193,16 @@ pub struct MpcLoopArgs {
         value_parser = knots
     )]
     pub mpc_every_knots: f64,
+    #[command(flatten)]
+    pub lead: LeadArgs,
+    #[command(flatten)]
+    pub off_paper: OffPaperArgs,
+}
+
+/// The lead both loops command (sim, daemon, bench realtime, bench paper
+/// alike).
+#[derive(Debug, clap::Args)]
+pub struct LeadArgs {
     /// Both loops command the state this many knots ahead (the plan's, or
     /// the MPC's), a lead for the tool's lag behind the gripper; MODEL.md
     /// commands x_1, i.e. 1 (on R1 the closed loop then ends short of the
@@ -204,8 +214,6 @@ pub struct MpcLoopArgs {
         value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=40)
     )]
     pub lead_knots: usize,
-    #[command(flatten)]
-    pub off_paper: OffPaperArgs,
 }
 
 /// Where the closed loop's MPC departs from the paper's (sim, daemon, bench
@@ -254,7 +262,7 @@ impl MpcLoopArgs {
                 post_every_knots: self.mpc_every_knots,
                 ..cfg.realtime
             },
-            lead_knots: self.lead_knots,
+            lead_knots: self.lead.lead_knots,
             off_paper: self.off_paper.off_paper(),
             ..cfg
         }

@@ -54,6 +54,8 @@ pub struct Protocol {
     pub tactile: SlipRegression,
     /// Where the closed loop departs from the paper's (default: nowhere).
     pub off_paper: OffPaper,
+    /// The lead both loops command ([`EpisodeConfig::lead_knots`]).
+    pub lead_knots: usize,
 }
 
 impl Protocol {
@@ -64,6 +66,7 @@ impl Protocol {
             seed,
             tactile: crate::daemon::calibrated_regression(seed)?,
             off_paper: OffPaper::default(),
+            lead_knots: EpisodeConfig::default().lead_knots,
         })
     }
 }
@@ -179,6 +182,7 @@ pub fn run(
         seed: d.seed,
         tactile_model: Some(p.tactile.clone()),
         off_paper: p.off_paper,
+        lead_knots: p.lead_knots,
         hold: HOLD_KNOTS * s.planner.dt,
         ..EpisodeConfig::default()
     };
