@@ -279,16 +279,10 @@ fn believing_200_g_the_papers_mpc_lets_b_slide_along_the_tools_face_and_the_esti
 /// is where the gripper already is. With a lead of 8 knots it is not.
 #[test]
 fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_plants() {
-    let (sc, p) = (Scenario::r1().unwrap(), protocol());
-    let mut planner = InProcess::default();
-    let r = run_trial(
-        &cell("mass:0.015"),
-        3,
-        ControllerKind::Closed,
-        &sc,
-        &p,
-        &mut planner,
-    );
+    let sc = Scenario::r1().unwrap();
+    let (c, mut planner) = (cell("mass:0.015"), InProcess::default());
+    let mut trial_4 = |p: &Protocol| run_trial(&c, 3, ControllerKind::Closed, &sc, p, &mut planner);
+    let r = trial_4(&protocol());
     let f = r
         .failure
         .as_ref()
@@ -354,14 +348,7 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
         lead_knots: 8,
         ..protocol()
     };
-    let r = run_trial(
-        &cell("mass:0.015"),
-        3,
-        ControllerKind::Closed,
-        &sc,
-        &longer,
-        &mut planner,
-    );
+    let r = trial_4(&longer);
     assert!(r.success, "{:?}", r.failure);
 }
 

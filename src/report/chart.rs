@@ -320,8 +320,6 @@ mod tests {
 
     #[test]
     fn data_beyond_the_y_axis_is_drawn_at_its_edge() {
-        let dir = std::env::temp_dir().join(format!("tactool-chart-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
         let series = [Series {
             name: "s",
             points: vec![(0.0, -1.0), (1.0, 0.5), (2.0, -1e3), (3.0, 1e3)],
@@ -336,9 +334,7 @@ mod tests {
             y_from_before: Some(1.5),
             ..Plot::default()
         };
-        chart(&dir, "clipped", "t", "y", &plot).unwrap();
-        let svg = std::fs::read_to_string(dir.join("clipped.svg")).unwrap();
-        std::fs::remove_dir_all(&dir).unwrap();
+        let svg = svg_of("clipped", &plot);
         // Every drawn vertex inside the canvas (900 × 520), and the axes'
         // labels those of x in 0–3 and y near ±1, not ±1000.
         let coords: Vec<f64> = svg
