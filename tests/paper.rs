@@ -338,6 +338,16 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     // lead's advance, so that the command, that p_S plus the force over K,
     // asks the plant's S for less than half the planned advance.
     let near = dist(s_lead, end.p_s);
+    eprintln!(
+        "last step: x̂ θ_O {:.2}° (plant {:.2}°), B {:.2} mm along the face; p_S {:.2} mm off \
+         the plant's S, the lead moves it {:.2} mm, the lead's p_S {:.2} mm from the plant's S",
+        x_hat[0].to_degrees(),
+        end.theta_o.to_degrees(),
+        end.slide_b * 1e3,
+        off * 1e3,
+        advance * 1e3,
+        near * 1e3
+    );
     assert!(
         near < 0.5 * advance,
         "p_S(x_4) {near} m from the plant's, advance {advance} m"
