@@ -155,6 +155,7 @@ fn ours() -> Protocol {
             grasp_weight: 0.01,
             nearest: true,
             lead_force: false,
+            integral: 0.0,
         },
         ..protocol()
     }
@@ -360,6 +361,48 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     };
     let r = trial_4(&longer);
     assert!(r.success, "{:?}", r.failure);
+    // Integral action with the paper's lead (`--mpc-integral 0.5`) adds B's
+    // shortfall to the command: the object tips, past 10°.
+    let r = trial_4(&integral(0.5));
+    let e = r.episode.as_ref().expect("the episode ran");
+    let most = e.truth.iter().map(|t| t.theta_o).fold(f64::MIN, f64::max);
+    assert!(most > 10f64.to_radians(), "θ_O reached {most} rad");
+}
+
+/// The paper's MPC with integral action of gain `l` (`--mpc-integral`).
+fn integral(l: f64) -> Protocol {
+    let mut p = protocol();
+    p.off_paper.integral = l;
+    p
+}
+
+/// Trial 1 of the contact at knot 40: the push knocks the object back and
+/// the paper's closed loop ends short of the goal (the stall of believed
+/// 15 g: the offset of the model's p_S from the plant's S); with integral
+/// action on B's shortfall it finishes.
+#[test]
+fn after_the_contact_at_knot_40_integral_action_takes_the_papers_mpc_to_the_goal() {
+    let (sc, c) = (Scenario::r1().unwrap(), cell("d2:40"));
+    let mut planner = InProcess::default();
+    let paper = run_trial(
+        &c,
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &protocol(),
+        &mut planner,
+    );
+    let f = paper.failure.expect("the paper's MPC loses this trial");
+    assert_eq!(f.kind, "goal", "{}", f.why);
+    let r = run_trial(
+        &c,
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &integral(0.5),
+        &mut planner,
+    );
+    assert!(r.success, "{:?}", r.failure);
 }
 
 /// Trial 2 of the contact at knot 40: the push knocks the object back from
@@ -489,8 +532,12 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
     // The closed loop is the paper's unless asked otherwise.
     let p = &v["protocol"];
     assert_eq!(
-        (&p["mpc_grasp_weight"], &p["mpc_nearest"]),
-        (&0.0.into(), &false.into())
+        (
+            &p["mpc_grasp_weight"],
+            &p["mpc_nearest"],
+            &p["mpc_integral"]
+        ),
+        (&0.0.into(), &false.into(), &0.0.into())
     );
     // The exit status says whether every closed-loop trial succeeded.
     let all_closed = [&v["disturbance1"]["15"], &v["mass"]["1.0"]]
@@ -521,6 +568,7 @@ fn bench_paper_refuses_an_unknown_cell_and_out_of_range_flags_naming_them() {
     );
     for (args, says) in [
         (&["--mpc-grasp-weight=-1"][..], "must be in [0, 1000]"),
+        (&["--mpc-integral", "1.5"], "must be a number from 0 to 1"),
         (
             &["--knot-seconds", "0"],
             "--knot-seconds = 0: must be in [0.001, 10] s",

@@ -743,6 +743,7 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
                 grasp_weight: 0.01,
                 nearest,
                 lead_force: false,
+                integral: 0.0,
             },
             ..EpisodeConfig::default()
         };
@@ -781,4 +782,46 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
         assert_eq!(asked, 0, "seed {seed}: steps asked from an unholdable x̂");
         assert!(with.log.iter().all(|l| l.iterations <= 8));
     }
+}
+
+/// Believing 15 g (Table II's planner; the plant has R1's 100 g) the
+/// blocking closed loop on the lockstep plant barely tips the object: the
+/// offset of the model's p_S from the plant's S (README, "Table II").
+/// Integral action on B's shortfall tips it. The asynchronous loop, where
+/// it was not shown to work, refuses it before planning.
+#[test]
+fn integral_action_tips_a_believed_15_g_object_and_the_async_loop_refuses_it() {
+    let r1 = Scenario::r1().unwrap();
+    let believed = tactool::paper::trial::believed_mass(&r1, 0.015).unwrap();
+    let episode = |asynchronous: bool, integral: f64| {
+        let cfg = EpisodeConfig {
+            controller: Controller::Closed,
+            mpc_async: Some(asynchronous),
+            off_paper: tactool::daemon::OffPaper {
+                integral,
+                ..Default::default()
+            },
+            ..EpisodeConfig::default()
+        };
+        run(
+            &believed,
+            &cfg,
+            &mut InProcess::default(),
+            &mut robot(&r1, 0.0, 1),
+        )
+    };
+    let most = |integral: f64| {
+        let r = episode(false, integral).unwrap();
+        r.log
+            .iter()
+            .map(|l| l.theta_o_true)
+            .fold(f64::MIN, f64::max)
+    };
+    let (paper, integral) = (most(0.0), most(0.5));
+    assert!(paper < 1f64.to_radians(), "θ_O reached {paper} rad");
+    assert!(integral > 10f64.to_radians(), "θ_O reached {integral} rad");
+    let Err(refused) = episode(true, 0.5) else {
+        panic!("the asynchronous loop ran with integral action")
+    };
+    assert!(refused.to_string().contains("--mpc-async off"), "{refused}");
 }

@@ -152,6 +152,7 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &
             "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
             "mpc_nearest": a.off_paper.mpc_nearest,
             "lead_force": a.off_paper.lead_force,
+            "mpc_integral": a.off_paper.mpc_integral,
             "lead_knots": a.lead.lead_knots,
             "contact": {
                 "force_n": a.contact_force,
@@ -190,10 +191,11 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
     let off = a.off_paper.off_paper();
     if off != crate::daemon::OffPaper::default() {
         println!(
-            "The controller is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}.",
+            "The controller is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, integral gain {}.",
             off.grasp_weight,
             if off.nearest { "on" } else { "off" },
-            if off.lead_force { "on" } else { "off" }
+            if off.lead_force { "on" } else { "off" },
+            off.integral
         );
     }
     let lead = crate::daemon::EpisodeConfig::default().lead_knots;

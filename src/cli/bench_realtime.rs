@@ -128,6 +128,9 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         if a.mpc.off_paper.lead_force {
             cmd.arg("--lead-force");
         }
+        if a.mpc.off_paper.mpc_integral > 0.0 {
+            cmd.args(["--mpc-integral", &a.mpc.off_paper.mpc_integral.to_string()]);
+        }
         if let Some(r) = a.rate {
             cmd.args(["--rate", &r.to_string()]);
         }

@@ -235,6 +235,13 @@ pub struct OffPaperArgs {
     /// present knot's force.
     #[arg(long)]
     pub lead_force: bool,
+    /// Off the paper's controller (experimental; the blocking closed loop,
+    /// `--mpc-async off` on a real-time robot): integral
+    /// action with gain L in [0, 1]: each MPC step adds L times B's
+    /// shortfall (where the last solved answer put B now, less where x̂ has it)
+    /// to an offset the gripper is sent by; 0 (the default) is none.
+    #[arg(long, default_value_t = 0.0, value_name = "L", value_parser = integral_gain)]
+    pub mpc_integral: f64,
 }
 
 impl OffPaperArgs {
@@ -243,6 +250,7 @@ impl OffPaperArgs {
             grasp_weight: self.mpc_grasp_weight,
             nearest: self.mpc_nearest,
             lead_force: self.lead_force,
+            integral: self.mpc_integral,
         }
     }
 }
@@ -280,6 +288,15 @@ fn knots(v: &str) -> Result<f64, String> {
 /// The MPC's grasp weight, within [`crate::model::limits::GRASP_WEIGHT`].
 fn grasp_weight(v: &str) -> Result<f64, String> {
     within(&crate::model::limits::GRASP_WEIGHT, "--mpc-grasp-weight", v)
+}
+
+/// The integral action's gain: a fraction of each step's shortfall, in
+/// [0, 1] (above 1 a step would add more than the shortfall).
+fn integral_gain(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(l) if (0.0..=1.0).contains(&l) => Ok(l),
+        _ => Err(format!("{v:?}: must be a number from 0 to 1")),
+    }
 }
 
 /// A flag's number, within its physical range (the error names the flag).

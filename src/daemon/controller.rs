@@ -339,6 +339,9 @@ struct Tracker {
     /// The blocking loop's last solved step: when (s since tracking began),
     /// its stamp ([`Setup::knot_at`]) and trajectory.
     solved: Option<(f64, usize, Trajectory)>,
+    /// The integral action's offset of the blocking loop's commands (W, m;
+    /// [`OffPaper::integral`]).
+    offset: [f64; 2],
     stats: MpcStats,
 }
 
@@ -352,6 +355,7 @@ impl<'p> ClosedLoop<'p> {
                 warm_knot: 0,
                 held_force: s.plan.w_g[0],
                 solved: None,
+                offset: [0.0; 2],
                 stats: MpcStats::default(),
             },
         }
@@ -389,8 +393,37 @@ impl Tracker {
         let (x, w) = interpolate(traj, j);
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
-            ..Action::toward(s, x, w, s.knot(elapsed))
+            ..self.toward(s, x, w, s.knot(elapsed))
         })
+    }
+
+    /// [`Action::toward`], the gripper moved by the integral action's offset.
+    fn toward(&self, s: &Setup, x: [f64; 3], w_g: [f64; 2], ref_knot: usize) -> Action {
+        let a = Action::toward(s, x, w_g, ref_knot);
+        Action {
+            p_g: add(a.p_g, self.offset),
+            ..a
+        }
+    }
+
+    /// Integral action ([`OffPaper::integral`], the blocking loop), once
+    /// per MPC step `elapsed` s into tracking: adds L times B's shortfall to
+    /// the commands' offset, from where the last solved answer puts B now,
+    /// without the lead, to where x̂ has it. The model's p_S lies off the
+    /// plant's S (x̂'s error, B off the tool's tip), a steady offset that
+    /// MODEL.md's MPC, a function of x̂ alone, does not remove. B's
+    /// shortfall, not S's: θ̂_T is the tactile reading's, noisier than θ̂_O.
+    fn integrate(&mut self, s: &Setup, tick: &Tick, elapsed: f64) {
+        let l = s.off_paper.integral;
+        let Some((_, k0, traj)) = self.solved.as_ref() else {
+            return;
+        };
+        if l == 0.0 || !tick.estimate_valid {
+            return;
+        }
+        let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0);
+        let short = shortfall(s.sc, interpolate(traj, j).0[0], x_hat(tick));
+        self.offset = add(self.offset, [l * short[0], l * short[1]]);
     }
 
     /// What either loop commands with no answer to apply: the gripper kept
@@ -415,6 +448,7 @@ impl Tracker {
         let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         self.move_warm_to(s, stamp);
+        self.integrate(s, tick, elapsed);
         self.stats.since.get_or_insert_with(Instant::now);
         let segment = s.segment(tick.segment, x_hat[0]);
         let scenario = segment.as_ref().unwrap_or(s.sc);
@@ -438,7 +472,7 @@ impl Tracker {
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held_force = w;
                 self.solved = Some((elapsed, stamp, step.trajectory));
-                let command = Action::toward(s, x1, w, k);
+                let command = self.toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
             }
             // No answer within the step's budget, or a failed one.
@@ -504,6 +538,13 @@ impl Controller for ClosedLoop<'_> {
     fn mpc_stats(&self) -> MpcStats {
         self.tracker.stats.clone()
     }
+}
+
+/// How far B falls short (W, m) at x̂ of where it is with θ_O = `expected`:
+/// the model's p_S at the two, the angles of the tool and the gripper x̂'s.
+fn shortfall(sc: &Scenario, expected: f64, x_hat: [f64; 3]) -> [f64; 2] {
+    let at = |theta_o| kinematics(sc, [theta_o, x_hat[1], x_hat[2]]).p_s;
+    sub(at(expected), at(x_hat[0]))
 }
 
 /// x̂ = (θ_O estimated, θ_T = θ_G + θ_S + δ, θ_G) from a tick.
@@ -626,7 +667,7 @@ impl Tracker {
             Some((x, w, age)) => {
                 rt.age_knots = age;
                 self.held_force = w;
-                Action::toward(s, x, w, k_now)
+                self.toward(s, x, w, k_now)
             }
             // Nothing young enough yet (the first answer is on its way):
             // keep the gripper where it is commanded.
@@ -643,5 +684,31 @@ impl Tracker {
             rt: self.stats.counted(rt),
             ..command
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::FRAC_PI_2;
+
+    /// B turns about A on a circle of radius |^O r_B|: from θ_O to θ_O + Δ
+    /// it moves along the chord, 2 |r_B| sin(Δ/2) long, at the angle
+    /// β + θ_O + Δ/2 + 90° (β: ^O r_B's angle); the tool's and the gripper's
+    /// angles, held, move S as B.
+    #[test]
+    fn the_shortfall_is_bs_chord_on_its_circle_about_a() {
+        let sc = Scenario::r1().unwrap();
+        let (r, beta) = (0.06f64.hypot(0.12), 0.12f64.atan2(0.06));
+        let (from, by) = (5f64.to_radians(), 1f64.to_radians());
+        let x_hat = [from, 140f64.to_radians(), 120f64.to_radians()];
+        let short = shortfall(&sc, from + by, x_hat);
+        let (len, at) = (
+            2.0 * r * (by / 2.0).sin(),
+            beta + from + by / 2.0 + FRAC_PI_2,
+        );
+        assert!((short[0] - len * at.cos()).abs() < 1e-12, "{short:?}");
+        assert!((short[1] - len * at.sin()).abs() < 1e-12, "{short:?}");
+        assert!((len - 2.3416e-3).abs() < 1e-7, "{len}");
     }
 }

@@ -188,6 +188,14 @@ pub fn run_episode_with(
     robot: &mut dyn Robot,
     on_step: &mut dyn FnMut(&StepLog),
 ) -> anyhow::Result<EpisodeResult> {
+    let asynchronous =
+        cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());
+    // Integral action is shown to work in the blocking loop only (README,
+    // "Table II").
+    anyhow::ensure!(
+        !(asynchronous && cfg.off_paper.integral > 0.0),
+        "--mpc-integral needs the blocking MPC loop (--mpc-async off)"
+    );
     let (plan, plan_x) = planner.plan(sc)?;
     let n = sc.horizon;
     let layout = Layout::new(n);
@@ -223,8 +231,6 @@ pub fn run_episode_with(
         mpc_every_knots: cfg.realtime.post_every_knots,
         off_paper: cfg.off_paper,
     };
-    let asynchronous =
-        cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());
     let mut ctx = LoopState {
         estimator: SlidingEstimator::new(
             EstimatorConfig::for_scenario(sc),

@@ -29,6 +29,12 @@ pub struct OffPaper {
     /// which, sent with the lead's state, threw the object; the lead knot's
     /// force is the one planned for where the gripper is sent.
     pub lead_force: bool,
+    /// Integral action on the blocking closed loop's command (offset-free
+    /// control; the asynchronous loop refuses it):
+    /// the gain L with which each MPC step's shortfall of B, from where the
+    /// last solved answer put it now to where x̂ has it, is added to an offset
+    /// the gripper is sent by (0: none, the paper's command).
+    pub integral: f64,
 }
 
 /// A step from x̂ or, with `nearest` and when x̂ does not hold
