@@ -384,24 +384,12 @@ fn integral(l: f64) -> Protocol {
 fn after_the_contact_at_knot_40_integral_action_takes_the_papers_mpc_to_the_goal() {
     let (sc, c) = (Scenario::r1().unwrap(), cell("d2:40"));
     let mut planner = InProcess::default();
-    let paper = run_trial(
-        &c,
-        0,
-        ControllerKind::Closed,
-        &sc,
-        &protocol(),
-        &mut planner,
-    );
-    let f = paper.failure.expect("the paper's MPC loses this trial");
+    let mut trial_1 = |p: &Protocol| run_trial(&c, 0, ControllerKind::Closed, &sc, p, &mut planner);
+    let f = trial_1(&protocol())
+        .failure
+        .expect("the paper's MPC loses this trial");
     assert_eq!(f.kind, "goal", "{}", f.why);
-    let r = run_trial(
-        &c,
-        0,
-        ControllerKind::Closed,
-        &sc,
-        &integral(0.5),
-        &mut planner,
-    );
+    let r = trial_1(&integral(0.5));
     assert!(r.success, "{:?}", r.failure);
 }
 
