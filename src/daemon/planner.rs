@@ -30,10 +30,10 @@ pub struct OffPaper {
     /// force is the one planned for where the gripper is sent.
     pub lead_force: bool,
     /// Integral action on the blocking closed loop's command (offset-free
-    /// control; the asynchronous loop refuses it):
-    /// the gain L with which each MPC step's shortfall of B, from where the
-    /// last solved answer put it now to where x̂ has it, is added to an offset
-    /// the gripper is sent by (0: none, the paper's command).
+    /// control; the asynchronous loop refuses it): the gain L with which
+    /// each MPC step's shortfall of B, from where the last solved answer put
+    /// it now to where x̂ has it, is added to an offset the gripper is sent
+    /// by (0: none, the paper's command).
     pub integral: f64,
 }
 
