@@ -183,6 +183,9 @@ fn one_trial_of_a_fifteen_degree_slip_recovers_with_the_lead_knots_force() {
 /// A 20° slip puts x̂ outside what the model can hold: every MPC step from
 /// it is infeasible (tests/mpc.rs has 15°), and the loop that holds after a
 /// failed step loses B; stepping from the nearest holdable state recovers.
+/// So it does with integral action: the answers from the nearest state start
+/// off x̂ by that state's gap, and counting it as B's shortfall walked the
+/// gripper back until B was lost.
 #[test]
 fn one_trial_of_a_twenty_degree_slip_recovers_only_from_the_nearest_holdable_state() {
     let sc = Scenario::r1().unwrap();
@@ -195,6 +198,15 @@ fn one_trial_of_a_twenty_degree_slip_recovers_only_from_the_nearest_holdable_sta
     assert!(!failed.success);
     let nearest = run_trial(&c, 0, ControllerKind::Closed, &sc, &both, &mut planner);
     assert!(nearest.success, "{:?}", nearest.failure);
+    let integral = Protocol {
+        off_paper: OffPaper {
+            integral: 0.25,
+            ..both.off_paper
+        },
+        ..both
+    };
+    let r = run_trial(&c, 0, ControllerKind::Closed, &sc, &integral, &mut planner);
+    assert!(r.success, "{:?}", r.failure);
 }
 
 /// How far the object's vertex B is from the tool's tip (m) at `t` s into

@@ -239,7 +239,8 @@ pub struct OffPaperArgs {
     /// `--mpc-async off` on a real-time robot): integral action with gain L
     /// in [0, 1]: each MPC step adds L times B's shortfall (where the last
     /// solved answer put B now, less where x̂ has it) to an offset the
-    /// gripper is sent by; 0 (the default) is none.
+    /// gripper is sent by, unless that answer stepped from the nearest
+    /// holdable state; 0 (the default) is none.
     #[arg(long, default_value_t = 0.0, value_name = "L", value_parser = integral_gain)]
     pub mpc_integral: f64,
 }

@@ -2,7 +2,7 @@
 //! [`ClosedLoop`] approaches B with a firm grip ([`Phase::Approaching`]),
 //! then tracks the plan with the tactile MPC ([`Phase::Tracking`]).
 use super::approach::Approach;
-use super::planner::{mpc_step, OffPaper, Planner, Step, Warm};
+use super::planner::{from_nearest, mpc_step, OffPaper, Planner, Step, Warm};
 use super::realtime::{arrived, index_in, interpolate, predict, Job, RealTimeConfig};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
@@ -336,13 +336,24 @@ struct Tracker {
     warm_knot: usize,
     /// The force of the last MPC command, which [`Tracker::hold`] keeps.
     held_force: [f64; 2],
-    /// The blocking loop's last solved step: when (s since tracking began),
-    /// its stamp ([`Setup::knot_at`]) and trajectory.
-    solved: Option<(f64, usize, Trajectory)>,
+    /// The blocking loop's last solved step.
+    solved: Option<Solved>,
     /// The integral action's offset of the blocking loop's commands (W, m;
     /// [`OffPaper::integral`]).
     offset: [f64; 2],
     stats: MpcStats,
+}
+
+/// One solved step of the blocking loop.
+struct Solved {
+    /// When it was asked (s since tracking began) and its stamp
+    /// ([`Setup::knot_at`]).
+    at: f64,
+    stamp: usize,
+    trajectory: Trajectory,
+    /// It stepped from x̂, not from the nearest holdable state
+    /// ([`OffPaper::nearest`]).
+    from_x_hat: bool,
 }
 
 impl<'p> ClosedLoop<'p> {
@@ -384,13 +395,18 @@ impl Tracker {
     /// [`Setup::mpc_every_knots`]): the last answer at the present time,
     /// interpolated; `None` when a step is due.
     fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
-        let (t0, k0, traj) = self.solved.as_ref()?;
-        if s.mpc_due(elapsed - t0) {
+        let last = self.solved.as_ref()?;
+        if s.mpc_due(elapsed - last.at) {
             return None;
         }
         // No age bound: the next step is due (above) long before it is old.
-        let j = index_in(*k0, elapsed / s.sc.dt, s.lead_knots.max(1), usize::MAX)?;
-        let (x, w) = interpolate(traj, j);
+        let j = index_in(
+            last.stamp,
+            elapsed / s.sc.dt,
+            s.lead_knots.max(1),
+            usize::MAX,
+        )?;
+        let (x, w) = interpolate(&last.trajectory, j);
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
             ..self.toward(s, x, w, s.knot(elapsed))
@@ -413,16 +429,19 @@ impl Tracker {
     /// plant's S (x̂'s error, B off the tool's tip), a steady offset that
     /// MODEL.md's MPC, a function of x̂ alone, does not remove. B's
     /// shortfall, not S's: θ̂_T is the tactile reading's, noisier than θ̂_O.
+    /// Only after an answer from x̂: one from the nearest holdable state
+    /// starts off x̂ by that state's gap, which is no shortfall of the plant
+    /// (counted, it walked the gripper back after a 20° slip and lost B).
     fn integrate(&mut self, s: &Setup, tick: &Tick, elapsed: f64) {
         let l = s.off_paper.integral;
-        let Some((_, k0, traj)) = self.solved.as_ref() else {
+        let Some(last) = self.solved.as_ref() else {
             return;
         };
-        if l == 0.0 || !tick.estimate_valid {
+        if l == 0.0 || !tick.estimate_valid || !last.from_x_hat {
             return;
         }
-        let j = (elapsed / s.sc.dt - *k0 as f64).max(0.0);
-        let short = shortfall(s.sc, interpolate(traj, j).0[0], x_hat(tick));
+        let j = (elapsed / s.sc.dt - last.stamp as f64).max(0.0);
+        let short = shortfall(s.sc, interpolate(&last.trajectory, j).0[0], x_hat(tick));
         self.offset = add(self.offset, [l * short[0], l * short[1]]);
     }
 
@@ -460,6 +479,7 @@ impl Tracker {
             warm: self.warm.clone(),
             grasp_weight: s.off_paper.grasp_weight,
         };
+        let from_x_hat = !from_nearest(&step, s.off_paper.nearest);
         let asked = Instant::now();
         let answer = mpc_step(planner, step, s.budget, s.off_paper.nearest);
         let late = s.late(asked.elapsed());
@@ -471,7 +491,12 @@ impl Tracker {
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held_force = w;
-                self.solved = Some((elapsed, stamp, step.trajectory));
+                self.solved = Some(Solved {
+                    at: elapsed,
+                    stamp,
+                    trajectory: step.trajectory,
+                    from_x_hat,
+                });
                 let command = self.toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
             }

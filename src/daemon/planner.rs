@@ -33,7 +33,8 @@ pub struct OffPaper {
     /// control; the asynchronous loop refuses it): the gain L with which
     /// each MPC step's shortfall of B, from where the last solved answer put
     /// it now to where x̂ has it, is added to an offset the gripper is sent
-    /// by (0: none, the paper's command).
+    /// by (0: none, the paper's command). An answer from the nearest
+    /// holdable state adds nothing ([`nearest`](Self::nearest)).
     pub integral: f64,
 }
 
@@ -56,7 +57,7 @@ pub fn mpc_step(
     budget: Option<Duration>,
     nearest: bool,
 ) -> anyhow::Result<Step> {
-    if !nearest || holding(step.scenario, step.x_hat).holds() {
+    if !from_nearest(&step, nearest) {
         return planner.step(step, budget);
     }
     let started = Instant::now();
@@ -70,6 +71,12 @@ pub fn mpc_step(
     };
     let left = budget.map(|b| b.saturating_sub(started.elapsed()));
     planner.step(MpcStep { x_hat, ..step }, left)
+}
+
+/// Whether [`mpc_step`] with `nearest` steps from the nearest holdable state,
+/// not from x̂ (x̂ does not hold).
+pub fn from_nearest(step: &MpcStep<'_>, nearest: bool) -> bool {
+    nearest && !holding(step.scenario, step.x_hat).holds()
 }
 
 /// A warm start (primal values and, after the first step, the duals), if any.
