@@ -356,6 +356,18 @@ struct Solved {
     from_x_hat: bool,
 }
 
+impl Solved {
+    /// θ_O where this answer puts the object `elapsed` s into tracking,
+    /// `dt` s a knot, counted from when its x̂ was read (its knot 0), not
+    /// from its stamp: the stamp rounds that time to a knot, and in real time
+    /// a loop whose ticks fell half a knot off the knots misread each step's
+    /// shortfall by half a knot's motion, the same way for seconds.
+    fn theta_o_at(&self, elapsed: f64, dt: f64) -> f64 {
+        let j = ((elapsed - self.at) / dt).max(0.0);
+        interpolate(&self.trajectory, j).0[0]
+    }
+}
+
 impl<'p> ClosedLoop<'p> {
     pub fn new(s: &Setup, mpc: MpcLink<'p>) -> Self {
         Self {
@@ -440,8 +452,8 @@ impl Tracker {
         if l == 0.0 || !tick.estimate_valid || !last.from_x_hat {
             return;
         }
-        let j = (elapsed / s.sc.dt - last.stamp as f64).max(0.0);
-        let short = shortfall(s.sc, interpolate(&last.trajectory, j).0[0], x_hat(tick));
+        let expected = last.theta_o_at(elapsed, s.sc.dt);
+        let short = shortfall(s.sc, expected, x_hat(tick));
         self.offset = add(self.offset, [l * short[0], l * short[1]]);
     }
 
@@ -735,5 +747,29 @@ mod tests {
         assert!((short[0] - len * at.cos()).abs() < 1e-12, "{short:?}");
         assert!((short[1] - len * at.sin()).abs() < 1e-12, "{short:?}");
         assert!((len - 2.3416e-3).abs() < 1e-7, "{len}");
+    }
+
+    /// An answer asked 0.149 s into tracking (stamped knot 1) and planning
+    /// θ_O up 0.25° a knot from 0 puts the object 0.1 s later, at 0.249 s,
+    /// one knot on: at 0.25°, not the 0.3725° of 1.49 knots since its stamp.
+    #[test]
+    fn an_answer_is_followed_from_when_its_estimate_was_read() {
+        let knots = 5;
+        let rising = Trajectory {
+            theta_o: (0..knots).map(|k| (0.25 * k as f64).to_radians()).collect(),
+            theta_t: vec![0.0; knots],
+            theta_g: vec![0.0; knots],
+            w_g: vec![[0.0; 2]; knots],
+            w_e: vec![[0.0; 2]; knots],
+            w_to: vec![[0.0; 2]; knots],
+        };
+        let answer = Solved {
+            at: 0.149,
+            stamp: 1,
+            trajectory: rising,
+            from_x_hat: true,
+        };
+        let theta_o = answer.theta_o_at(0.249, 0.1).to_degrees();
+        assert!((theta_o - 0.25).abs() < 1e-9, "{theta_o}°");
     }
 }
