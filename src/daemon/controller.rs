@@ -491,7 +491,7 @@ impl Tracker {
             warm: self.warm.clone(),
             grasp_weight: s.off_paper.grasp_weight,
         };
-        let from_x_hat = !from_nearest(&step, s.off_paper.nearest);
+        let from_x_hat = !from_nearest(&from, s.off_paper.nearest);
         let asked = Instant::now();
         let answer = mpc_step(planner, step, s.budget, s.off_paper.nearest);
         let late = s.late(asked.elapsed());

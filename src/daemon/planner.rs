@@ -1,7 +1,7 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::holding::holding;
+use crate::model::holding::{holding, Holding};
 use crate::model::mpc::{nearest_holdable, MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
@@ -57,7 +57,7 @@ pub fn mpc_step(
     budget: Option<Duration>,
     nearest: bool,
 ) -> anyhow::Result<Step> {
-    if !from_nearest(&step, nearest) {
+    if !from_nearest(&holding(step.scenario, step.x_hat), nearest) {
         return planner.step(step, budget);
     }
     let started = Instant::now();
@@ -74,9 +74,9 @@ pub fn mpc_step(
 }
 
 /// Whether [`mpc_step`] with `nearest` steps from the nearest holdable state,
-/// not from x̂ (x̂ does not hold).
-pub fn from_nearest(step: &MpcStep<'_>, nearest: bool) -> bool {
-    nearest && !holding(step.scenario, step.x_hat).holds()
+/// not from x̂, given x̂'s [`holding`] (x̂ does not hold).
+pub fn from_nearest(x_hat: &Holding, nearest: bool) -> bool {
+    nearest && !x_hat.holds()
 }
 
 /// A warm start (primal values and, after the first step, the duals), if any.
