@@ -547,56 +547,56 @@ impl Drop for ProblemHandle {
     }
 }
 
-/// A directory only this process can write, made once (mode 0700, a name
-/// nobody could have planted first): Ipopt opens its error file with
-/// truncation, so a predictable path in /tmp would let a symlink clobber
-/// another file. `None` when it cannot be made (then no error file).
-fn private_dir() -> Option<&'static std::path::Path> {
-    static DIR: std::sync::OnceLock<Option<std::path::PathBuf>> = std::sync::OnceLock::new();
-    DIR.get_or_init(|| {
-        use std::hash::{BuildHasher, Hasher};
-        use std::os::unix::fs::DirBuilderExt;
-        for attempt in 0..16u64 {
-            let mut h = std::collections::hash_map::RandomState::new().build_hasher();
-            h.write_u64(attempt);
-            let dir = std::env::temp_dir().join(format!(
-                "ipopt-ffi-{}-{:016x}",
-                std::process::id(),
-                h.finish()
-            ));
-            // `create` fails on an existing path (or symlink): try another.
-            if std::fs::DirBuilder::new().mode(0o700).create(&dir).is_ok() {
-                return Some(dir);
-            }
-        }
-        None
+/// A new directory only this process can write (mode 0700, a name nobody
+/// could have planted first): Ipopt opens its error file with truncation, so
+/// a predictable path in /tmp would let a symlink clobber another file. Made
+/// per solve and removed after it, so that no process leaves one behind (made
+/// once per process, one was left in /tmp by every run). `None` when it cannot
+/// be made (then no error file).
+fn private_dir() -> Option<std::path::PathBuf> {
+    use std::hash::{BuildHasher, Hasher};
+    use std::os::unix::fs::DirBuilderExt;
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    (0..16u64).find_map(|attempt| {
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u64(attempt);
+        let dir = std::env::temp_dir().join(format!(
+            "ipopt-ffi-{}-{n}-{:016x}",
+            std::process::id(),
+            h.finish()
+        ));
+        // `create` fails on an existing path (or symlink): try another.
+        std::fs::DirBuilder::new()
+            .mode(0o700)
+            .create(&dir)
+            .is_ok()
+            .then_some(dir)
     })
-    .as_deref()
 }
 
 /// A per-solve file Ipopt writes its errors to, so that a rejected option
-/// can be reported with Ipopt's own words.
+/// can be reported with Ipopt's own words; it and its directory are removed
+/// when the solve ends.
 struct ErrorLog {
     path: Option<CString>,
-    file: std::path::PathBuf,
+    dir: Option<std::path::PathBuf>,
 }
 
 impl ErrorLog {
     fn new() -> Self {
-        static COUNTER: AtomicU64 = AtomicU64::new(0);
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let file = private_dir().map(|d| d.join(format!("{n}.log")));
-        let path = file
+        let dir = private_dir();
+        let path = dir
             .as_ref()
-            .and_then(|f| CString::new(f.to_string_lossy().into_owned()).ok());
-        Self {
-            path,
-            file: file.unwrap_or_default(),
-        }
+            .and_then(|d| CString::new(d.join("ipopt.log").to_string_lossy().into_owned()).ok());
+        Self { path, dir }
     }
 
     fn read(&self) -> String {
-        let text = std::fs::read_to_string(&self.file).unwrap_or_default();
+        let text = match &self.dir {
+            Some(d) => std::fs::read_to_string(d.join("ipopt.log")).unwrap_or_default(),
+            None => String::new(),
+        };
         let text = text.trim();
         if text.is_empty() {
             "unknown option name or invalid value".into()
@@ -608,7 +608,9 @@ impl ErrorLog {
 
 impl Drop for ErrorLog {
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.file);
+        if let Some(d) = &self.dir {
+            let _ = std::fs::remove_dir_all(d);
+        }
     }
 }
 
@@ -870,14 +872,19 @@ mod error_log_tests {
     use std::os::unix::fs::PermissionsExt;
 
     #[test]
-    fn the_error_files_live_in_a_private_directory_made_once() {
-        let dir = private_dir().expect("a private directory");
-        assert_eq!(private_dir(), Some(dir));
-        let meta = std::fs::symlink_metadata(dir).unwrap();
-        assert!(meta.is_dir() && !meta.file_type().is_symlink());
-        assert_eq!(meta.permissions().mode() & 0o777, 0o700);
+    fn each_error_file_lives_in_its_own_private_directory_removed_with_it() {
         let (a, b) = (ErrorLog::new(), ErrorLog::new());
-        assert!(a.file.starts_with(dir) && b.file.starts_with(dir));
-        assert_ne!(a.file, b.file);
+        let (da, db) = (a.dir.clone().expect("a dir"), b.dir.clone().expect("a dir"));
+        assert_ne!(da, db);
+        for d in [&da, &db] {
+            let meta = std::fs::symlink_metadata(d).unwrap();
+            assert!(meta.is_dir() && !meta.file_type().is_symlink());
+            assert_eq!(meta.permissions().mode() & 0o777, 0o700);
+        }
+        // What Ipopt would write is read back, and gone with the log.
+        std::fs::write(da.join("ipopt.log"), "Exception  of type:  OPTION_INVALID").unwrap();
+        assert_eq!(a.read(), "Exception of type: OPTION_INVALID");
+        drop((a, b));
+        assert!(!da.exists() && !db.exists());
     }
 }
