@@ -21,14 +21,38 @@ pub fn which(name: &str) -> Option<std::path::PathBuf> {
     dirs.into_iter().map(|d| d.join(name)).find(|p| p.is_file())
 }
 
-/// A child process of this binary, killed when dropped.
+/// A child process of this binary, stopped when dropped ([`stop`]).
 pub struct Child(std::process::Child);
 
 impl Drop for Child {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        stop(&mut self.0, STOP_GRACE);
     }
+}
+
+/// How long [`stop`] waits after SIGTERM before it kills.
+pub const STOP_GRACE: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Stops `child` as a supervisor would: SIGTERM, so that a server drains and
+/// removes its workers' socket directory (killed outright, `serve` left one
+/// in /tmp per `bench realtime` run), then SIGKILL if it has not exited
+/// within `grace`.
+pub fn stop(child: &mut std::process::Child, grace: std::time::Duration) {
+    use rustix::process::{kill_process, Pid, Signal};
+    // Not yet reaped, so its pid cannot have been reused.
+    if !matches!(child.try_wait(), Ok(None)) {
+        return;
+    }
+    let _ = kill_process(Pid::from_child(child), Signal::TERM);
+    let t0 = std::time::Instant::now();
+    while t0.elapsed() < grace {
+        if !matches!(child.try_wait(), Ok(None)) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
 }
 
 /// Starts `tactool ARGS` (this binary) and reads the address from its first

@@ -210,3 +210,23 @@ fn cancelled_calls_are_counted_and_live_workers_are_a_gauge() {
         "{body}"
     );
 }
+
+#[test]
+fn a_server_stopped_as_a_supervisor_would_leaves_no_socket_directory() {
+    let server = Server::start(&["--workers", "1"]);
+    let prefix = format!("tactool-{}-", server.pid());
+    let dirs = || -> Vec<std::path::PathBuf> {
+        std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .map(|e| e.path())
+            .collect()
+    };
+    let made = dirs();
+    assert_eq!(made.len(), 1, "the pool's socket directory: {made:?}");
+    assert!(made[0].join("workers.sock").exists());
+    // What `bench realtime` and every test do with the servers they start.
+    drop(server);
+    assert!(dirs().is_empty(), "left behind: {:?}", dirs());
+}

@@ -626,6 +626,18 @@ fn sigterm_finishes_running_solves_then_exits_zero() {
 }
 
 #[test]
+fn sigterm_as_soon_as_the_address_is_printed_still_drains() {
+    // A supervisor may stop a server the moment it is up. Before the
+    // handler was installed first, 7 of 10 such servers (on 2 busy cores)
+    // died of the signal (no exit status) instead of draining.
+    for _ in 0..5 {
+        let mut s = Server::start(&["--workers", "1"]);
+        s.signal("-TERM");
+        assert_eq!(s.wait(Duration::from_secs(20)), Some(0));
+    }
+}
+
+#[test]
 fn python_example_client_runs_against_the_server() {
     let s = Server::start(&["--workers", "1"]);
     let out = Command::new("python3")

@@ -53,6 +53,7 @@ pub struct ServeConfig {
 
 /// Serves until SIGTERM or SIGINT, then drains (bounded by `grace`).
 pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
+    let mut signal = ShutdownSignal::listen()?;
     if let Some(addr) = cfg.metrics {
         metrics_exporter_prometheus::PrometheusBuilder::new()
             .with_http_listener(addr)
@@ -114,10 +115,9 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
             let _ = stop_rx.await;
         });
     let mut server = tokio::spawn(server);
-    let signal = shutdown_signal();
     tokio::select! {
         r = &mut server => { r??; return Ok(()); }
-        s = signal => { tracing::info!("{}: draining", s?); }
+        s = signal.recv() => { tracing::info!("{s}: draining"); }
     }
     follow.abort();
     health_reporter
@@ -153,12 +153,28 @@ fn oversized_is_resource_exhausted(
     r
 }
 
-pub(crate) async fn shutdown_signal() -> anyhow::Result<&'static str> {
-    use tokio::signal::unix::{signal, SignalKind};
-    let mut term = signal(SignalKind::terminate())?;
-    let mut int = signal(SignalKind::interrupt())?;
-    Ok(tokio::select! {
-        _ = term.recv() => "SIGTERM",
-        _ = int.recv() => "SIGINT",
-    })
+/// SIGTERM and SIGINT, caught from when this is made: a server makes it
+/// first, since one that announced its address before listening for them
+/// was killed outright (no drain) by a SIGTERM sent right after start-up.
+pub(crate) struct ShutdownSignal {
+    term: tokio::signal::unix::Signal,
+    int: tokio::signal::unix::Signal,
+}
+
+impl ShutdownSignal {
+    pub(crate) fn listen() -> std::io::Result<Self> {
+        use tokio::signal::unix::{signal, SignalKind};
+        Ok(Self {
+            term: signal(SignalKind::terminate())?,
+            int: signal(SignalKind::interrupt())?,
+        })
+    }
+
+    /// Waits for the first of them; its name.
+    pub(crate) async fn recv(&mut self) -> &'static str {
+        tokio::select! {
+            _ = self.term.recv() => "SIGTERM",
+            _ = self.int.recv() => "SIGINT",
+        }
+    }
 }

@@ -1,5 +1,5 @@
 //! Starts `tactool serve` or `tactool mock-robot` on a free loopback port for
-//! a test, stops it on drop.
+//! a test, stops it on drop (SIGTERM, as a supervisor would).
 #![allow(dead_code)]
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -109,8 +109,7 @@ impl Server {
 
 impl Drop for Server {
     fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        tactool::tools::stop(&mut self.child, tactool::tools::STOP_GRACE);
     }
 }
 

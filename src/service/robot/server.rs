@@ -198,6 +198,7 @@ fn run_realtime(shared: Arc<Shared>, stop: Arc<AtomicBool>) {
 
 /// Serves `robot` on `listen` until SIGTERM or SIGINT.
 pub async fn serve(robot: SimRobot, listen: SocketAddr, clock: ClockMode) -> anyhow::Result<()> {
+    let mut signal = crate::service::ShutdownSignal::listen()?;
     let (t, f) = robot.frame();
     let (frames, _) = watch::channel(wire::frame_msg(t, f));
     let shared = Arc::new(Shared {
@@ -224,11 +225,9 @@ pub async fn serve(robot: SimRobot, listen: SocketAddr, clock: ClockMode) -> any
         .add_service(health)
         .add_service(reflection)
         .add_service(RobotServer::new(Service(shared)))
-        .serve_with_incoming_shutdown(incoming, async {
-            match crate::service::shutdown_signal().await {
-                Ok(s) => tracing::info!("{s}: stopping"),
-                Err(e) => tracing::warn!("signal handler: {e}"),
-            }
+        .serve_with_incoming_shutdown(incoming, async move {
+            let s = signal.recv().await;
+            tracing::info!("{s}: stopping");
         })
         .await?;
     stop.store(true, Ordering::Relaxed);
