@@ -491,9 +491,9 @@ impl Tracker {
             warm: self.warm.clone(),
             grasp_weight: s.off_paper.grasp_weight,
         };
-        let from_x_hat = !from_nearest(&from, s.off_paper.nearest);
+        let nearest = from_nearest(&from, s.off_paper.nearest);
         let asked = Instant::now();
-        let answer = mpc_step(planner, step, s.budget, s.off_paper.nearest);
+        let answer = mpc_step(planner, step, s.budget, nearest);
         let late = s.late(asked.elapsed());
         let (command, solve_ms, iterations, held) = match answer {
             Ok(step) if !late && s.usable(&step) => {
@@ -507,7 +507,7 @@ impl Tracker {
                     at: elapsed,
                     stamp,
                     trajectory: step.trajectory,
-                    from_x_hat,
+                    from_x_hat: !nearest,
                 });
                 let command = self.toward(s, x1, w, k);
                 (command, step.solve_ms, step.iterations, false)
@@ -673,16 +673,19 @@ impl Tracker {
                 None => predict(x0, s.plan, 0, k_at, k_then),
             };
             self.move_warm_to(s, k_then);
+            let segment = s.segment(tick.segment, x_pred[0]);
+            let from = holding(segment.as_ref().unwrap_or(s.sc), x_pred);
             let job = Job {
                 x_hat: x_pred,
                 reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
                 warm: self.warm.clone(),
                 knot: k_then,
                 budget: s.budget,
-                segment: s.segment(tick.segment, x_pred[0]),
+                segment,
                 off_paper: s.off_paper,
+                nearest: from_nearest(&from, s.off_paper.nearest),
             };
-            asked = Some(holding(job.segment.as_ref().unwrap_or(s.sc), x_pred));
+            asked = Some(from);
             self.stats.since.get_or_insert_with(Instant::now);
             link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
         }

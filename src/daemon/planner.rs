@@ -1,7 +1,7 @@
 //! Who answers the controller: the [`Planner`] trait, and the model in this
 //! process ([`InProcess`]). Over gRPC (what a robot PC does) it is
 //! `service::client::GrpcPlanner`.
-use crate::model::holding::{holding, Holding};
+use crate::model::holding::Holding;
 use crate::model::mpc::{nearest_holdable, MpcStep, WarmStart};
 use crate::model::{Outcome, Scenario, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers};
@@ -38,9 +38,10 @@ pub struct OffPaper {
     pub integral: f64,
 }
 
-/// A step from x̂ or, with `nearest` and when x̂ does not hold
-/// ([`holds`](crate::model::holding::Holding::holds)), from the state nearest x̂ that does
-/// ([`nearest_holdable`], solved here, within `budget`).
+/// A step from x̂ or, when `nearest` (x̂ does not hold and the flag asks for
+/// it: [`from_nearest`], decided by the caller from the x̂'s holding it
+/// already has), from the state nearest x̂ that does ([`nearest_holdable`],
+/// solved here, within `budget`).
 ///
 /// A step is infeasible whenever x̂ is (its knot 0 is x̂): after a grasp
 /// slip the model cannot hold (R1: 15°, where the force at A would exceed
@@ -57,7 +58,7 @@ pub fn mpc_step(
     budget: Option<Duration>,
     nearest: bool,
 ) -> anyhow::Result<Step> {
-    if !from_nearest(&holding(step.scenario, step.x_hat), nearest) {
+    if !nearest {
         return planner.step(step, budget);
     }
     let started = Instant::now();
@@ -74,7 +75,8 @@ pub fn mpc_step(
 }
 
 /// Whether [`mpc_step`] with `nearest` steps from the nearest holdable state,
-/// not from x̂, given x̂'s [`holding`] (x̂ does not hold).
+/// not from x̂, given x̂'s [`holding`](crate::model::holding::holding) (x̂
+/// does not hold).
 pub fn from_nearest(x_hat: &Holding, nearest: bool) -> bool {
     nearest && !x_hat.holds()
 }
@@ -143,6 +145,7 @@ impl Planner for InProcess {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::holding::holding;
     use crate::model::mpc::reference_from_plan;
 
     /// Records the x̂ of every step it is asked and answers with the model,
@@ -181,7 +184,9 @@ mod tests {
             asked: Vec::new(),
             fail_first: false,
         };
-        let s = mpc_step(&mut p, step(slipped), None, true).unwrap();
+        // What the loops pass: whether to step from the nearest state.
+        let near = |x_hat| from_nearest(&holding(&sc, x_hat), true);
+        let s = mpc_step(&mut p, step(slipped), None, near(slipped)).unwrap();
         let nearest = nearest_holdable(&sc, slipped, &Default::default())
             .unwrap()
             .unwrap();
@@ -190,14 +195,22 @@ mod tests {
         assert_eq!(s.trajectory.state(0), nearest);
         // R1's start holds: one step from it, solved.
         p.asked.clear();
-        assert!(mpc_step(&mut p, step(sc.start), None, true).unwrap().solved);
+        assert!(
+            mpc_step(&mut p, step(sc.start), None, near(sc.start))
+                .unwrap()
+                .solved
+        );
         assert_eq!(p.asked, vec![sc.start]);
         // A step that fails where x̂ holds is not asked again from elsewhere.
         let mut p = Recording {
             asked: Vec::new(),
             fail_first: true,
         };
-        assert!(!mpc_step(&mut p, step(sc.start), None, true).unwrap().solved);
+        assert!(
+            !mpc_step(&mut p, step(sc.start), None, near(sc.start))
+                .unwrap()
+                .solved
+        );
         assert_eq!(p.asked, vec![sc.start]);
         // Not asked for: one step from x̂, failed.
         p.asked.clear();
@@ -208,7 +221,7 @@ mod tests {
             asked: Vec::new(),
             fail_first: false,
         };
-        let r = mpc_step(&mut p, step(slipped), Some(Duration::ZERO), true).unwrap();
+        let r = mpc_step(&mut p, step(slipped), Some(Duration::ZERO), near(slipped)).unwrap();
         assert!(!r.solved);
         assert_eq!(p.asked, vec![slipped]);
     }

@@ -64,6 +64,9 @@ pub struct Job {
     pub segment: Option<Scenario>,
     /// Where the MPC departs from the paper's.
     pub off_paper: super::planner::OffPaper,
+    /// Step from the nearest holdable state, not from `x_hat`
+    /// ([`from_nearest`](super::planner::from_nearest)).
+    pub nearest: bool,
 }
 
 /// An answer of the solver thread.
@@ -89,7 +92,7 @@ pub fn solver_thread(
             warm: job.warm,
             grasp_weight: job.off_paper.grasp_weight,
         };
-        let result = super::planner::mpc_step(planner, step, job.budget, job.off_paper.nearest);
+        let result = super::planner::mpc_step(planner, step, job.budget, job.nearest);
         let answer = Answer {
             knot: job.knot,
             latency: posted.elapsed(),
