@@ -255,6 +255,13 @@ impl MpcStats {
 pub trait Controller {
     fn kind(&self) -> ControllerKind;
     fn act(&mut self, setup: &Setup, tick: &Tick) -> Action;
+    /// On a real-time robot, before [`act`](Self::act) blocks on an MPC
+    /// step: a command to keep the gripper moving while the step is solved,
+    /// and how long that is expected to take (s). `None`: no step is due, or
+    /// nothing to follow.
+    fn bridge(&self, _setup: &Setup, _tick: &Tick) -> Option<(Action, f64)> {
+        None
+    }
     fn mpc_stats(&self) -> MpcStats {
         MpcStats::default()
     }
@@ -341,6 +348,8 @@ struct Tracker {
     /// The integral action's offset of the blocking loop's commands (W, m;
     /// [`OffPaper::integral`]).
     offset: [f64; 2],
+    /// How long the blocking loop's steps took, asked to answered (s).
+    waits: Vec<f64>,
     stats: MpcStats,
 }
 
@@ -379,6 +388,7 @@ impl<'p> ClosedLoop<'p> {
                 held_force: s.plan.w_g[0],
                 solved: None,
                 offset: [0.0; 2],
+                waits: Vec::new(),
                 stats: MpcStats::default(),
             },
         }
@@ -423,6 +433,28 @@ impl Tracker {
             rt: self.stats.counted(RealTimeLog::default()),
             ..self.toward(s, x, w, s.knot(elapsed))
         })
+    }
+
+    /// What [`Controller::bridge`] sends in the blocking loop when a step is
+    /// due: the last answer followed on from where its command sent the
+    /// gripper (its lead state, reached a period after it was asked) for
+    /// the step's expected time, the median of the last 9 waits. Without it
+    /// the gripper stood still while each step was solved and then made the
+    /// whole step's motion in what was left of the period (a quarter of it at
+    /// least): at 4 to 6 times the plan's speed once steps took most of it,
+    /// the object rocked and the next steps took longer still, until B was
+    /// lost (README, "Real time").
+    fn bridge(&self, s: &Setup, elapsed: f64) -> Option<(Action, f64)> {
+        let last = self.solved.as_ref()?;
+        if !s.mpc_due(elapsed - last.at) || self.waits.is_empty() {
+            return None;
+        }
+        let recent = &self.waits[self.waits.len().saturating_sub(9)..];
+        let ahead = crate::stats::median(recent).min(s.period);
+        let lead = s.lead_knots.max(1) as f64;
+        let j = lead + ((elapsed + ahead - s.period - last.at) / s.sc.dt).max(0.0);
+        let (x, w) = interpolate(&last.trajectory, j);
+        Some((self.toward(s, x, w, s.knot(elapsed)), ahead))
     }
 
     /// [`Action::toward`], the gripper moved by the integral action's offset.
@@ -494,6 +526,7 @@ impl Tracker {
         let nearest = from_nearest(&from, s.off_paper.nearest);
         let asked = Instant::now();
         let answer = mpc_step(planner, step, s.budget, nearest);
+        self.waits.push(asked.elapsed().as_secs_f64());
         let late = s.late(asked.elapsed());
         let (command, solve_ms, iterations, held) = match answer {
             Ok(step) if !late && s.usable(&step) => {
@@ -569,6 +602,15 @@ impl Controller for ClosedLoop<'_> {
                 }
                 MpcLink::Async(link) => self.tracker.track_async(s, tick, since, link),
             },
+        }
+    }
+
+    fn bridge(&self, s: &Setup, tick: &Tick) -> Option<(Action, f64)> {
+        match (&self.mpc, &self.phase) {
+            (MpcLink::Blocking(_), Phase::Tracking { since }) => {
+                self.tracker.bridge(s, tick.t - since)
+            }
+            _ => None,
         }
     }
 
@@ -774,5 +816,65 @@ mod tests {
         };
         let theta_o = answer.theta_o_at(0.249, 0.1).to_degrees();
         assert!((theta_o - 0.25).abs() < 1e-9, "{theta_o}°");
+    }
+
+    /// At 10 Hz with a 4-knot lead, an answer asked at 0.5 s sent the
+    /// gripper to its knot 4, reached at 0.6 s. The next step is due then;
+    /// while it is solved (the median of the waits, 40 ms) the gripper goes
+    /// on to the answer's knot 4.4, where it would be at 0.64 s had the last
+    /// command gone on; with θ_G rising 1° a knot, at 4.4°.
+    #[test]
+    fn while_a_step_is_solved_the_gripper_follows_the_last_answer_on() {
+        let sc = Scenario::r1().unwrap();
+        let knots = 21;
+        let line = |f: fn(f64) -> f64| (0..knots).map(|k| f(k as f64)).collect();
+        let answer = Trajectory {
+            theta_o: line(|k| (0.25 * k).to_radians()),
+            theta_t: line(|k| (140.0 + k).to_radians()),
+            theta_g: line(|k| k.to_radians()),
+            w_g: vec![[0.1, 0.2]; knots],
+            w_e: vec![[0.0; 2]; knots],
+            w_to: vec![[0.0; 2]; knots],
+        };
+        let plan = answer.clone();
+        let s = Setup {
+            sc: &sc,
+            plan: &plan,
+            plan_x: &[],
+            layout: Layout::new(sc.horizon),
+            k_grasp: 500.0,
+            period: 0.1,
+            budget: None,
+            lead_knots: 4,
+            mpc_every_knots: 1.0,
+            off_paper: OffPaper::default(),
+        };
+        let mut tracker = Tracker {
+            warm: None,
+            warm_knot: 0,
+            held_force: [0.0; 2],
+            solved: Some(Solved {
+                at: 0.5,
+                stamp: 5,
+                trajectory: answer,
+                from_x_hat: true,
+            }),
+            offset: [0.0; 2],
+            waits: vec![0.03, 0.05, 0.04],
+            stats: MpcStats::default(),
+        };
+        let (a, ahead) = tracker.bridge(&s, 0.6).expect("a step is due");
+        assert!((ahead - 0.04).abs() < 1e-12, "{ahead}");
+        assert!(
+            (a.theta_g.to_degrees() - 4.4).abs() < 1e-9,
+            "{}°",
+            a.theta_g.to_degrees()
+        );
+        // A fifth of a period after the answer no step is due (a step is
+        // due from half a period before a knot on): nothing to bridge.
+        assert!(tracker.bridge(&s, 0.52).is_none());
+        // Before any step has been timed there is nothing to go by.
+        tracker.waits.clear();
+        assert!(tracker.bridge(&s, 0.6).is_none());
     }
 }

@@ -390,6 +390,24 @@ fn control_loop(
             segment: ctx.segment,
             command,
         };
+        // A lockstep robot waits for the loop: nothing moves while it solves.
+        let bridge = robot
+            .real_time()
+            .then(|| law.bridge(setup, &tick))
+            .flatten();
+        let tick = match bridge {
+            Some((b, ahead)) => {
+                robot.command(&GripperCommand {
+                    p_g: b.p_g,
+                    theta_g: b.theta_g,
+                    grip: b.grip,
+                    duration: ahead,
+                })?;
+                command = (b.p_g, b.theta_g);
+                Tick { command, ..tick }
+            }
+            None => tick,
+        };
         let a = law.act(setup, &tick);
         log.push(StepLog {
             t,
