@@ -580,23 +580,25 @@ fn private_dir() -> Option<std::path::PathBuf> {
 /// when the solve ends.
 struct ErrorLog {
     path: Option<CString>,
-    dir: Option<std::path::PathBuf>,
+    /// The file, alone in its [`private_dir`].
+    file: Option<std::path::PathBuf>,
 }
 
 impl ErrorLog {
     fn new() -> Self {
-        let dir = private_dir();
-        let path = dir
+        let file = private_dir().map(|d| d.join("ipopt.log"));
+        let path = file
             .as_ref()
-            .and_then(|d| CString::new(d.join("ipopt.log").to_string_lossy().into_owned()).ok());
-        Self { path, dir }
+            .and_then(|f| CString::new(f.to_string_lossy().into_owned()).ok());
+        Self { path, file }
     }
 
     fn read(&self) -> String {
-        let text = match &self.dir {
-            Some(d) => std::fs::read_to_string(d.join("ipopt.log")).unwrap_or_default(),
-            None => String::new(),
-        };
+        let text = self
+            .file
+            .as_ref()
+            .and_then(|f| std::fs::read_to_string(f).ok())
+            .unwrap_or_default();
         let text = text.trim();
         if text.is_empty() {
             "unknown option name or invalid value".into()
@@ -608,8 +610,8 @@ impl ErrorLog {
 
 impl Drop for ErrorLog {
     fn drop(&mut self) {
-        if let Some(d) = &self.dir {
-            let _ = std::fs::remove_dir_all(d);
+        if let Some(dir) = self.file.as_ref().and_then(|f| f.parent()) {
+            let _ = std::fs::remove_dir_all(dir);
         }
     }
 }
@@ -874,7 +876,13 @@ mod error_log_tests {
     #[test]
     fn each_error_file_lives_in_its_own_private_directory_removed_with_it() {
         let (a, b) = (ErrorLog::new(), ErrorLog::new());
-        let (da, db) = (a.dir.clone().expect("a dir"), b.dir.clone().expect("a dir"));
+        let dir = |l: &ErrorLog| {
+            l.file
+                .as_ref()
+                .and_then(|f| f.parent())
+                .map(|d| d.to_owned())
+        };
+        let (da, db) = (dir(&a).expect("a dir"), dir(&b).expect("a dir"));
         assert_ne!(da, db);
         for d in [&da, &db] {
             let meta = std::fs::symlink_metadata(d).unwrap();
