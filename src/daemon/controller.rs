@@ -372,8 +372,13 @@ impl Solved {
     /// a loop whose ticks fell half a knot off the knots misread each step's
     /// shortfall by half a knot's motion, the same way for seconds.
     fn theta_o_at(&self, elapsed: f64, dt: f64) -> f64 {
-        let j = ((elapsed - self.at) / dt).max(0.0);
-        interpolate(&self.trajectory, j).0[0]
+        interpolate(&self.trajectory, self.knots_at(elapsed, dt)).0[0]
+    }
+
+    /// Knots of this answer from when it was asked to `elapsed` s into
+    /// tracking (0 before).
+    fn knots_at(&self, elapsed: f64, dt: f64) -> f64 {
+        ((elapsed - self.at) / dt).max(0.0)
     }
 }
 
@@ -446,13 +451,12 @@ impl Tracker {
     /// lost (README, "Real time").
     fn bridge(&self, s: &Setup, elapsed: f64) -> Option<(Action, f64)> {
         let last = self.solved.as_ref()?;
-        if !s.mpc_due(elapsed - last.at) || self.waits.is_empty() {
+        if !s.mpc_due(elapsed - last.at) {
             return None;
         }
-        let recent = &self.waits[self.waits.len().saturating_sub(9)..];
-        let ahead = crate::stats::median(recent).min(s.period);
+        let ahead = expected(&self.waits)?.min(s.period);
         let lead = s.lead_knots.max(1) as f64;
-        let j = lead + ((elapsed + ahead - s.period - last.at) / s.sc.dt).max(0.0);
+        let j = lead + last.knots_at(elapsed + ahead - s.period, s.sc.dt);
         let (x, w) = interpolate(&last.trajectory, j);
         Some((self.toward(s, x, w, s.knot(elapsed)), ahead))
     }
@@ -526,8 +530,9 @@ impl Tracker {
         let nearest = from_nearest(&from, s.off_paper.nearest);
         let asked = Instant::now();
         let answer = mpc_step(planner, step, s.budget, nearest);
-        self.waits.push(asked.elapsed().as_secs_f64());
-        let late = s.late(asked.elapsed());
+        let waited = asked.elapsed();
+        self.waits.push(waited.as_secs_f64());
+        let late = s.late(waited);
         let (command, solve_ms, iterations, held) = match answer {
             Ok(step) if !late && s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
@@ -636,6 +641,13 @@ fn x_hat(tick: &Tick) -> [f64; 3] {
     ]
 }
 
+/// What the next MPC step is expected to take, in `times`' unit: the
+/// median of the last 9 (`None` before the first).
+fn expected(times: &[f64]) -> Option<f64> {
+    let recent = &times[times.len().saturating_sub(9)..];
+    (!recent.is_empty()).then(|| crate::stats::median(recent))
+}
+
 /// The closed loop's end of the solver thread.
 pub struct AsyncMpc {
     pub jobs: std::sync::mpsc::Sender<(Job, Instant)>,
@@ -702,12 +714,8 @@ impl Tracker {
             link.posted_at = Some(elapsed);
             // Post for the knot the answer is expected at, from the state
             // predicted for then.
-            let recent = &self.stats.latency_ms[self.stats.latency_ms.len().saturating_sub(9)..];
-            let latency = if recent.is_empty() {
-                link.config.initial_latency
-            } else {
-                crate::stats::median(recent) / 1e3
-            };
+            let latency =
+                expected(&self.stats.latency_ms).map_or(link.config.initial_latency, |ms| ms / 1e3);
             let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
             let x0 = x_hat(tick);
             let x_pred = match &link.newest {
