@@ -3,7 +3,7 @@
 //! a worker that died idle costs no request, a frozen one is killed after
 //! its budget and a grace, and cancelled calls are counted.
 mod common;
-use common::server::{slow_plan, Server};
+use common::server::{signal, slow_plan, Server, Signal};
 use std::process::Command;
 use std::time::{Duration, Instant};
 use tactool::service::client;
@@ -18,14 +18,6 @@ fn rt() -> tokio::runtime::Runtime {
         .enable_all()
         .build()
         .unwrap()
-}
-
-fn kill(sig: &str, pid: u32) {
-    assert!(Command::new("kill")
-        .args([sig, &pid.to_string()])
-        .status()
-        .unwrap()
-        .success());
 }
 
 /// The Planner's health as the server reports it.
@@ -94,7 +86,7 @@ fn a_worker_that_cannot_start_is_retried_and_health_follows() {
     let hidden = dir.join("tactool.away");
     std::fs::rename(&exe, &hidden).unwrap();
     let before = s.workers();
-    kill("-KILL", before[0]);
+    signal(before[0], Signal::KILL);
     assert!(
         eventually(Duration::from_secs(5), || health(&url)
             == ServingStatus::NotServing),
@@ -143,7 +135,7 @@ fn a_worker_that_died_idle_costs_no_request_and_is_reaped() {
     let s = Server::start(&["--workers", "1"]);
     let url = s.url();
     let before = s.workers();
-    kill("-KILL", before[0]);
+    signal(before[0], Signal::KILL);
     std::thread::sleep(Duration::from_millis(100));
     // Found dead at dispatch (or by the reaper): the request is served.
     let r = plan_ok(&url);
@@ -173,7 +165,7 @@ fn a_frozen_worker_is_killed_after_its_budget_and_the_error_says_timeout() {
             .await
         });
         tokio::time::sleep(Duration::from_millis(200)).await;
-        kill("-STOP", before[0]);
+        signal(before[0], Signal::STOP);
         call.await.unwrap()
     });
     let e = r.expect_err("a frozen worker cannot answer");

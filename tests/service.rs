@@ -2,7 +2,7 @@
 //! concurrency, crash isolation, deadlines, back-pressure, validation,
 //! shutdown.
 mod common;
-use common::server::{grpcurl, slow_plan, Server};
+use common::server::{grpcurl, signal, slow_plan, Server, Signal};
 use std::process::Command;
 use std::time::{Duration, Instant};
 use tactool::model::plan::plan;
@@ -208,10 +208,7 @@ fn killed_worker_fails_its_request_and_is_replaced() {
         let mut c = client::connect(&url).await.unwrap();
         let call = tokio::spawn(async move { c.plan_trajectory(slow_plan()).await });
         tokio::time::sleep(Duration::from_millis(400)).await;
-        Command::new("kill")
-            .args(["-KILL", &before[0].to_string()])
-            .status()
-            .unwrap();
+        signal(before[0], Signal::KILL);
         call.await.unwrap()
     });
     let e = result.expect_err("the request whose worker died must fail");
@@ -619,7 +616,7 @@ fn sigterm_finishes_running_solves_then_exits_zero() {
         c.plan_trajectory(slow_plan()).await
     });
     std::thread::sleep(Duration::from_millis(400));
-    s.signal("-TERM");
+    s.signal(Signal::TERM);
     let r = runtime.block_on(call).unwrap();
     assert!(r.is_ok(), "the running solve is finished: {r:?}");
     assert_eq!(s.wait(Duration::from_secs(20)), Some(0));
@@ -632,7 +629,7 @@ fn sigterm_as_soon_as_the_address_is_printed_still_drains() {
     // died of the signal (no exit status) instead of draining.
     for _ in 0..5 {
         let mut s = Server::start(&["--workers", "1"]);
-        s.signal("-TERM");
+        s.signal(Signal::TERM);
         assert_eq!(s.wait(Duration::from_secs(20)), Some(0));
     }
 }
@@ -730,10 +727,7 @@ fn metrics_count_requests_and_worker_restarts() {
         let call = tokio::spawn(async move { c.plan_trajectory(slow_plan()).await });
         tokio::time::sleep(Duration::from_millis(300)).await;
         for w in s.workers() {
-            Command::new("kill")
-                .args(["-KILL", &w.to_string()])
-                .status()
-                .unwrap();
+            signal(w, Signal::KILL);
         }
         assert_eq!(call.await.unwrap().unwrap_err().code(), Code::Unavailable);
     });

@@ -6,7 +6,7 @@
 //! back at full size and SERVING at the end. The answers are what is checked,
 //! so the clients are tonic's rather than ghz (which counts status codes).
 mod common;
-use common::server::Server;
+use common::server::{try_signal, Server, Signal};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -125,9 +125,8 @@ fn thousands_of_mixed_calls_with_workers_killed_get_no_wrong_answer() {
         for _ in 0..3 {
             tokio::time::sleep(Duration::from_millis(700)).await;
             if let Some(pid) = s.workers().first() {
-                let _ = std::process::Command::new("kill")
-                    .args(["-KILL", &pid.to_string()])
-                    .status();
+                // It may have exited since it was listed.
+                let _ = try_signal(*pid, Signal::KILL);
             }
         }
         for t in tasks {

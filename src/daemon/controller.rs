@@ -355,10 +355,8 @@ struct Tracker {
 
 /// One solved step of the blocking loop.
 struct Solved {
-    /// When it was asked (s since tracking began) and its stamp
-    /// ([`Setup::knot_at`]).
+    /// When it was asked (s since tracking began): its knot 0's time.
     at: f64,
-    stamp: usize,
     trajectory: Trajectory,
     /// It stepped from x̂, not from the nearest holdable state
     /// ([`OffPaper::nearest`]).
@@ -419,20 +417,17 @@ impl Tracker {
     }
 
     /// Between the blocking loop's steps (a loop faster than
-    /// [`Setup::mpc_every_knots`]): the last answer at the present time,
-    /// interpolated; `None` when a step is due.
+    /// [`Setup::mpc_every_knots`]): the last answer at the present time plus
+    /// the lead, interpolated, counted from when it was asked as
+    /// [`Solved::theta_o_at`] does (its stamp, rounded to a knot, put a step
+    /// asked half a knot off the knots half a knot behind); `None` when a
+    /// step is due. No age bound: the next step is due long before.
     fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
         let last = self.solved.as_ref()?;
         if s.mpc_due(elapsed - last.at) {
             return None;
         }
-        // No age bound: the next step is due (above) long before it is old.
-        let j = index_in(
-            last.stamp,
-            elapsed / s.sc.dt,
-            s.lead_knots.max(1),
-            usize::MAX,
-        )?;
+        let j = s.lead_knots.max(1) as f64 + last.knots_at(elapsed, s.sc.dt);
         let (x, w) = interpolate(&last.trajectory, j);
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
@@ -543,7 +538,6 @@ impl Tracker {
                 self.held_force = w;
                 self.solved = Some(Solved {
                     at: elapsed,
-                    stamp,
                     trajectory: step.trajectory,
                     from_x_hat: !nearest,
                 });
@@ -818,12 +812,59 @@ mod tests {
         };
         let answer = Solved {
             at: 0.149,
-            stamp: 1,
             trajectory: rising,
             from_x_hat: true,
         };
         let theta_o = answer.theta_o_at(0.249, 0.1).to_degrees();
         assert!((theta_o - 0.25).abs() < 1e-9, "{theta_o}°");
+    }
+
+    /// An answer 21 knots long: θ_O up 0.25° a knot, θ_T 140° + 1° a knot,
+    /// θ_G 1° a knot, so that a command's θ_G in degrees is its index.
+    fn ramp() -> Trajectory {
+        let knots = 21;
+        let line = |f: fn(f64) -> f64| (0..knots).map(|k| f(k as f64)).collect();
+        Trajectory {
+            theta_o: line(|k| (0.25 * k).to_radians()),
+            theta_t: line(|k| (140.0 + k).to_radians()),
+            theta_g: line(|k| k.to_radians()),
+            w_g: vec![[0.1, 0.2]; knots],
+            w_e: vec![[0.0; 2]; knots],
+            w_to: vec![[0.0; 2]; knots],
+        }
+    }
+
+    /// R1 with a 4-knot lead, one MPC step a knot, `period` s a control step.
+    fn setup<'a>(sc: &'a Scenario, plan: &'a Trajectory, period: f64) -> Setup<'a> {
+        Setup {
+            sc,
+            plan,
+            plan_x: &[],
+            layout: Layout::new(sc.horizon),
+            k_grasp: 500.0,
+            period,
+            budget: None,
+            lead_knots: 4,
+            mpc_every_knots: 1.0,
+            off_paper: OffPaper::default(),
+        }
+    }
+
+    /// A tracker whose last answer, [`ramp`], was asked `at` s into tracking.
+    fn answered_at(at: f64) -> Tracker {
+        Tracker {
+            warm: None,
+            warm_knot: 0,
+            held_force: [0.0; 2],
+            solved: Some(Solved {
+                at,
+                trajectory: ramp(),
+                from_x_hat: true,
+            }),
+            offset: [0.0; 2],
+            waits: vec![0.03, 0.05, 0.04],
+            stats: MpcStats::default(),
+        }
     }
 
     /// At 10 Hz with a 4-knot lead, an answer asked at 0.5 s sent the
@@ -833,44 +874,9 @@ mod tests {
     /// command gone on; with θ_G rising 1° a knot, at 4.4°.
     #[test]
     fn while_a_step_is_solved_the_gripper_follows_the_last_answer_on() {
-        let sc = Scenario::r1().unwrap();
-        let knots = 21;
-        let line = |f: fn(f64) -> f64| (0..knots).map(|k| f(k as f64)).collect();
-        let answer = Trajectory {
-            theta_o: line(|k| (0.25 * k).to_radians()),
-            theta_t: line(|k| (140.0 + k).to_radians()),
-            theta_g: line(|k| k.to_radians()),
-            w_g: vec![[0.1, 0.2]; knots],
-            w_e: vec![[0.0; 2]; knots],
-            w_to: vec![[0.0; 2]; knots],
-        };
-        let plan = answer.clone();
-        let s = Setup {
-            sc: &sc,
-            plan: &plan,
-            plan_x: &[],
-            layout: Layout::new(sc.horizon),
-            k_grasp: 500.0,
-            period: 0.1,
-            budget: None,
-            lead_knots: 4,
-            mpc_every_knots: 1.0,
-            off_paper: OffPaper::default(),
-        };
-        let mut tracker = Tracker {
-            warm: None,
-            warm_knot: 0,
-            held_force: [0.0; 2],
-            solved: Some(Solved {
-                at: 0.5,
-                stamp: 5,
-                trajectory: answer,
-                from_x_hat: true,
-            }),
-            offset: [0.0; 2],
-            waits: vec![0.03, 0.05, 0.04],
-            stats: MpcStats::default(),
-        };
+        let (sc, plan) = (Scenario::r1().unwrap(), ramp());
+        let s = setup(&sc, &plan, 0.1);
+        let mut tracker = answered_at(0.5);
         let (a, ahead) = tracker.bridge(&s, 0.6).expect("a step is due");
         assert!((ahead - 0.04).abs() < 1e-12, "{ahead}");
         assert!(
@@ -884,5 +890,23 @@ mod tests {
         // Before any step has been timed there is nothing to go by.
         tracker.waits.clear();
         assert!(tracker.bridge(&s, 0.6).is_none());
+    }
+
+    /// At 20 Hz an answer asked at 0.15 s, 1.5 knots in (its stamp rounds
+    /// that to knot 1 or 2), is half a knot old at 0.2 s, when no step is due
+    /// (the next is, from 0.225 s): the command between is its knot 4 + 0.5,
+    /// θ_G 4.5°; counted from the stamp, 5.0° or 4.0°.
+    #[test]
+    fn between_steps_an_answer_is_followed_from_when_it_was_asked() {
+        let (sc, plan) = (Scenario::r1().unwrap(), ramp());
+        let s = setup(&sc, &plan, 0.05);
+        let tracker = answered_at(0.15);
+        let a = tracker.between(&s, 0.2).expect("no step is due at 0.2 s");
+        assert!(
+            (a.theta_g.to_degrees() - 4.5).abs() < 1e-9,
+            "{}°",
+            a.theta_g.to_degrees()
+        );
+        assert!(tracker.between(&s, 0.25).is_none(), "a step is due");
     }
 }

@@ -1,6 +1,7 @@
 //! Starts `tactool serve` or `tactool mock-robot` on a free loopback port for
 //! a test, stops it on drop (SIGTERM, as a supervisor would).
 #![allow(dead_code)]
+pub use rustix::process::Signal;
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
 use std::time::Duration;
@@ -85,13 +86,8 @@ impl Server {
         pids
     }
 
-    pub fn signal(&self, sig: &str) {
-        let ok = Command::new("kill")
-            .args([sig, &self.pid().to_string()])
-            .status()
-            .expect("kill")
-            .success();
-        assert!(ok, "kill {sig} failed");
+    pub fn signal(&self, sig: Signal) {
+        signal(self.pid(), sig);
     }
 
     /// Waits for the server to exit; its exit code.
@@ -111,6 +107,20 @@ impl Drop for Server {
     fn drop(&mut self) {
         tactool::tools::stop(&mut self.child, tactool::tools::STOP_GRACE);
     }
+}
+
+/// Sends `sig` to process `pid` (a server or one of its workers).
+pub fn signal(pid: u32, sig: Signal) {
+    try_signal(pid, sig).unwrap_or_else(|e| panic!("{sig:?} to {pid}: {e}"));
+}
+
+/// [`signal`], for a process that may have exited.
+pub fn try_signal(pid: u32, sig: Signal) -> std::io::Result<()> {
+    let to = i32::try_from(pid)
+        .ok()
+        .and_then(rustix::process::Pid::from_raw)
+        .ok_or_else(|| std::io::Error::other(format!("{pid} is no pid")))?;
+    Ok(rustix::process::kill_process(to, sig)?)
 }
 
 /// grpcurl from PATH or Go's bin directory (`scripts/setup.sh` installs it).
