@@ -45,13 +45,37 @@ fn the_proto_states_the_same_ranges() {
     }
 }
 
-/// `bench/pad-torque.patch`, the README's experiment with the pads' torque
-/// in the model, still applies to the tree: each hunk's context and
-/// removed lines are in its file, in order, as `git apply` needs them.
+/// The README's experiments kept as patches (`bench/*.patch`: the pads'
+/// torque in the model, the integral action's clamp) still apply to the
+/// tree: each hunk's context and removed lines are in its file, in order,
+/// as `git apply` needs them, and the README says how to apply each.
 #[test]
-fn the_pad_torque_experiments_patch_still_applies() {
+fn the_experiments_patches_still_apply() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let patch = std::fs::read_to_string(root.join("bench/pad-torque.patch")).expect("the patch");
+    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
+    let mut patches: Vec<_> = std::fs::read_dir(root.join("bench"))
+        .expect("bench/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "patch"))
+        .collect();
+    patches.sort();
+    let names: Vec<_> = patches
+        .iter()
+        .filter_map(|p| p.file_name()?.to_str())
+        .collect();
+    assert_eq!(names, ["integral-clamp.patch", "pad-torque.patch"]);
+    for (patch, name) in patches.iter().zip(names) {
+        let text = std::fs::read_to_string(patch).expect("the patch");
+        assert!(hunks_apply(root, &text) > 0, "{name}: no hunk");
+        assert!(
+            readme.contains(&format!("git apply bench/{name}")),
+            "the README does not say how to apply {name}"
+        );
+    }
+}
+
+/// Checks each hunk of `patch` against the tree at `root`; how many.
+fn hunks_apply(root: &Path, patch: &str) -> usize {
     let mut hunks = 0;
     for file in patch
         .split("\ndiff --git ")
@@ -76,7 +100,5 @@ fn the_pad_torque_experiments_patch_still_applies() {
             hunks += 1;
         }
     }
-    assert!(hunks > 0, "no hunk in the patch");
-    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
-    assert!(readme.contains("git apply bench/pad-torque.patch"));
+    hunks
 }
