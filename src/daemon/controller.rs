@@ -419,9 +419,10 @@ impl Tracker {
     /// Between the blocking loop's steps (a loop faster than
     /// [`Setup::mpc_every_knots`]): the last answer at the present time plus
     /// the lead, interpolated, counted from when it was asked as
-    /// [`Solved::theta_o_at`] does (its stamp, rounded to a knot, put a step
-    /// asked half a knot off the knots half a knot behind); `None` when a
-    /// step is due. No age bound: the next step is due long before.
+    /// [`Solved::theta_o_at`] does (counted from its stamp, that time rounded
+    /// to a knot, an answer asked off the knots was followed up to half a
+    /// knot off); `None` when a step is due. No age bound: the next step is
+    /// due long before.
     fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
         let last = self.solved.as_ref()?;
         if s.mpc_due(elapsed - last.at) {
