@@ -141,8 +141,10 @@ pub struct Tick<'a> {
     pub estimator: &'a EstimatorConfig,
     /// The pivot segment the loop is on (its estimator's model).
     pub segment: usize,
-    /// The last command: gripper position and angle.
+    /// The last command: gripper position and angle, and when it is to be
+    /// reached (s since the episode started).
     pub command: ([f64; 2], f64),
+    pub command_until: f64,
 }
 
 /// What a control law decides at one step.
@@ -343,8 +345,10 @@ struct Tracker {
     warm_knot: usize,
     /// The force of the last MPC command, which [`Tracker::hold`] keeps.
     held_force: [f64; 2],
-    /// The blocking loop's last solved step.
+    /// The blocking loop's last solved step, and the last command's target
+    /// as a fractional knot of it (its lead, or [`Tracker::between`]'s).
     solved: Option<Solved>,
+    target: f64,
     /// The integral action's offset of the blocking loop's commands (W, m;
     /// [`OffPaper::integral`]).
     offset: [f64; 2],
@@ -390,6 +394,7 @@ impl<'p> ClosedLoop<'p> {
                 warm_knot: 0,
                 held_force: s.plan.w_g[0],
                 solved: None,
+                target: 0.0,
                 offset: [0.0; 2],
                 waits: Vec::new(),
                 stats: MpcStats::default(),
@@ -423,13 +428,14 @@ impl Tracker {
     /// to a knot, an answer asked off the knots was followed up to half a
     /// knot off); `None` when a step is due. No age bound: the next step is
     /// due long before.
-    fn between(&self, s: &Setup, elapsed: f64) -> Option<Action> {
+    fn between(&mut self, s: &Setup, elapsed: f64) -> Option<Action> {
         let last = self.solved.as_ref()?;
         if s.mpc_due(elapsed - last.at) {
             return None;
         }
         let j = s.lead_knots.max(1) as f64 + last.knots_at(elapsed, s.sc.dt);
         let (x, w) = interpolate(&last.trajectory, j);
+        self.target = j;
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
             ..self.toward(s, x, w, s.knot(elapsed))
@@ -437,22 +443,25 @@ impl Tracker {
     }
 
     /// What [`Controller::bridge`] sends in the blocking loop when a step is
-    /// due: the last answer followed on from where its command sent the
-    /// gripper (its lead state, reached a period after it was asked) for
-    /// the step's expected time, the median of the last 9 waits. Without it
-    /// the gripper stood still while each step was solved and then made the
-    /// whole step's motion in what was left of the period (a quarter of it at
-    /// least): at 4 to 6 times the plan's speed once steps took most of it,
-    /// the object rocked and the next steps took longer still, until B was
-    /// lost (README, "Real time").
-    fn bridge(&self, s: &Setup, elapsed: f64) -> Option<(Action, f64)> {
+    /// due `elapsed` s into tracking: the last answer followed on, at its
+    /// pace, from the last command's target, reached at `until` (s into
+    /// tracking), for the step's expected time, the median of the last 9
+    /// waits (at most the step's budget, after which it is dropped). Without
+    /// it the gripper stood still while each step was solved and then made
+    /// the whole step's motion in what was left of the period (a quarter of
+    /// it at least): at 4 to 6 times the plan's speed once steps took most of
+    /// it, the object rocked and the next steps took longer still, until B
+    /// was lost (README, "Real time"). Bridging at most a period, and from
+    /// where the target would be a period after the last command was asked,
+    /// left the same stop-and-go where steps outlast the period (20 Hz).
+    fn bridge(&self, s: &Setup, elapsed: f64, until: f64) -> Option<(Action, f64)> {
         let last = self.solved.as_ref()?;
         if !s.mpc_due(elapsed - last.at) {
             return None;
         }
-        let ahead = expected(&self.waits)?.min(s.period);
-        let lead = s.lead_knots.max(1) as f64;
-        let j = lead + last.knots_at(elapsed + ahead - s.period, s.sc.dt);
+        let budget = s.budget.map_or(f64::INFINITY, |b| b.as_secs_f64());
+        let ahead = expected(&self.waits)?.min(budget);
+        let j = self.target + ((elapsed + ahead - until) / s.sc.dt).max(0.0);
         let (x, w) = interpolate(&last.trajectory, j);
         Some((self.toward(s, x, w, s.knot(elapsed)), ahead))
     }
@@ -537,6 +546,7 @@ impl Tracker {
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held_force = w;
+                self.target = lead as f64;
                 self.solved = Some(Solved {
                     at: elapsed,
                     trajectory: step.trajectory,
@@ -608,7 +618,8 @@ impl Controller for ClosedLoop<'_> {
     fn bridge(&self, s: &Setup, tick: &Tick) -> Option<(Action, f64)> {
         match (&self.mpc, &self.phase) {
             (MpcLink::Blocking(_), Phase::Tracking { since }) => {
-                self.tracker.bridge(s, tick.t - since)
+                self.tracker
+                    .bridge(s, tick.t - since, tick.command_until - since)
             }
             _ => None,
         }
@@ -851,7 +862,8 @@ mod tests {
         }
     }
 
-    /// A tracker whose last answer, [`ramp`], was asked `at` s into tracking.
+    /// A tracker whose last answer, [`ramp`], was asked `at` s into tracking
+    /// and sent the gripper to its knot 4, the lead.
     fn answered_at(at: f64) -> Tracker {
         Tracker {
             warm: None,
@@ -862,6 +874,7 @@ mod tests {
                 trajectory: ramp(),
                 from_x_hat: true,
             }),
+            target: 4.0,
             offset: [0.0; 2],
             waits: vec![0.03, 0.05, 0.04],
             stats: MpcStats::default(),
@@ -878,7 +891,7 @@ mod tests {
         let (sc, plan) = (Scenario::r1().unwrap(), ramp());
         let s = setup(&sc, &plan, 0.1);
         let mut tracker = answered_at(0.5);
-        let (a, ahead) = tracker.bridge(&s, 0.6).expect("a step is due");
+        let (a, ahead) = tracker.bridge(&s, 0.6, 0.6).expect("a step is due");
         assert!((ahead - 0.04).abs() < 1e-12, "{ahead}");
         assert!(
             (a.theta_g.to_degrees() - 4.4).abs() < 1e-9,
@@ -887,10 +900,39 @@ mod tests {
         );
         // A fifth of a period after the answer no step is due (a step is
         // due from half a period before a knot on): nothing to bridge.
-        assert!(tracker.bridge(&s, 0.52).is_none());
+        assert!(tracker.bridge(&s, 0.52, 0.6).is_none());
         // Before any step has been timed there is nothing to go by.
         tracker.waits.clear();
-        assert!(tracker.bridge(&s, 0.6).is_none());
+        assert!(tracker.bridge(&s, 0.6, 0.6).is_none());
+    }
+
+    /// At 20 Hz (a 50 ms period) steps of 150 ms: the answer asked at 0.5 s
+    /// came at 0.65 s, its command (knot 4) got a quarter period, reached at
+    /// 0.6625 s, and the next step is asked at 0.66 s. The bridge goes on for
+    /// the 150 ms the step is expected to take, from knot 4 at 0.6625 s to
+    /// knot 4 + 1.475 (θ_G 5.475°). Bridging a period at most, from where
+    /// knot 4 would be had it been reached a period after it was asked, sent
+    /// the gripper to knot 5.6 in 50 ms, then let it stand for 100 ms.
+    #[test]
+    fn where_steps_outlast_the_period_the_bridge_covers_the_whole_step() {
+        let (sc, plan) = (Scenario::r1().unwrap(), ramp());
+        let s = setup(&sc, &plan, 0.05);
+        let mut tracker = answered_at(0.5);
+        tracker.waits = vec![0.14, 0.15, 0.16];
+        let (a, ahead) = tracker.bridge(&s, 0.66, 0.6625).expect("a step is due");
+        assert!((ahead - 0.15).abs() < 1e-12, "{ahead}");
+        assert!(
+            (a.theta_g.to_degrees() - 5.475).abs() < 1e-9,
+            "{}°",
+            a.theta_g.to_degrees()
+        );
+        // Never longer than the step's budget, after which it is dropped.
+        let budgeted = Setup {
+            budget: Some(Duration::from_millis(100)),
+            ..setup(&sc, &plan, 0.05)
+        };
+        let (_, ahead) = tracker.bridge(&budgeted, 0.66, 0.6625).expect("due");
+        assert!((ahead - 0.1).abs() < 1e-12, "{ahead}");
     }
 
     /// At 20 Hz an answer asked at 0.15 s, 1.5 knots in (its stamp rounds
@@ -901,13 +943,15 @@ mod tests {
     fn between_steps_an_answer_is_followed_from_when_it_was_asked() {
         let (sc, plan) = (Scenario::r1().unwrap(), ramp());
         let s = setup(&sc, &plan, 0.05);
-        let tracker = answered_at(0.15);
+        let mut tracker = answered_at(0.15);
         let a = tracker.between(&s, 0.2).expect("no step is due at 0.2 s");
         assert!(
             (a.theta_g.to_degrees() - 4.5).abs() < 1e-9,
             "{}°",
             a.theta_g.to_degrees()
         );
+        // The bridge at the next step goes on from that command's target.
+        assert!((tracker.target - 4.5).abs() < 1e-9, "{}", tracker.target);
         assert!(tracker.between(&s, 0.25).is_none(), "a step is due");
     }
 }

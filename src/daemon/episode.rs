@@ -299,16 +299,19 @@ pub fn run_episode_with(
     })
 }
 
-/// How long the gripper takes to reach a command: until the next reading, as
-/// on a lockstep robot (which waits for the loop), so that the next step sees
+/// How long the gripper takes to reach a command sent `spent` after the
+/// reading at `t` (s), and when it is reached: until the next reading, as on
+/// a lockstep robot (which waits for the loop), so that the next step sees
 /// the gripper where this one sent it. On a real-time robot the step's own
 /// time (the MPC solve) has already used part of the period; a quarter period
 /// at least keeps a late command from becoming a jerk.
-fn command_duration(real_time: bool, period: f64, spent: std::time::Duration) -> f64 {
+fn command_timing(real_time: bool, t: f64, period: f64, spent: std::time::Duration) -> (f64, f64) {
     if real_time {
-        (period - spent.as_secs_f64()).max(period / 4.0)
+        let spent = spent.as_secs_f64();
+        let duration = (period - spent).max(period / 4.0);
+        (duration, t + spent + duration)
     } else {
-        period
+        (period, t + period)
     }
 }
 
@@ -343,6 +346,7 @@ fn control_loop(
     let start = robot.read()?;
     let t_start = start.t;
     let mut command = (start.p_s, start.theta_g);
+    let mut command_until = 0.0;
     for i in 0.. {
         let now = robot.read()?;
         let read_at = std::time::Instant::now();
@@ -389,6 +393,7 @@ fn control_loop(
             estimator: ctx.estimator.config(),
             segment: ctx.segment,
             command,
+            command_until,
         };
         // A lockstep robot waits for the loop: nothing moves while it solves.
         let bridge = robot
@@ -404,7 +409,12 @@ fn control_loop(
                     duration: ahead,
                 })?;
                 command = (b.p_g, b.theta_g);
-                Tick { command, ..tick }
+                command_until = t + read_at.elapsed().as_secs_f64() + ahead;
+                Tick {
+                    command,
+                    command_until,
+                    ..tick
+                }
             }
             None => tick,
         };
@@ -437,11 +447,13 @@ fn control_loop(
         }
         ctx.estimator.touching(a.contact);
         command = (a.p_g, a.theta_g);
+        let (duration, until) = command_timing(robot.real_time(), t, period, read_at.elapsed());
+        command_until = until;
         robot.command(&GripperCommand {
             p_g: a.p_g,
             theta_g: a.theta_g,
             grip: a.grip,
-            duration: command_duration(robot.real_time(), period, read_at.elapsed()),
+            duration,
         })?;
         robot.wait(period)?;
     }
