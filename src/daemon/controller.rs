@@ -345,10 +345,8 @@ struct Tracker {
     warm_knot: usize,
     /// The force of the last MPC command, which [`Tracker::hold`] keeps.
     held_force: [f64; 2],
-    /// The blocking loop's last solved step, and the last command's target
-    /// as a fractional knot of it (its lead, or [`Tracker::between`]'s).
+    /// The blocking loop's last solved step.
     solved: Option<Solved>,
-    target: f64,
     /// The integral action's offset of the blocking loop's commands (W, m;
     /// [`OffPaper::integral`]).
     offset: [f64; 2],
@@ -361,6 +359,9 @@ struct Tracker {
 struct Solved {
     /// When it was asked (s since tracking began): its knot 0's time.
     at: f64,
+    /// The last command's target as a fractional knot of it: its lead, or
+    /// [`Tracker::between`]'s.
+    target: f64,
     trajectory: Trajectory,
     /// It stepped from x̂, not from the nearest holdable state
     /// ([`OffPaper::nearest`]).
@@ -394,7 +395,6 @@ impl<'p> ClosedLoop<'p> {
                 warm_knot: 0,
                 held_force: s.plan.w_g[0],
                 solved: None,
-                target: 0.0,
                 offset: [0.0; 2],
                 waits: Vec::new(),
                 stats: MpcStats::default(),
@@ -429,13 +429,13 @@ impl Tracker {
     /// knot off); `None` when a step is due. No age bound: the next step is
     /// due long before.
     fn between(&mut self, s: &Setup, elapsed: f64) -> Option<Action> {
-        let last = self.solved.as_ref()?;
+        let last = self.solved.as_mut()?;
         if s.mpc_due(elapsed - last.at) {
             return None;
         }
         let j = s.lead_knots.max(1) as f64 + last.knots_at(elapsed, s.sc.dt);
+        last.target = j;
         let (x, w) = interpolate(&last.trajectory, j);
-        self.target = j;
         Some(Action {
             rt: self.stats.counted(RealTimeLog::default()),
             ..self.toward(s, x, w, s.knot(elapsed))
@@ -461,7 +461,7 @@ impl Tracker {
         }
         let budget = s.budget.map_or(f64::INFINITY, |b| b.as_secs_f64());
         let ahead = expected(&self.waits)?.min(budget);
-        let j = self.target + ((elapsed + ahead - until) / s.sc.dt).max(0.0);
+        let j = last.target + ((elapsed + ahead - until) / s.sc.dt).max(0.0);
         let (x, w) = interpolate(&last.trajectory, j);
         Some((self.toward(s, x, w, s.knot(elapsed)), ahead))
     }
@@ -546,9 +546,9 @@ impl Tracker {
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held_force = w;
-                self.target = lead as f64;
                 self.solved = Some(Solved {
                     at: elapsed,
+                    target: lead as f64,
                     trajectory: step.trajectory,
                     from_x_hat: !nearest,
                 });
@@ -824,6 +824,7 @@ mod tests {
         };
         let answer = Solved {
             at: 0.149,
+            target: 4.0,
             trajectory: rising,
             from_x_hat: true,
         };
@@ -871,10 +872,10 @@ mod tests {
             held_force: [0.0; 2],
             solved: Some(Solved {
                 at,
+                target: 4.0,
                 trajectory: ramp(),
                 from_x_hat: true,
             }),
-            target: 4.0,
             offset: [0.0; 2],
             waits: vec![0.03, 0.05, 0.04],
             stats: MpcStats::default(),
@@ -951,7 +952,8 @@ mod tests {
             a.theta_g.to_degrees()
         );
         // The bridge at the next step goes on from that command's target.
-        assert!((tracker.target - 4.5).abs() < 1e-9, "{}", tracker.target);
+        let target = tracker.solved.as_ref().map_or(f64::NAN, |a| a.target);
+        assert!((target - 4.5).abs() < 1e-9, "{target}");
         assert!(tracker.between(&s, 0.25).is_none(), "a step is due");
     }
 }
