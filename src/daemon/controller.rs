@@ -882,6 +882,12 @@ mod tests {
         }
     }
 
+    /// That a command turns the gripper to `deg` degrees (1e-9).
+    fn assert_theta_g(a: &Action, deg: f64) {
+        let got = a.theta_g.to_degrees();
+        assert!((got - deg).abs() < 1e-9, "{got}°, not {deg}°");
+    }
+
     /// At 10 Hz with a 4-knot lead, an answer asked at 0.5 s sent the
     /// gripper to its knot 4, reached at 0.6 s. The next step is due then;
     /// while it is solved (the median of the waits, 40 ms) the gripper goes
@@ -894,11 +900,7 @@ mod tests {
         let mut tracker = answered_at(0.5);
         let (a, ahead) = tracker.bridge(&s, 0.6, 0.6).expect("a step is due");
         assert!((ahead - 0.04).abs() < 1e-12, "{ahead}");
-        assert!(
-            (a.theta_g.to_degrees() - 4.4).abs() < 1e-9,
-            "{}°",
-            a.theta_g.to_degrees()
-        );
+        assert_theta_g(&a, 4.4);
         // A fifth of a period after the answer no step is due (a step is
         // due from half a period before a knot on): nothing to bridge.
         assert!(tracker.bridge(&s, 0.52, 0.6).is_none());
@@ -922,11 +924,7 @@ mod tests {
         tracker.waits = vec![0.14, 0.15, 0.16];
         let (a, ahead) = tracker.bridge(&s, 0.66, 0.6625).expect("a step is due");
         assert!((ahead - 0.15).abs() < 1e-12, "{ahead}");
-        assert!(
-            (a.theta_g.to_degrees() - 5.475).abs() < 1e-9,
-            "{}°",
-            a.theta_g.to_degrees()
-        );
+        assert_theta_g(&a, 5.475);
         // Never longer than the step's budget, after which it is dropped.
         let budgeted = Setup {
             budget: Some(Duration::from_millis(100)),
@@ -946,11 +944,7 @@ mod tests {
         let s = setup(&sc, &plan, 0.05);
         let mut tracker = answered_at(0.15);
         let a = tracker.between(&s, 0.2).expect("no step is due at 0.2 s");
-        assert!(
-            (a.theta_g.to_degrees() - 4.5).abs() < 1e-9,
-            "{}°",
-            a.theta_g.to_degrees()
-        );
+        assert_theta_g(&a, 4.5);
         // The bridge at the next step goes on from that command's target.
         let target = tracker.solved.as_ref().map_or(f64::NAN, |a| a.target);
         assert!((target - 4.5).abs() < 1e-9, "{target}");
