@@ -205,6 +205,9 @@ fn cancelled_calls_are_counted_and_live_workers_are_a_gauge() {
 
 #[test]
 fn a_server_stopped_as_a_supervisor_would_leaves_no_socket_directory() {
+    // A server killed before it could clean up (an earlier run's) may have
+    // left a directory under the same pid: only those made since count.
+    let since = std::time::SystemTime::now() - Duration::from_secs(1);
     let server = Server::start(&["--workers", "1"]);
     let prefix = format!("tactool-{}-", server.pid());
     let dirs = || -> Vec<std::path::PathBuf> {
@@ -212,6 +215,11 @@ fn a_server_stopped_as_a_supervisor_would_leaves_no_socket_directory() {
             .unwrap()
             .flatten()
             .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+            .filter(|e| {
+                e.metadata()
+                    .and_then(|m| m.modified())
+                    .is_ok_and(|t| t >= since)
+            })
             .map(|e| e.path())
             .collect()
     };
