@@ -25,6 +25,7 @@ mod problem;
 mod solver;
 mod status;
 mod sys;
+mod trampolines;
 
 /// MA27's four routines backed by our KKT solver, for the `tactool-hsl`
 /// cdylib (an Ipopt that loads HSL routines from a library calls them), and

@@ -322,7 +322,8 @@ fn caught<T>(what: &str, f: impl FnOnce() -> Result<T, String>) -> Option<T> {
             None
         }
         Err(p) => {
-            let msg = crate::solver::panic_message(p.as_ref()).unwrap_or_else(|| "panic".into());
+            let msg =
+                crate::trampolines::panic_message(p.as_ref()).unwrap_or_else(|| "panic".into());
             fail(format!("linear solver panicked in {what}: {msg}"));
             None
         }

@@ -1,0 +1,147 @@
+//! The asynchronous loop's tracking: MPC steps posted to a solver thread
+//! while the loop goes on from the newest answer (a real-time robot).
+use super::tracker::{expected, x_hat, Tracker};
+use super::{Action, RealTimeLog, Setup, Tick};
+use crate::daemon::planner::from_nearest;
+use crate::daemon::realtime::{
+    arrived, index_in, interpolate, predict, Answer, Job, RealTimeConfig,
+};
+use crate::model::holding::holding;
+use crate::model::mpc::{reference_from_plan, WarmStart};
+use crate::model::Trajectory;
+use std::time::Instant;
+
+/// The closed loop's end of the solver thread.
+pub struct AsyncMpc {
+    pub jobs: std::sync::mpsc::Sender<(Job, Instant)>,
+    pub answers: std::sync::mpsc::Receiver<Answer>,
+    pub config: RealTimeConfig,
+    in_flight: bool,
+    /// The newest answer applied: its knot and trajectory.
+    newest: Option<(usize, Trajectory)>,
+    consecutive_misses: usize,
+    /// When the last step was posted (s since tracking began).
+    posted_at: Option<f64>,
+}
+
+impl AsyncMpc {
+    pub fn new(
+        jobs: std::sync::mpsc::Sender<(Job, Instant)>,
+        answers: std::sync::mpsc::Receiver<Answer>,
+        config: RealTimeConfig,
+    ) -> Self {
+        Self {
+            jobs,
+            answers,
+            config,
+            in_flight: false,
+            newest: None,
+            consecutive_misses: 0,
+            posted_at: None,
+        }
+    }
+}
+
+impl Tracker {
+    /// The real-time step: take what arrived, post the next step if none is
+    /// being solved, command from the newest answer at the present knot.
+    pub(super) fn track_async(
+        &mut self,
+        s: &Setup,
+        tick: &Tick,
+        since: f64,
+        link: &mut AsyncMpc,
+    ) -> Action {
+        let mut rt = RealTimeLog::default();
+        let mut asked = None;
+        let (answers, gone) = arrived(&link.answers);
+        for a in answers {
+            link.in_flight = false;
+            let ms = a.latency.as_secs_f64() * 1e3;
+            self.stats.latency_ms.push(ms);
+            rt.latency_ms = ms;
+            let late = s.late(a.latency);
+            match a.result {
+                Ok(step) if !late && s.usable(&step) => {
+                    self.stats.solve_ms.push(step.solve_ms);
+                    self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
+                    self.warm_knot = a.knot;
+                    link.newest = Some((a.knot, step.trajectory));
+                    link.consecutive_misses = 0;
+                }
+                _ => {
+                    self.stats.miss(late);
+                    link.consecutive_misses += 1;
+                    self.restart_from_plan(s, a.knot);
+                }
+            }
+        }
+        let elapsed = tick.t - since;
+        let k_now = s.knot(elapsed);
+        let due = link.posted_at.is_none_or(|t0| s.mpc_due(elapsed - t0));
+        if !link.in_flight && !gone && due {
+            link.posted_at = Some(elapsed);
+            // Post for the knot the answer is expected at, from the state
+            // predicted for then.
+            let latency =
+                expected(&self.stats.latency_ms).map_or(link.config.initial_latency, |ms| ms / 1e3);
+            let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
+            let x0 = x_hat(tick);
+            let x_pred = match &link.newest {
+                Some((k0, traj)) => predict(x0, traj, *k0, k_at, k_then),
+                None => predict(x0, s.plan, 0, k_at, k_then),
+            };
+            self.move_warm_to(s, k_then);
+            let segment = s.segment(tick.segment, x_pred[0]);
+            let from = holding(segment.as_ref().unwrap_or(s.sc), x_pred);
+            let job = Job {
+                x_hat: x_pred,
+                reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
+                warm: self.warm.clone(),
+                knot: k_then,
+                budget: s.budget,
+                segment,
+                off_paper: s.off_paper,
+                nearest: from_nearest(&from, s.off_paper.nearest),
+            };
+            asked = Some(from);
+            self.stats.since.get_or_insert_with(Instant::now);
+            link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
+        }
+        let kf = elapsed / s.sc.dt;
+        let applied = link
+            .newest
+            .as_ref()
+            .filter(|_| link.consecutive_misses < link.config.max_misses)
+            .and_then(|(k0, traj)| {
+                let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
+                let age = (kf - *k0 as f64).max(0.0);
+                Some((
+                    interpolate(traj, j).0,
+                    interpolate(traj, s.force_knot(age, j)).1,
+                    age,
+                ))
+            });
+        let command = match applied {
+            Some((x, w, age)) => {
+                rt.age_knots = age;
+                self.held_force = w;
+                self.toward(s, x, w, k_now)
+            }
+            // Nothing young enough yet (the first answer is on its way):
+            // keep the gripper where it is commanded.
+            None if link.newest.is_none() && self.stats.misses == 0 => {
+                Action::pivot(tick.command.0, tick.command.1, [0.0; 2], k_now)
+            }
+            None => {
+                rt.holding = true;
+                self.hold(s, tick, k_now)
+            }
+        };
+        Action {
+            asked,
+            rt: self.stats.counted(rt),
+            ..command
+        }
+    }
+}
