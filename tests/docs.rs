@@ -45,14 +45,15 @@ fn the_proto_states_the_same_ranges() {
     }
 }
 
-/// The README's experiments kept as patches (`bench/*.patch`: the pads'
-/// torque in the model, the integral action's clamp) still apply to the
-/// tree: each hunk's context and removed lines are in its file, in order,
-/// as `git apply` needs them, and the README says how to apply each.
+/// The experiments kept as patches (`bench/*.patch`: the pads' torque in
+/// the model, the integral action's clamp) still apply to the tree: each
+/// hunk's context and removed lines are in its file, in order, as `git
+/// apply` needs them, and `bench/PAPER.md`, their record, says how to apply
+/// each.
 #[test]
 fn the_experiments_patches_still_apply() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let readme = std::fs::read_to_string(root.join("README.md")).expect("README.md");
+    let record = std::fs::read_to_string(root.join("bench/PAPER.md")).expect("bench/PAPER.md");
     let mut patches: Vec<_> = std::fs::read_dir(root.join("bench"))
         .expect("bench/")
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -68,8 +69,8 @@ fn the_experiments_patches_still_apply() {
         let text = std::fs::read_to_string(patch).expect("the patch");
         assert!(hunks_apply(root, &text) > 0, "{name}: no hunk");
         assert!(
-            readme.contains(&format!("git apply bench/{name}")),
-            "the README does not say how to apply {name}"
+            record.contains(&format!("git apply bench/{name}")),
+            "bench/PAPER.md does not say how to apply {name}"
         );
     }
 }

@@ -242,7 +242,7 @@ fn after_an_invalid_fit_while_touching_the_estimate_follows_the_tip_again() {
 /// s sin(θ_O + β) / r_O, as rotation. So a few millimetres of slide, as a
 /// contact at knot 40 gives (the object knocked back from 11° to 4°, A
 /// pushed 4.9 mm towards the tool, then turned on to 22.5°), leave a valid
-/// estimate about 2° low (README, "The paper's experiments"); only the
+/// estimate about 2° low (`bench/PAPER.md`, "Where ours differ"); only the
 /// radial share shows in the residual, and 8 mm is caught.
 #[test]
 fn a_few_millimetres_of_a_sliding_along_the_table_read_as_rotation() {

@@ -245,7 +245,7 @@ fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() 
     // MPC step from it (knot 0 pinned to x̂) fails.
     let slipped = [s[0], s[1] + 15f64.to_radians(), s[2]];
     assert!(holding_margin(&sc, slipped) < 0.0);
-    // Over F_max at A (w_E,y 5.8 N) and at B (w_TO,y 5.5 N), as the README says.
+    // Over F_max at A (w_E,y 5.8 N) and at B (w_TO,y 5.5 N), as `bench/PAPER.md` says.
     let f = holding_forces(&sc, slipped);
     assert!(
         (f[3] - 5.8).abs() < 0.05 && (f[5] - 5.5).abs() < 0.05,
@@ -367,7 +367,7 @@ fn the_models_holding_is_the_one_the_statics_give_by_elimination() {
     // The grid reaches more than one binding inequality, out of bounds too.
     assert!(named.len() >= 3 && named.contains("bounds"), "{named:?}");
     assert!(holding(&sc, sc.start).holds());
-    // The 15° slip: over F_max at A (the README's 5.8 N).
+    // The 15° slip: over F_max at A (`bench/PAPER.md`'s 5.8 N).
     let slipped = [sc.start[0], sc.start[1] + 15f64.to_radians(), sc.start[2]];
     let h = holding(&sc, slipped);
     assert!(!h.holds() && h.binding == Inequality::ForceLimit, "{h:?}");
@@ -414,7 +414,7 @@ fn mpc_step_cli_reports_m1_and_m2() {
 /// With the tool turned 14° in the grasp, as the plan has it on the plateau,
 /// they start about 20° lower. An MPC that holds the grasp angle
 /// (`--mpc-grasp-weight`) on a plant whose pads keep the tool from turning
-/// therefore falls behind (README, "Off the paper"). Solved by elimination.
+/// therefore falls behind (`bench/PAPER.md`, "Off the paper"). Solved by elimination.
 #[test]
 fn believing_200_g_an_unturned_grasp_needs_the_gripper_to_turn_faster_than_it_may() {
     let sc = tactool::paper::trial::believed_mass(&Scenario::r1().unwrap(), 0.2).unwrap();

@@ -147,7 +147,7 @@ fn at_one_second_knots_a_late_contact_at_knot_150_is_inside_the_episode() {
     assert!(f.contact.is_some() && f.t.unwrap() >= start, "{f:?}");
 }
 
-/// The off-paper closed loop of the README's last table: the MPC's grasp
+/// The off-paper closed loop of `bench/PAPER.md`'s "Off the paper" table: the MPC's grasp
 /// term and, when x̂ does not hold, a step from the nearest state that does.
 fn ours() -> Protocol {
     Protocol {
@@ -227,7 +227,7 @@ fn at_time(sc: &Scenario, p: &Protocol, i: usize, r: &Outcome, t: f64) -> (f64, 
 }
 
 /// What the paper's tables say of the closed loop, which the off-paper loop
-/// does in these cells (README, "The paper's experiments"). Believing 200 g,
+/// does in these cells (`bench/PAPER.md`, "Where ours differ"). Believing 200 g,
 /// its gripper stays near 122° and B near the tool's tip (see the next test).
 #[test]
 fn with_the_grasp_term_one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_succeeds() {
@@ -463,7 +463,7 @@ fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_
 }
 
 /// What the paper's Table I and II say of the closed loop, which ours does
-/// not do yet (README, "The paper's experiments": the MPC's gripper drift).
+/// not do yet (`bench/PAPER.md`: the MPC's gripper drift).
 #[test]
 #[ignore = "the closed loop fails these cells today (issue 11)"]
 fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_the_closed_loop_succeeds() {

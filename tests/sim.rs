@@ -786,7 +786,7 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
 
 /// Believing 15 g (Table II's planner; the plant has R1's 100 g) the
 /// blocking closed loop on the lockstep plant barely tips the object: the
-/// offset of the model's p_S from the plant's S (README, "Table II").
+/// offset of the model's p_S from the plant's S (`bench/PAPER.md`, "Table II").
 /// Integral action on B's shortfall tips it. The asynchronous loop, where
 /// it was not shown to work, refuses it before planning.
 #[test]
