@@ -5,15 +5,21 @@
 //! as in the gRPC API) and give angles in both units.
 //! `object`, `tool` and `friction` may be inline tables or the name of an
 //! entry of the embedded library (`scenarios/library.toml`).
+mod file;
+mod polygon;
+
+pub use file::Library;
+pub use polygon::{validate_object, vertex_cone};
+
 use super::limits;
 use super::pivots::{self, Pivot};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The reference scenario R1 "box-stick", embedded in the binary.
-pub const R1_TOML: &str = include_str!("../../scenarios/box_stick.toml");
+pub const R1_TOML: &str = include_str!("../../../scenarios/box_stick.toml");
 /// The library of objects, tools and surfaces, embedded in the binary.
-pub const LIBRARY_TOML: &str = include_str!("../../scenarios/library.toml");
+pub const LIBRARY_TOML: &str = include_str!("../../../scenarios/library.toml");
 /// The longest horizon accepted (knots after the start).
 pub const MAX_HORIZON: usize = 2000;
 
@@ -131,207 +137,6 @@ pub struct Friction {
     pub mu_c: f64,
 }
 
-/// A library entry's name or an inline table.
-#[derive(Debug, Clone)]
-enum Named<T> {
-    Name(String),
-    Inline(T),
-}
-
-// Hand-written rather than `untagged`, so that an inline table's own error
-// ("missing field `mass`") reaches the user.
-impl<'de, T: serde::de::DeserializeOwned> Deserialize<'de> for Named<T> {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        match toml::Value::deserialize(d)? {
-            toml::Value::String(s) => Ok(Named::Name(s)),
-            v => T::deserialize(v)
-                .map(Named::Inline)
-                .map_err(serde::de::Error::custom),
-        }
-    }
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TaskFile {
-    #[serde(deserialize_with = "exact")]
-    start_deg: [f64; 3],
-    goal_deg: f64,
-    horizon: usize,
-    #[serde(deserialize_with = "exact")]
-    rate_deg: [f64; 3],
-    #[serde(default = "default_dt")]
-    dt: f64,
-}
-
-fn default_dt() -> f64 {
-    ScenarioSpec::DEFAULT_DT
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct BoundsFile {
-    #[serde(deserialize_with = "exact")]
-    theta_o_deg: [f64; 2],
-    #[serde(deserialize_with = "exact")]
-    theta_t_deg: [f64; 2],
-    #[serde(deserialize_with = "exact")]
-    theta_g_deg: [f64; 2],
-    f_max: f64,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct WeightsFile {
-    #[serde(deserialize_with = "exact")]
-    q: [f64; 3],
-    #[serde(deserialize_with = "exact")]
-    r: [f64; 2],
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScenarioFile {
-    name: String,
-    #[serde(default = "default_g")]
-    g: f64,
-    object: Named<ObjectSpec>,
-    tool: Named<ToolSpec>,
-    friction: Named<Friction>,
-    task: TaskFile,
-    bounds: BoundsFile,
-    weights: WeightsFile,
-}
-
-fn default_g() -> f64 {
-    ScenarioSpec::DEFAULT_G
-}
-
-impl ScenarioFile {
-    /// The file's values in SI units and radians, its library names resolved.
-    fn into_spec(self, lib: &Library) -> Result<ScenarioSpec, ScenarioError> {
-        let rad = f64::to_radians;
-        let (task, bounds) = (self.task, self.bounds);
-        Ok(ScenarioSpec {
-            name: self.name,
-            g: self.g,
-            object: resolve(self.object, "object", &lib.objects)?,
-            tool: resolve(self.tool, "tool", &lib.tools)?,
-            friction: resolve(self.friction, "friction (surface)", &lib.surfaces)?,
-            start: task.start_deg.map(rad),
-            goal: rad(task.goal_deg),
-            horizon: task.horizon,
-            rate: task.rate_deg.map(rad),
-            dt: task.dt,
-            bounds: [bounds.theta_o_deg, bounds.theta_t_deg, bounds.theta_g_deg].map(|[lo, hi]| {
-                Range {
-                    lo: rad(lo),
-                    hi: rad(hi),
-                }
-            }),
-            f_max: bounds.f_max,
-            q: self.weights.q,
-            r: self.weights.r,
-        })
-    }
-}
-
-type Table = std::collections::BTreeMap<String, toml::Table>;
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LibraryFile {
-    object: Table,
-    tool: Table,
-    surface: Table,
-}
-
-/// The embedded library of objects, tools and surfaces (friction sets), and
-/// each entry's one-line description.
-pub struct Library {
-    pub objects: std::collections::BTreeMap<String, ObjectSpec>,
-    pub tools: std::collections::BTreeMap<String, ToolSpec>,
-    pub surfaces: std::collections::BTreeMap<String, Friction>,
-    /// "object.box" → its description.
-    pub descriptions: std::collections::BTreeMap<String, String>,
-}
-
-impl Library {
-    pub fn embedded() -> Result<Self, ScenarioError> {
-        let parse = |message: String| ScenarioError::Parse {
-            origin: "library.toml".into(),
-            message,
-        };
-        let f: LibraryFile = toml::from_str(LIBRARY_TOML).map_err(|e| parse(e.to_string()))?;
-        let mut descriptions = std::collections::BTreeMap::new();
-        // Each entry is its spec plus a `description` (kept out of the spec,
-        // whose fields a scenario file and the gRPC API share).
-        let mut entries = |kind: &str, table: Table| {
-            table
-                .into_iter()
-                .map(|(name, mut t)| {
-                    if let Some(toml::Value::String(d)) = t.remove("description") {
-                        descriptions.insert(format!("{kind}.{name}"), d);
-                    }
-                    (name, t)
-                })
-                .collect::<Vec<_>>()
-        };
-        fn specs<T: serde::de::DeserializeOwned>(
-            kind: &str,
-            entries: Vec<(String, toml::Table)>,
-        ) -> Result<std::collections::BTreeMap<String, T>, ScenarioError> {
-            entries
-                .into_iter()
-                .map(|(name, t)| {
-                    t.try_into()
-                        .map(|v| (name.clone(), v))
-                        .map_err(|e| ScenarioError::Parse {
-                            origin: "library.toml".into(),
-                            message: format!("{kind}.{name}: {e}"),
-                        })
-                })
-                .collect()
-        }
-        let (o, t, s) = (
-            entries("object", f.object),
-            entries("tool", f.tool),
-            entries("surface", f.surface),
-        );
-        Ok(Self {
-            objects: specs("object", o)?,
-            tools: specs("tool", t)?,
-            surfaces: specs("surface", s)?,
-            descriptions,
-        })
-    }
-
-    /// An entry's description ("" when it has none).
-    pub fn describe(&self, kind: &str, name: &str) -> &str {
-        self.descriptions
-            .get(&format!("{kind}.{name}"))
-            .map_or("", String::as_str)
-    }
-}
-
-fn resolve<T: Clone>(
-    n: Named<T>,
-    kind: &'static str,
-    lib: &std::collections::BTreeMap<String, T>,
-) -> Result<T, ScenarioError> {
-    match n {
-        Named::Inline(t) => Ok(t),
-        Named::Name(name) => lib
-            .get(&name)
-            .cloned()
-            .ok_or_else(|| ScenarioError::Unknown {
-                kind,
-                known: lib.keys().cloned().collect::<Vec<_>>().join(", "),
-                name: limits::echo(&name),
-            }),
-    }
-}
-
 /// Lower and upper bounds of one quantity.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Range {
@@ -446,7 +251,7 @@ impl Scenario {
     }
 
     pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioError> {
-        let f: ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let f: file::ScenarioFile = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             origin: origin.to_owned(),
             // toml quotes the offending line: bounded, as every echo.
             message: e
@@ -551,13 +356,13 @@ impl Scenario {
         let lib = Library::embedded()?;
         let mut spec = self.spec;
         if let Some(o) = object {
-            spec.object = resolve(Named::Name(o.to_owned()), "object", &lib.objects)?;
+            spec.object = file::by_name(o, "object", &lib.objects)?;
         }
         if let Some(t) = tool {
-            spec.tool = resolve(Named::Name(t.to_owned()), "tool", &lib.tools)?;
+            spec.tool = file::by_name(t, "tool", &lib.tools)?;
         }
         if let Some(s) = surface {
-            spec.friction = resolve(Named::Name(s.to_owned()), "surface", &lib.surfaces)?;
+            spec.friction = file::by_name(s, "surface", &lib.surfaces)?;
         }
         let parts: Vec<&str> = [object, tool, surface].into_iter().flatten().collect();
         if !parts.is_empty() {
@@ -673,155 +478,4 @@ impl Scenario {
     pub fn with_goal(self, goal: f64) -> Result<Self, ScenarioError> {
         Self::try_from(ScenarioSpec { goal, ..self.spec })
     }
-}
-
-/// Checks an object on its own (before its frame is derived from it): a
-/// simple counter-clockwise polygon (no repeated vertex, no edges crossing)
-/// within [`limits::LENGTH`], its indices, centre of mass and mass.
-pub fn validate_object(o: &ObjectSpec) -> Result<(), ScenarioError> {
-    let n = o.polygon.len();
-    if n < 3 {
-        return Err(invalid(
-            "object.polygon",
-            format!("{n} vertices"),
-            "needs at least 3 vertices",
-        ));
-    }
-    for (i, v) in o.polygon.iter().enumerate() {
-        limits::LENGTH.check_all(&format!("object.polygon[{i}]"), v)?;
-    }
-    simple_polygon(&o.polygon)?;
-    let area2: f64 = (0..n)
-        .map(|i| {
-            let (a, b) = (o.polygon[i], o.polygon[(i + 1) % n]);
-            a[0] * b[1] - a[1] * b[0]
-        })
-        .sum();
-    if area2 <= 0.0 {
-        return Err(invalid(
-            "object.polygon",
-            format!("signed area {}", limits::show(area2 / 2.0)),
-            "vertices must be counter-clockwise with non-zero area",
-        ));
-    }
-    if o.pivot >= n {
-        return Err(invalid(
-            "object.pivot",
-            o.pivot,
-            &format!("must index the polygon (0..{n})"),
-        ));
-    }
-    if o.contact >= n || o.contact == o.pivot {
-        return Err(invalid(
-            "object.contact",
-            o.contact,
-            "must index the polygon and differ from the pivot",
-        ));
-    }
-    // The tool pushes B: a reflex vertex has no cone of directions to push.
-    let (p, b, q) = (
-        o.polygon[(o.contact + n - 1) % n],
-        o.polygon[o.contact],
-        o.polygon[(o.contact + 1) % n],
-    );
-    if (b[0] - p[0]) * (q[1] - b[1]) - (b[1] - p[1]) * (q[0] - b[0]) <= 0.0 {
-        return Err(invalid(
-            "object.contact",
-            o.contact,
-            "must be a convex vertex (interior angle below 180°)",
-        ));
-    }
-    limits::LENGTH.check_all("object.com", &o.com)?;
-    limits::LENGTH.check_all("object.p_a", &o.p_a)?;
-    limits::OBJECT_MASS.check("object.mass", o.mass)?;
-    if let Some(r) = o.rho {
-        limits::RHO.check("object.rho", r)?;
-    }
-    if let Some(p) = o.phi_v_deg {
-        limits::ANGLE.check("object.phi_v", p.to_radians())?;
-    }
-    Ok(())
-}
-
-/// No two vertices closer than [`limits::MIN_VERTEX_GAP`], no two edges
-/// that do not share a vertex touching.
-fn simple_polygon(p: &[[f64; 2]]) -> Result<(), ScenarioError> {
-    let n = p.len();
-    for i in 0..n {
-        for j in i + 1..n {
-            let d = (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]);
-            if d < limits::MIN_VERTEX_GAP {
-                return Err(invalid(
-                    &format!("object.polygon[{j}]"),
-                    format!("{:?}", p[j]),
-                    &format!(
-                        "repeats vertex {i} (vertices must be at least {} mm apart)",
-                        limits::MIN_VERTEX_GAP * 1e3
-                    ),
-                ));
-            }
-        }
-    }
-    let edge = |i: usize| (p[i], p[(i + 1) % n]);
-    for i in 0..n {
-        for j in i + 1..n {
-            // Adjacent edges share a vertex (edge n-1 and edge 0 too).
-            if j == i + 1 || (i == 0 && j == n - 1) {
-                continue;
-            }
-            let ((a, b), (c, d)) = (edge(i), edge(j));
-            if segments_touch(a, b, c, d) {
-                return Err(invalid(
-                    "object.polygon",
-                    format!("edges {i}–{} and {j}–{}", (i + 1) % n, (j + 1) % n),
-                    "cross: the polygon must be simple (not self-intersecting)",
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Whether segments ab and cd have a point in common.
-fn segments_touch(a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]) -> bool {
-    let cross = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
-        (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0])
-    };
-    let on = |o: [f64; 2], p: [f64; 2], q: [f64; 2]| {
-        q[0] >= o[0].min(p[0])
-            && q[0] <= o[0].max(p[0])
-            && q[1] >= o[1].min(p[1])
-            && q[1] <= o[1].max(p[1])
-    };
-    let (d1, d2) = (cross(c, d, a), cross(c, d, b));
-    let (d3, d4) = (cross(a, b, c), cross(a, b, d));
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
-        return true;
-    }
-    (d1 == 0.0 && on(c, d, a))
-        || (d2 == 0.0 && on(c, d, b))
-        || (d3 == 0.0 && on(a, b, c))
-        || (d4 == 0.0 && on(a, b, d))
-}
-
-/// The vertex cone at polygon vertex `i` (counter-clockwise polygon): the
-/// frame angle φ_V whose y-axis bisects the inward directions at the vertex,
-/// and ρ = tan of the half-angle, (π - interior angle)/2.
-pub fn vertex_cone(poly: &[[f64; 2]], i: usize) -> (f64, f64) {
-    let n = poly.len();
-    let (p, v, q) = (poly[(i + n - 1) % n], poly[i], poly[(i + 1) % n]);
-    // Outward normals of the two edges meeting at v (CCW: normal = (dy, -dx)).
-    let unit = |a: [f64; 2], b: [f64; 2]| {
-        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-        let l = dx.hypot(dy);
-        [dy / l, -dx / l]
-    };
-    let (n1, n2) = (unit(p, v), unit(v, q));
-    let bis = [-(n1[0] + n2[0]), -(n1[1] + n2[1])];
-    let half = 0.5 * (n1[0] * n2[0] + n1[1] * n2[1]).clamp(-1.0, 1.0).acos();
-    // Frame angle a has y-axis (-sin a, cos a) = bis / |bis|.
-    let phi = (-bis[0]).atan2(bis[1]);
-    (phi.rem_euclid(std::f64::consts::TAU), half.tan())
 }
