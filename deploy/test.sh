@@ -9,7 +9,7 @@
 #   4. the whole test suite inside the Debian 13 image (Ipopt 3.14), and
 #      `bench solver --no-peers` there (bench/RESULTS.md records it).
 # Usage: deploy/test.sh [all|base|images|run|suite]...   (default: all)
-# Slow (two cold Rust builds, 6–7 min each on 2 cores; 20 min in all): run it before a
+# Slow (two cold Rust builds, 6–10 min each on 2 cores; 20–38 min in all): run it before a
 # release and when deploy/ changes; CI runs the manifest checks only.
 set -euo pipefail
 cd "$(dirname "$0")/.."
