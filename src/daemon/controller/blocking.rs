@@ -63,18 +63,18 @@ impl Tracker {
         })
     }
 
-    /// What [`Controller::bridge`](super::Controller::bridge) sends in the blocking loop when a step is
-    /// due `elapsed` s into tracking: the last answer followed on, at its
-    /// pace, from the last command's target, reached at `until` (s into
-    /// tracking), for the step's expected time, the median of the last 9
-    /// waits (at most the step's budget, after which it is dropped). Without
-    /// it the gripper stood still while each step was solved and then made
-    /// the whole step's motion in what was left of the period (a quarter of
-    /// it at least): at 4 to 6 times the plan's speed once steps took most of
-    /// it, the object rocked and the next steps took longer still, until B
-    /// was lost (README, "Real time"). Bridging at most a period, and from
-    /// where the target would be a period after the last command was asked,
-    /// left the same stop-and-go where steps outlast the period (20 Hz).
+    /// What [`Controller::bridge`](super::Controller::bridge) sends in the blocking
+    /// loop when a step is due `elapsed` s into tracking: the last answer followed
+    /// on, at its pace, from the last command's target, reached at `until` (s into
+    /// tracking), for the step's expected time, the median of the last 9 waits (at
+    /// most the step's budget, after which it is dropped). Without it the gripper
+    /// stood still while each step was solved and then made the whole step's motion
+    /// in what was left of the period (a quarter of it at least): at 4 to 6 times
+    /// the plan's speed once steps took most of it, the object rocked and the next
+    /// steps took longer still, until B was lost (README, "Real time"). Bridging at
+    /// most a period, and from where the target would be a period after the last
+    /// command was asked, left the same stop-and-go where steps outlast the period
+    /// (20 Hz).
     pub(super) fn bridge(&self, s: &Setup, elapsed: f64, until: f64) -> Option<(Action, f64)> {
         let last = self.solved.as_ref()?;
         if !s.mpc_due(elapsed - last.at) {
@@ -87,16 +87,16 @@ impl Tracker {
         Some((self.toward(s, x, w, s.knot(elapsed)), ahead))
     }
 
-    /// Integral action ([`OffPaper::integral`](crate::daemon::OffPaper::integral), the blocking loop), once
-    /// per MPC step `elapsed` s into tracking: adds L times B's shortfall to
-    /// the commands' offset, from where the last solved answer puts B now,
-    /// without the lead, to where x̂ has it. The model's p_S lies off the
-    /// plant's S (x̂'s error, B off the tool's tip), a steady offset that
-    /// MODEL.md's MPC, a function of x̂ alone, does not remove. B's
-    /// shortfall, not S's: θ̂_T is the tactile reading's, noisier than θ̂_O.
-    /// Only after an answer from x̂: one from the nearest holdable state
-    /// starts off x̂ by that state's gap, which is no shortfall of the plant
-    /// (counted, it walked the gripper back after a 20° slip and lost B).
+    /// Integral action ([`OffPaper::integral`](crate::daemon::OffPaper::integral),
+    /// the blocking loop), once per MPC step `elapsed` s into tracking: adds L
+    /// times B's shortfall to the commands' offset, from where the last solved
+    /// answer puts B now, without the lead, to where x̂ has it. The model's p_S
+    /// lies off the plant's S (x̂'s error, B off the tool's tip), a steady offset
+    /// that MODEL.md's MPC, a function of x̂ alone, does not remove. B's shortfall,
+    /// not S's: θ̂_T is the tactile reading's, noisier than θ̂_O. Only after an
+    /// answer from x̂: one from the nearest holdable state starts off x̂ by that
+    /// state's gap, which is no shortfall of the plant (counted, it walked the
+    /// gripper back after a 20° slip and lost B).
     pub(super) fn integrate(&mut self, s: &Setup, tick: &Tick, x_hat: [f64; 3], elapsed: f64) {
         let l = s.off_paper.integral;
         let Some(last) = self.solved.as_ref() else {
