@@ -46,10 +46,10 @@ fn the_proto_states_the_same_ranges() {
 }
 
 /// The experiments kept as patches (`bench/*.patch`: the pads' torque in
-/// the model, the integral action's clamp) still apply to the tree: each
-/// hunk's context and removed lines are in its file, in order, as `git
-/// apply` needs them, and `bench/PAPER.md`, their record, says how to apply
-/// each.
+/// the model and out of the plant, the integral action's clamp) still
+/// apply to the tree: each hunk's context and removed lines are in its
+/// file, in order, as `git apply` needs them, and `bench/PAPER.md`, their
+/// record, says how to apply each.
 #[test]
 fn the_experiments_patches_still_apply() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -64,7 +64,14 @@ fn the_experiments_patches_still_apply() {
         .iter()
         .filter_map(|p| p.file_name()?.to_str())
         .collect();
-    assert_eq!(names, ["integral-clamp.patch", "pad-torque.patch"]);
+    assert_eq!(
+        names,
+        [
+            "integral-clamp.patch",
+            "pad-torque.patch",
+            "plant-pad-torque.patch"
+        ]
+    );
     for (patch, name) in patches.iter().zip(names) {
         let text = std::fs::read_to_string(patch).expect("the patch");
         assert!(hunks_apply(root, &text) > 0, "{name}: no hunk");
