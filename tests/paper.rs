@@ -547,6 +547,65 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
 }
 
 #[test]
+fn bench_paper_in_two_processes_gives_what_one_process_gives() {
+    // Off-default settings, so that a child that dropped one would differ
+    // (with the default lead and seed the closed loops end elsewhere).
+    let run = |jobs: &str, episodes: &std::path::Path| {
+        let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
+            .args(["bench", "paper", "--trials", "1", "--cells", "d1:5,d1:10"])
+            .args(["--lead-knots", "1", "--seed", "2", "--mpc-integral", "0.25"])
+            .args(["--json", "--jobs", jobs, "--episodes"])
+            .arg(episodes)
+            .output()
+            .unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (
+            v,
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let dir = std::env::temp_dir().join(format!("tactool-jobs-{}", std::process::id()));
+    let (one, one_code, _) = run("1", &dir.join("one"));
+    let (two, two_code, bar) = run("2", &dir.join("two"));
+    assert_eq!(one, two);
+    assert_eq!(one_code, two_code);
+    assert_eq!(one["protocol"]["lead_knots"], 1);
+    // The parent's bar counts the children's episodes, each once.
+    let items: Vec<&str> = bar
+        .lines()
+        .filter_map(|l| l.split_once("s: "))
+        .map(|(_, w)| w)
+        .collect();
+    assert_eq!(items.len(), 4, "{bar}");
+    for want in [
+        "d1:5 trial 1 Open",
+        "d1:5 trial 1 Closed",
+        "d1:10 trial 1 Open",
+        "d1:10 trial 1 Closed",
+    ] {
+        assert!(items.contains(&want), "{want} not in {bar}");
+    }
+    assert!(bar.contains("4/4"), "{bar}");
+    // The children keep each trial's log where one process does, with the
+    // same ground truth (the logs' solve times differ).
+    for sub in [
+        "d1_5/open-1",
+        "d1_5/closed-1",
+        "d1_10/open-1",
+        "d1_10/closed-1",
+    ] {
+        let [a, b] = ["one", "two"].map(|r| {
+            let text = std::fs::read_to_string(dir.join(r).join(sub).join("episode.json")).unwrap();
+            serde_json::from_str::<serde_json::Value>(&text).unwrap()["truth"].take()
+        });
+        assert!(a.as_array().is_some_and(|t| !t.is_empty()), "{sub}");
+        assert_eq!(a, b, "{sub}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn bench_paper_refuses_an_unknown_cell_and_out_of_range_flags_naming_them() {
     // `bench paper` with `args`: its exit status and stderr.
     let refused = |args: &[&str]| {

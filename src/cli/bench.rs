@@ -140,12 +140,15 @@ struct Target {
 }
 
 /// Progress on stderr: one line redrawn on a terminal, else one per item.
-pub(super) struct Progress {
+pub struct Progress {
     done: usize,
     total: usize,
     tty: bool,
     t0: std::time::Instant,
 }
+
+/// Between a progress line's figures and the item it names.
+const ITEM: &str = "s: ";
 
 impl Progress {
     pub(super) fn new(total: usize) -> Self {
@@ -156,21 +159,16 @@ impl Progress {
             t0: std::time::Instant::now(),
         }
     }
+    /// The item a progress line names (a child's, read by its parent).
+    pub fn item(line: &str) -> Option<&str> {
+        let (bar, rest) = line.strip_prefix('[')?.split_once("] ")?;
+        let is_bar = bar.chars().all(|c| c == '#' || c == '.');
+        is_bar.then(|| rest.split_once(ITEM).map(|(_, what)| what))?
+    }
+
     pub(super) fn step(&mut self, what: &str) {
         self.done += 1;
-        let width = 30;
-        let fill = width * self.done.min(self.total) / self.total.max(1);
-        let elapsed = self.t0.elapsed().as_secs_f64();
-        // The time left at the mean pace so far.
-        let eta = elapsed / self.done as f64 * self.total.saturating_sub(self.done) as f64;
-        let line = format!(
-            "[{}{}] {}/{} {elapsed:>5.1}s, ETA {:.0}s: {what}",
-            "#".repeat(fill),
-            ".".repeat(width - fill),
-            self.done,
-            self.total,
-            eta
-        );
+        let line = self.line(what);
         let mut e = std::io::stderr();
         if self.tty {
             let _ = write!(e, "\r{line:<90}");
@@ -180,6 +178,23 @@ impl Progress {
         } else {
             let _ = writeln!(e, "{line}");
         }
+    }
+
+    /// The bar, the count, the time and the ETA, and `what` ran last.
+    fn line(&self, what: &str) -> String {
+        let width = 30;
+        let fill = width * self.done.min(self.total) / self.total.max(1);
+        let elapsed = self.t0.elapsed().as_secs_f64();
+        // The time left at the mean pace so far.
+        let eta = elapsed / self.done as f64 * self.total.saturating_sub(self.done) as f64;
+        format!(
+            "[{}{}] {}/{} {elapsed:>5.1}s, ETA {:.0}{ITEM}{what}",
+            "#".repeat(fill),
+            ".".repeat(width - fill),
+            self.done,
+            self.total,
+            eta
+        )
     }
 }
 
@@ -497,5 +512,26 @@ fn print_table(out: &Output) {
             None => "not measured",
         };
         println!("  {:<28} {v:>6} (limit {:.2}): {met}", t.what, t.limit);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Progress;
+
+    #[test]
+    fn a_progress_line_gives_back_the_item_it_names() {
+        let mut p = Progress::new(80);
+        p.done = 12;
+        let what = "mass:0.2 trial 3 Closed";
+        let line = p.line(what);
+        assert!(
+            line.starts_with("[####") && line.contains(" 12/80 "),
+            "{line}"
+        );
+        assert_eq!(Progress::item(&line), Some(what));
+        // A child's other stderr lines are not progress.
+        assert_eq!(Progress::item("Error: cell d1:5: infeasible"), None);
+        assert_eq!(Progress::item("[ipopt] 5s: x"), None);
     }
 }

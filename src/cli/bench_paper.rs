@@ -50,6 +50,11 @@ pub struct PaperBenchArgs {
     /// The KKT solver.
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
+    /// Processes to run the cells in, a cell at a time each (Ipopt solves
+    /// one problem at a time per process); the figures run in this one
+    /// after. Default: the machine's cores. The results do not depend on it.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub jobs: Option<u32>,
     #[command(flatten)]
     pub lead: super::episode::LeadArgs,
     /// The closed loop's MPC as `sim`'s (default: the paper's).
@@ -92,15 +97,23 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
             unwritten.get_or_insert(err);
         }
     };
-    let results = run_cells(
-        &selected,
-        trials,
-        &r1,
-        &protocol,
-        &mut planner,
-        &mut tick,
-        &mut keep,
+    let jobs = a.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        |j| j as usize,
     );
+    let results = if jobs > 1 && selected.len() > 1 {
+        in_children(&selected, jobs, a, &mut |what| tick(0, 0, what))?
+    } else {
+        run_cells(
+            &selected,
+            trials,
+            &r1,
+            &protocol,
+            &mut planner,
+            &mut tick,
+            &mut keep,
+        )
+    };
     if let Some(err) = unwritten {
         return Err(err.context("--episodes: cannot write a trial's log"));
     }
@@ -122,6 +135,66 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     } else {
         1
     })
+}
+
+/// Runs each cell in a child process (`bench paper --cells ID --jobs 1
+/// --json`, the other settings as given), `jobs` at a time; its trials'
+/// logs go to `--episodes` as in one process.
+fn in_children(
+    cells: &[cells::Cell],
+    jobs: usize,
+    a: &PaperBenchArgs,
+    progress: &mut dyn FnMut(&str),
+) -> anyhow::Result<Vec<CellResult>> {
+    let exe = std::env::current_exe()?;
+    let commands = cells
+        .iter()
+        .map(|c| {
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.args([
+                "bench",
+                "paper",
+                "--json",
+                "--jobs",
+                "1",
+                "--cells",
+                &c.id(),
+            ])
+            .args(["--trials", &a.trials.to_string()])
+            .args(["--seed", &a.seed.to_string()])
+            .args(["--contact-force", &a.contact_force.to_string()])
+            .args(["--linear-solver", &a.linear_solver.to_string()])
+            .args(a.lead.args())
+            .args(a.off_paper.args());
+            if let Some(s) = a.knot_seconds {
+                cmd.args(["--knot-seconds", &s.to_string()]);
+            }
+            if let Some(d) = &a.episodes {
+                cmd.arg("--episodes").arg(d);
+            }
+            cmd
+        })
+        .collect();
+    let answers = super::children::run(jobs, commands, progress);
+    cells
+        .iter()
+        .zip(answers)
+        .map(|(cell, answer)| {
+            let id = cell.id();
+            let answer = answer.map_err(|e| anyhow::anyhow!("cell {id}: its process: {e}"))?;
+            let cell_json = serde_json::from_str::<Value>(&answer.stdout)
+                .ok()
+                .and_then(|v| v.get(cell.group.json_key())?.get(cell.key).cloned());
+            let Some(v) = cell_json else {
+                anyhow::bail!(
+                    "cell {id}: its process gave no result ({}): {}",
+                    answer.status,
+                    answer.stderr.join("\n")
+                );
+            };
+            CellResult::from_json(cell.clone(), v).map_err(|e| anyhow::anyhow!("cell {id}: {e}"))
+        })
+        .collect()
 }
 
 /// `--knot-seconds`, within the knot time's range.
@@ -185,7 +258,7 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
         crate::paper::trial::MASS_MU_C
     );
     println!(
-        "Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). Failures are the paper's: a broken contact (B lost, A sliding or lifted off the table), or θ_O off the goal by > 2°.",
+        "Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). A failure is the paper's, a broken contact (B lost, A sliding or lifted off the table), or, besides the paper's, θ_O ending more than 2° from the goal.",
         a.trials, r1.dt
     );
     let off = a.off_paper.off_paper();

@@ -27,7 +27,7 @@ pub struct RealtimeBenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Keep each episode's `steps.csv`, `episode.json` and plots in DIR/<i>
+    /// Keep each episode's `steps.csv`, `episode.json` and plots in `DIR/<i>`
     /// (default: a temporary directory, removed at the end).
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
@@ -106,11 +106,8 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         .args(["--max-age-knots", &a.mpc.max_age_knots.to_string()])
         .args(["--max-misses", &a.mpc.max_misses.to_string()])
         .args(["--mpc-every-knots", &a.mpc.mpc_every_knots.to_string()])
-        .args(["--lead-knots", &a.mpc.lead.lead_knots.to_string()])
-        .args([
-            "--mpc-grasp-weight",
-            &a.mpc.off_paper.mpc_grasp_weight.to_string(),
-        ])
+        .args(a.mpc.lead.args())
+        .args(a.mpc.off_paper.args())
         .args([
             "--mpc-async",
             match a.mpc.mpc_async {
@@ -121,15 +118,6 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         ]);
         if let Some(k) = a.mpc.mpc_max_iter {
             cmd.args(["--mpc-max-iter", &k.to_string()]);
-        }
-        if a.mpc.off_paper.mpc_nearest {
-            cmd.arg("--mpc-nearest");
-        }
-        if a.mpc.off_paper.lead_force {
-            cmd.arg("--lead-force");
-        }
-        if a.mpc.off_paper.mpc_integral > 0.0 {
-            cmd.args(["--mpc-integral", &a.mpc.off_paper.mpc_integral.to_string()]);
         }
         if let Some(r) = a.rate {
             cmd.args(["--rate", &r.to_string()]);

@@ -216,6 +216,13 @@ pub struct LeadArgs {
     pub lead_knots: usize,
 }
 
+impl LeadArgs {
+    /// These settings as command-line arguments, for a child process.
+    pub fn args(&self) -> Vec<String> {
+        vec!["--lead-knots".into(), self.lead_knots.to_string()]
+    }
+}
+
 /// Where the closed loop's MPC departs from the paper's (sim, daemon, bench
 /// realtime, bench paper alike).
 #[derive(Debug, clap::Args)]
@@ -253,6 +260,25 @@ impl OffPaperArgs {
             lead_force: self.lead_force,
             integral: self.mpc_integral,
         }
+    }
+
+    /// These settings as command-line arguments, for a child process (f64's
+    /// `Display` round-trips).
+    pub fn args(&self) -> Vec<String> {
+        let mut a = vec![
+            "--mpc-grasp-weight".into(),
+            self.mpc_grasp_weight.to_string(),
+        ];
+        if self.mpc_nearest {
+            a.push("--mpc-nearest".into());
+        }
+        if self.lead_force {
+            a.push("--lead-force".into());
+        }
+        if self.mpc_integral > 0.0 {
+            a.extend(["--mpc-integral".into(), self.mpc_integral.to_string()]);
+        }
+        a
     }
 }
 

@@ -5,6 +5,7 @@ pub mod bench_library;
 pub mod bench_paper;
 mod bench_realtime;
 pub mod calibrate;
+mod children;
 pub mod daemon;
 pub mod episode;
 pub mod health;

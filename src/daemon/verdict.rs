@@ -47,6 +47,16 @@ pub enum CauseKind {
 }
 
 impl CauseKind {
+    pub const ALL: [Self; 7] = [
+        Self::BLost,
+        Self::BNeverMade,
+        Self::ASlid,
+        Self::ALifted,
+        Self::Goal,
+        Self::Stopped,
+        Self::NotJudged,
+    ];
+
     /// Its name in JSON.
     pub fn name(self) -> &'static str {
         match self {

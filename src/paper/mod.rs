@@ -6,17 +6,18 @@
 pub mod cells;
 pub mod figures;
 pub mod library;
+mod readback;
 pub mod trial;
 
 use crate::daemon::{ControllerKind, EpisodeResult, Planner};
 use crate::model::Scenario;
 pub use cells::{Cell, Group, Kind, PaperCell};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 pub use trial::{Draw, Protocol, CONTACT_FORCE};
 
 /// A failed trial: which controller, which contact broke, when, and where
 /// θ_O ended.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrialFailure {
     pub controller: ControllerKind,
     /// 1-based, as the progress bar counts.
@@ -24,12 +25,21 @@ pub struct TrialFailure {
     pub seed: u64,
     /// "A" or "B" for a broken contact; `None` otherwise (the goal missed,
     /// or the episode could not run: `kind` "error").
-    pub contact: Option<&'static str>,
-    pub kind: &'static str,
+    #[serde(deserialize_with = "readback::contact")]
+    pub contact: Option<Name>,
+    /// A [`CauseKind`](crate::daemon::CauseKind)'s name, "error" or "unknown".
+    #[serde(deserialize_with = "readback::kind")]
+    pub kind: Name,
     pub t: Option<f64>,
+    #[serde(deserialize_with = "readback::nan_for_null")]
     pub final_theta_o_deg: f64,
     pub why: String,
 }
+
+/// A name from a fixed set. (Spelt `&'static str`, the field would make
+/// serde's derive borrow it from the input, which a child's answer, read
+/// into a `String`, does not outlive.)
+pub type Name = &'static str;
 
 /// One cell's outcome.
 #[derive(Debug, Clone, Serialize)]
@@ -46,9 +56,11 @@ pub struct CellResult {
     pub final_theta_o_deg: FinalAngles,
 }
 
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct FinalAngles {
+    #[serde(deserialize_with = "readback::nans_for_nulls")]
     pub open: Vec<f64>,
+    #[serde(deserialize_with = "readback::nans_for_nulls")]
     pub closed: Vec<f64>,
 }
 

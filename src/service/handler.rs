@@ -18,7 +18,7 @@ impl PlannerService {
     }
 }
 
-/// The client's deadline from the `grpc-timeout` header ("<n><unit>").
+/// The client's deadline from the `grpc-timeout` header (`<n><unit>`).
 fn grpc_timeout<T>(req: &Request<T>) -> Option<Duration> {
     let v = req.metadata().get("grpc-timeout")?.to_str().ok()?;
     let (num, unit) = v.split_at(v.len().checked_sub(1)?);

@@ -26,7 +26,7 @@ use crate::sim::Grip;
 use std::time::{Duration, Instant};
 
 /// Which control law an episode runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ControllerKind {
     Open,
