@@ -140,7 +140,7 @@ struct Target {
 }
 
 /// Progress on stderr: one line redrawn on a terminal, else one per item.
-pub struct Progress {
+pub(super) struct Progress {
     done: usize,
     total: usize,
     tty: bool,
@@ -160,7 +160,7 @@ impl Progress {
         }
     }
     /// The item a progress line names (a child's, read by its parent).
-    pub fn item(line: &str) -> Option<&str> {
+    pub(super) fn item(line: &str) -> Option<&str> {
         let (bar, rest) = line.strip_prefix('[')?.split_once("] ")?;
         let is_bar = bar.chars().all(|c| c == '#' || c == '.');
         is_bar.then(|| rest.split_once(ITEM).map(|(_, what)| what))?
