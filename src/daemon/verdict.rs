@@ -47,6 +47,7 @@ pub enum CauseKind {
 }
 
 impl CauseKind {
+    /// Every kind (what `bench paper` reads back from a child's JSON).
     pub const ALL: [Self; 7] = [
         Self::BLost,
         Self::BNeverMade,

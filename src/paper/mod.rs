@@ -36,6 +36,11 @@ pub struct TrialFailure {
     pub why: String,
 }
 
+/// A failure's `kind` when the episode could not run (its plan failed), and
+/// when it failed without a cause.
+pub const ERROR: Name = "error";
+pub const UNKNOWN: Name = "unknown";
+
 /// A name from a fixed set. (Spelt `&'static str`, the field would make
 /// serde's derive borrow it from the input, which a child's answer, read
 /// into a `String`, does not outlive.)
@@ -109,7 +114,7 @@ pub fn run_trial(
             let failure = (!r.success).then(|| {
                 let c = r.cause;
                 fail(
-                    c.map_or("unknown", |c| c.kind.name()),
+                    c.map_or(UNKNOWN, |c| c.kind.name()),
                     c.and_then(|c| c.contact),
                     c.and_then(|c| c.t),
                     deg,
@@ -125,7 +130,7 @@ pub fn run_trial(
         }
         Err(e) => Outcome {
             success: false,
-            failure: Some(fail("error", None, None, f64::NAN, format!("{e:#}"))),
+            failure: Some(fail(ERROR, None, None, f64::NAN, format!("{e:#}"))),
             final_theta_o_deg: f64::NAN,
             episode: None,
         },

@@ -1,11 +1,8 @@
 //! A cell's result read back from its JSON: a `bench paper --jobs` child
 //! process answers with the JSON one process prints.
-use super::{Cell, CellResult, FinalAngles, Name, TrialFailure};
-use crate::daemon::CauseKind;
+use super::{Cell, CellResult, FinalAngles, Name, TrialFailure, ERROR, UNKNOWN};
+use crate::daemon::{Cause, CauseKind};
 use serde::{Deserialize, Deserializer};
-
-/// The names a failure's `kind` takes besides [`CauseKind`]'s.
-const OTHER_KINDS: [&str; 2] = ["error", "unknown"];
 
 /// A cell's tally as its JSON has it.
 #[derive(Deserialize)]
@@ -43,13 +40,18 @@ fn pick<E: serde::de::Error>(s: &str, mut names: impl Iterator<Item = Name>) -> 
 /// A failure's `kind`.
 pub(super) fn kind<'de, D: Deserializer<'de>>(d: D) -> Result<Name, D::Error> {
     let names = CauseKind::ALL.map(CauseKind::name).into_iter();
-    pick(&String::deserialize(d)?, names.chain(OTHER_KINDS))
+    pick(&String::deserialize(d)?, names.chain([ERROR, UNKNOWN]))
 }
 
-/// A failure's `contact`: "A", "B" or null.
+/// A failure's `contact`: one a [`Cause`] names ("A", "B"), or null.
 pub(super) fn contact<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Name>, D::Error> {
+    let names = || {
+        CauseKind::ALL
+            .into_iter()
+            .filter_map(|k| Cause::new(k, None).contact)
+    };
     Option::<String>::deserialize(d)?
-        .map(|s| pick(&s, ["A", "B"].into_iter()))
+        .map(|s| pick(&s, names()))
         .transpose()
 }
 
