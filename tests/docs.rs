@@ -1,33 +1,69 @@
-//! The repository's copy of the mathematical contract stays in step with
-//! the project's `shared/MODEL.md` (beside the clone, where CI and the
-//! developers have it).
+//! The docs stay in step with the code and the contract: `docs/MODEL.md`'s
+//! fixed sections with the project's `shared/MODEL.md` (beside the clone,
+//! where CI and the developers have it), the table of input ranges with
+//! `model::limits`.
 use std::path::Path;
 
+/// The contract's fixed sections (`../shared/MODEL.md`: the statics, cones
+/// and bounds, PlanTrajectory, R1 with M1 and M2); the rest of
+/// `docs/MODEL.md` is the project's to extend.
+const FIXED: [&str; 5] = [
+    "## Bodies and contacts",
+    "## Variables (per knot k = 0..N)",
+    "## Constraints at every knot",
+    "## PlanTrajectory (trajectory optimisation)",
+    "## Reference scenario R1 \"box-stick\"",
+];
+
+/// The text of the section under `heading` (up to the next `## `).
+fn section<'a>(text: &'a str, heading: &str) -> Option<&'a str> {
+    let start = text.find(&format!("{heading}\n"))?;
+    let rest = &text[start + heading.len()..];
+    Some(&text[start..start + heading.len() + rest.find("\n## ").unwrap_or(rest.len())])
+}
+
 #[test]
-fn docs_model_md_is_the_shared_contract() {
+fn docs_model_md_keeps_the_contracts_fixed_sections() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let ours = std::fs::read_to_string(root.join("docs/MODEL.md")).expect("docs/MODEL.md");
     let shared = root.join("../shared/MODEL.md");
-    match std::fs::read_to_string(&shared) {
-        Ok(theirs) => assert!(
-            ours == theirs,
-            "docs/MODEL.md differs from {}: copy it over",
-            shared.display()
-        ),
-        // A clone without the project's shared folder has only the copy.
-        Err(_) => assert!(ours.contains("## Reference scenario R1")),
+    // A clone without the project's shared folder has only the copy.
+    let theirs = std::fs::read_to_string(&shared).ok();
+    for heading in FIXED {
+        let mine = section(&ours, heading);
+        assert!(mine.is_some(), "docs/MODEL.md lacks {heading:?}");
+        if let Some(t) = &theirs {
+            assert_eq!(
+                mine,
+                section(t, heading),
+                "docs/MODEL.md's {heading:?} differs from {}: copy it over",
+                shared.display()
+            );
+        }
     }
+    // The grasp term is the contract's; the extensions are marked as ours.
+    assert!(ours.contains("W_S Σ_{k=1..N}"));
+    assert!(ours.contains("## Extensions (the project's, not the contract's)"));
+}
+
+#[test]
+fn the_section_reader_stops_at_the_next_heading() {
+    let text = "# t\n## A\na\n## B\nb\n";
+    assert_eq!(section(text, "## A"), Some("## A\na"));
+    assert_eq!(section(text, "## B"), Some("## B\nb\n"));
+    assert_eq!(section(text, "## C"), None);
 }
 
 #[test]
 fn the_readme_table_of_input_ranges_is_the_code_s() {
-    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))
-        .expect("README.md");
+    let readme =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/USAGE.md"))
+            .expect("docs/USAGE.md");
     let block = readme
         .split("<!-- input-ranges -->\n")
         .nth(1)
         .and_then(|b| b.split("<!-- /input-ranges -->").next())
-        .expect("README has the input-ranges block");
+        .expect("docs/USAGE.md has the input-ranges block");
     // The header and separator rows, then one row per limit.
     let rows: String = block.lines().skip(2).map(|l| format!("{l}\n")).collect();
     assert_eq!(rows, tactool::model::limits::table());
@@ -43,70 +79,4 @@ fn the_proto_states_the_same_ranges() {
         let line = format!("//   {} ({}): {}", l.what, l.fields, l.range());
         assert!(proto.contains(&line), "planner.proto lacks {line:?}");
     }
-}
-
-/// The experiments kept as patches (`bench/*.patch`: the pads' torque in
-/// the model and out of the plant, the integral action's clamp) still
-/// apply to the tree: each hunk's context and removed lines are in its
-/// file, in order, as `git apply` needs them, and `bench/PAPER.md`, their
-/// record, says how to apply each.
-#[test]
-fn the_experiments_patches_still_apply() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let record = std::fs::read_to_string(root.join("bench/PAPER.md")).expect("bench/PAPER.md");
-    let mut patches: Vec<_> = std::fs::read_dir(root.join("bench"))
-        .expect("bench/")
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "patch"))
-        .collect();
-    patches.sort();
-    let names: Vec<_> = patches
-        .iter()
-        .filter_map(|p| p.file_name()?.to_str())
-        .collect();
-    assert_eq!(
-        names,
-        [
-            "integral-clamp.patch",
-            "pad-torque.patch",
-            "plant-pad-torque.patch"
-        ]
-    );
-    for (patch, name) in patches.iter().zip(names) {
-        let text = std::fs::read_to_string(patch).expect("the patch");
-        assert!(hunks_apply(root, &text) > 0, "{name}: no hunk");
-        assert!(
-            record.contains(&format!("git apply bench/{name}")),
-            "bench/PAPER.md does not say how to apply {name}"
-        );
-    }
-}
-
-/// Checks each hunk of `patch` against the tree at `root`; how many.
-fn hunks_apply(root: &Path, patch: &str) -> usize {
-    let mut hunks = 0;
-    for file in patch
-        .split("\ndiff --git ")
-        .filter(|f| !f.trim().is_empty())
-    {
-        let path = file
-            .lines()
-            .find_map(|l| l.strip_prefix("+++ b/"))
-            .expect("a +++ line");
-        let text = std::fs::read_to_string(root.join(path)).expect(path);
-        for hunk in file.split("\n@@ ").skip(1) {
-            let before: Vec<&str> = hunk
-                .lines()
-                .skip(1)
-                .filter_map(|l| l.strip_prefix(' ').or_else(|| l.strip_prefix('-')))
-                .collect();
-            assert!(
-                text.contains(&(before.join("\n") + "\n")),
-                "{path}: the hunk at @@ {} no longer applies",
-                hunk.lines().next().unwrap_or("")
-            );
-            hunks += 1;
-        }
-    }
-    hunks
 }

@@ -1,7 +1,7 @@
 //! The paper's experiments (`tactool bench paper`): the slipped start of
 //! Table I, and single trials of its cells on the rapier2d plant.
 use std::process::Command;
-use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess, OffPaper};
+use tactool::daemon::{run_episode, ControllerConfig, ControllerKind, EpisodeConfig, InProcess};
 use tactool::model::geometry::{add, rot_c};
 use tactool::model::mpc::{reference_from_plan, solve_step, MpcStep};
 use tactool::model::transcription::kinematics;
@@ -10,9 +10,12 @@ use tactool::paper::{cells, run_trial, Draw, Outcome, Protocol, CONTACT_FORCE};
 use tactool::robot::{Disturbances, Robot, SimRobot};
 use tactool::sim::{SlipAt, Start, Truth};
 
-/// The bench's default protocol.
+/// The bench's protocol with the paper's controller (`--preset paper`).
 fn protocol() -> Protocol {
-    Protocol::new(CONTACT_FORCE, 1).unwrap()
+    Protocol {
+        control: ControllerConfig::paper(),
+        ..Protocol::new(CONTACT_FORCE, 1).unwrap()
+    }
 }
 
 /// Where the tool's tip and the object's vertex B are in the ground truth
@@ -150,15 +153,10 @@ fn at_one_second_knots_a_late_contact_at_knot_150_is_inside_the_episode() {
 /// The off-paper closed loop of `bench/PAPER.md`'s "Off the paper" table: the MPC's grasp
 /// term and, when x̂ does not hold, a step from the nearest state that does.
 fn ours() -> Protocol {
-    Protocol {
-        off_paper: OffPaper {
-            grasp_weight: 0.01,
-            nearest: true,
-            lead_force: false,
-            integral: 0.0,
-        },
-        ..protocol()
-    }
+    let mut p = protocol();
+    p.control.mpc.grasp_weight = 0.01;
+    p.control.mpc.nearest = true;
+    p
 }
 
 /// A 15° slip after contact: x̂ does not hold, and the nearest state that
@@ -175,7 +173,7 @@ fn one_trial_of_a_fifteen_degree_slip_recovers_with_the_lead_knots_force() {
     assert_eq!((f.kind, f.contact), ("b_lost", Some("B")), "{}", f.why);
     assert!(f.t.unwrap() < 1.0, "{f:?}");
     let mut lead = ours();
-    lead.off_paper.lead_force = true;
+    lead.control.command.lead_force = true;
     let r = run_trial(&c, 0, ControllerKind::Closed, &sc, &lead, &mut planner);
     assert!(r.success, "{:?}", r.failure);
 }
@@ -193,18 +191,13 @@ fn one_trial_of_a_twenty_degree_slip_recovers_only_from_the_nearest_holdable_sta
     let c = cell("x:slip20");
     let both = ours();
     let mut held = both.clone();
-    held.off_paper.nearest = false;
+    held.control.mpc.nearest = false;
     let failed = run_trial(&c, 0, ControllerKind::Closed, &sc, &held, &mut planner);
     assert!(!failed.success);
     let nearest = run_trial(&c, 0, ControllerKind::Closed, &sc, &both, &mut planner);
     assert!(nearest.success, "{:?}", nearest.failure);
-    let integral = Protocol {
-        off_paper: OffPaper {
-            integral: 0.25,
-            ..both.off_paper
-        },
-        ..both
-    };
+    let mut integral = both;
+    integral.control.command.integral = 0.25;
     let r = run_trial(&c, 0, ControllerKind::Closed, &sc, &integral, &mut planner);
     assert!(r.success, "{:?}", r.failure);
 }
@@ -367,10 +360,8 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     );
     // A lead of 8 knots asks twice that advance, past the offset: the same
     // trial tips the object and succeeds.
-    let longer = Protocol {
-        lead_knots: 8,
-        ..protocol()
-    };
+    let mut longer = protocol();
+    longer.control.command.lead_knots = 8;
     let r = trial_4(&longer);
     assert!(r.success, "{:?}", r.failure);
     // Integral action with the paper's lead (`--mpc-integral 0.5`) adds B's
@@ -384,7 +375,7 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
 /// The paper's MPC with integral action of gain `l` (`--mpc-integral`).
 fn integral(l: f64) -> Protocol {
     let mut p = protocol();
-    p.off_paper.integral = l;
+    p.control.command.integral = l;
     p
 }
 
@@ -486,6 +477,8 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
             "1",
             "--cells",
             "d1:15,mass:1.0",
+            "--preset",
+            "paper",
             "--json",
             "--episodes",
             episodes.to_str().unwrap(),
@@ -529,15 +522,23 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
         );
     }
     assert!(v["disturbance2"].is_null() && v["figures"].as_array().unwrap().is_empty());
-    // The closed loop is the paper's unless asked otherwise.
+    // `--preset paper` is the paper's closed loop, and the JSON says so.
     let p = &v["protocol"];
     assert_eq!(
         (
+            &p["preset"],
             &p["mpc_grasp_weight"],
             &p["mpc_nearest"],
+            &p["lead_force"],
             &p["mpc_integral"]
         ),
-        (&0.0.into(), &false.into(), &0.0.into())
+        (
+            &"paper".into(),
+            &0.0.into(),
+            &false.into(),
+            &false.into(),
+            &0.0.into()
+        )
     );
     // The exit status says whether every closed-loop trial succeeded.
     let all_closed = [&v["disturbance1"]["15"], &v["mass"]["1.0"]]
@@ -548,12 +549,13 @@ fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
 
 #[test]
 fn bench_paper_in_two_processes_gives_what_one_process_gives() {
-    // Off-default settings, so that a child that dropped one would differ
-    // (with the default lead and seed the closed loops end elsewhere).
+    // Off-preset settings, so that a child that dropped one would differ
+    // (with the preset's lead and seed the closed loops end elsewhere).
     let run = |jobs: &str, episodes: &std::path::Path| {
         let out = Command::new(env!("CARGO_BIN_EXE_tactool"))
             .args(["bench", "paper", "--trials", "1", "--cells", "d1:5,d1:10"])
-            .args(["--lead-knots", "1", "--seed", "2", "--mpc-integral", "0.25"])
+            .args(["--preset", "paper", "--lead-knots", "1", "--seed", "2"])
+            .args(["--mpc-integral", "0.25"])
             .args(["--json", "--jobs", jobs, "--episodes"])
             .arg(episodes)
             .output()
@@ -672,7 +674,7 @@ fn the_open_loop_commands_the_plans_gripper_angle_lead_knots_ahead() {
         .trajectory;
     let cfg = EpisodeConfig {
         controller: ControllerKind::Open,
-        ..EpisodeConfig::default()
+        ..EpisodeConfig::paper()
     };
     let mut robot = SimRobot::new(&sc, &Disturbances::default(), 1, 30.0);
     let r = run_episode(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
@@ -680,7 +682,7 @@ fn the_open_loop_commands_the_plans_gripper_angle_lead_knots_ahead() {
     let steps: Vec<_> = r.log.iter().filter(|s| s.knot < n).collect();
     assert!(steps.len() >= n - 1, "{} steps", steps.len());
     for s in steps {
-        let want = plan.theta_g[(s.knot + cfg.lead_knots).min(n)];
+        let want = plan.theta_g[(s.knot + cfg.control.command.lead_knots).min(n)];
         assert!(
             (s.theta_g_cmd - want).abs() < 1e-6,
             "knot {}: {} against {want}",

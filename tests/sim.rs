@@ -2,11 +2,11 @@
 mod common;
 use common::server::Server;
 use std::time::Duration;
-use tactool::daemon::realtime::RealTimeConfig;
 use tactool::daemon::{
     run_episode as run, ControllerKind as Controller, EpisodeConfig, EpisodeResult, InProcess,
     Planner, Step,
 };
+use tactool::daemon::{ControllerConfig, MpcMode};
 use tactool::model::holding::holding;
 use tactool::model::mpc::MpcStep;
 use tactool::model::{Scenario, Trajectory};
@@ -19,7 +19,7 @@ fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
     let cfg = EpisodeConfig {
         controller,
         seed,
-        ..EpisodeConfig::default()
+        ..EpisodeConfig::paper()
     };
     run(
         &sc,
@@ -72,7 +72,7 @@ fn after_a_forced_contact_loss_the_estimator_flags_itself_invalid() {
     };
     let cfg = EpisodeConfig {
         controller: Controller::Open,
-        ..EpisodeConfig::default()
+        ..EpisodeConfig::paper()
     };
     let mut robot = SimRobot::new(&sc, &d, 1, 30.0);
     let r = run(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
@@ -180,7 +180,7 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
     let server = Server::start(&["--workers", "1"]);
     let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
-        ..EpisodeConfig::default()
+        ..EpisodeConfig::paper()
     };
     let mut planner = GrpcPlanner::connect(&server.url()).unwrap();
     let remote = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, cfg.seed)).unwrap();
@@ -212,7 +212,7 @@ fn two_replicas_balance_the_steps_and_one_stopped_mid_episode_costs_nothing() {
     let mut a = Server::start(&["--workers", "1"]);
     let b = Server::start(&["--workers", "1", "--metrics", &metrics]);
     let sc = Scenario::r1().unwrap();
-    let cfg = EpisodeConfig::default();
+    let cfg = EpisodeConfig::paper();
     let mut planner = GrpcPlanner::connect(&format!("{},{}", a.addr, b.addr)).unwrap();
     assert_eq!(planner.replicas().len(), 2);
     let mut robot = robot(&sc, 0.0, cfg.seed);
@@ -261,11 +261,8 @@ impl tactool::daemon::Planner for Stalled {
 /// R1's closed loop with the MPC off the loop, on the lockstep plant.
 fn asynchronous_on_lockstep(planner: &mut (dyn Planner + Send)) -> EpisodeResult {
     let sc = Scenario::r1().unwrap();
-    let cfg = EpisodeConfig {
-        controller: Controller::Closed,
-        mpc_async: Some(true),
-        ..EpisodeConfig::default()
-    };
+    let mut cfg = EpisodeConfig::paper();
+    cfg.control.mpc.mode = MpcMode::Asynchronous;
     run(&sc, &cfg, planner, &mut robot(&sc, 0.0, 1)).unwrap()
 }
 
@@ -279,7 +276,7 @@ fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
     assert!(t0.elapsed().as_secs_f64() < 40.0, "{:?}", t0.elapsed());
     // On the lockstep plant an answer is many knots old when it arrives:
     // none is applied, and the loop says it holds.
-    let max_age = RealTimeConfig::default().max_age_knots as f64;
+    let max_age = ControllerConfig::default().safety.max_age_knots as f64;
     assert!(r
         .log
         .iter()
@@ -384,16 +381,17 @@ fn claimed_real_time(
     slip_deg: f64,
 ) -> EpisodeResult {
     let sc = Scenario::r1().unwrap();
-    let cfg = EpisodeConfig {
-        controller: Controller::Closed,
-        mpc_async: Some(asynchronous),
-        step_budget: Some(budget),
-        clock: tactool::daemon::clock::ClockLimits {
-            max_jump: f64::INFINITY,
-            max_stall: f64::INFINITY,
-        },
-        ..EpisodeConfig::default()
+    let mut cfg = EpisodeConfig::paper();
+    let c = &mut cfg.control;
+    c.mpc.mode = if asynchronous {
+        MpcMode::Asynchronous
+    } else {
+        MpcMode::Blocking
     };
+    c.safety.step_budget_ms = budget.as_secs_f64() * 1e3;
+    // The clock checks off (the lockstep plant only claims real time).
+    c.safety.clock_max_jump_s = f64::INFINITY;
+    c.safety.clock_max_stall_s = f64::INFINITY;
     let robot = &mut RealTimeClaim(robot(&sc, slip_deg, 1));
     let r = run(&sc, &cfg, planner, robot).unwrap();
     assert!(r.stopped.is_none(), "{:?}", r.stopped);
@@ -493,7 +491,7 @@ fn after_the_plans_end_the_async_loop_still_applies_its_answers() {
     // answer stamped with that knot would be too old at every one of them.
     let (horizon, max_age) = (
         Scenario::r1().unwrap().horizon,
-        RealTimeConfig::default().max_age_knots,
+        ControllerConfig::default().safety.max_age_knots,
     );
     let late: Vec<_> = r
         .log
@@ -584,7 +582,7 @@ fn a_robot_clock_that_jumps_or_stalls_stops_the_loop_with_a_firm_hold() {
         };
         let cfg = EpisodeConfig {
             controller: Controller::Open,
-            ..EpisodeConfig::default()
+            ..EpisodeConfig::paper()
         };
         let r = run(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
         let why = r.stopped.clone().expect("the loop did not stop");
@@ -622,11 +620,8 @@ fn at_twice_the_knot_rate_the_mpc_solves_once_per_knot_and_the_loop_interpolates
     // at every other control step, and the steps between command from the
     // newest answer (no solve, no hold).
     let sc = Scenario::r1().unwrap();
-    let cfg = EpisodeConfig {
-        controller: Controller::Closed,
-        rate_hz: Some(20.0),
-        ..EpisodeConfig::default()
-    };
+    let mut cfg = EpisodeConfig::paper();
+    cfg.control.mpc.rate_hz = Some(20.0);
     let r = run(
         &sc,
         &cfg,
@@ -685,7 +680,7 @@ fn on_the_lockstep_plant_every_failed_step_starts_from_a_state_the_model_cannot_
     let cfg = EpisodeConfig {
         controller: Controller::Closed,
         seed: 2,
-        ..EpisodeConfig::default()
+        ..EpisodeConfig::paper()
     };
     let mut planner = CountingUnholdable {
         inner: InProcess::default(),
@@ -735,18 +730,13 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
     // without the flag are taken, looked for among ten.
     let sc = Scenario::r1().unwrap();
     let episode = |seed, nearest| {
-        let cfg = EpisodeConfig {
-            controller: Controller::Closed,
-            rate_hz: Some(20.0),
+        let mut cfg = EpisodeConfig {
             seed,
-            off_paper: tactool::daemon::OffPaper {
-                grasp_weight: 0.01,
-                nearest,
-                lead_force: false,
-                integral: 0.0,
-            },
-            ..EpisodeConfig::default()
+            ..EpisodeConfig::paper()
         };
+        cfg.control.mpc.rate_hz = Some(20.0);
+        cfg.control.mpc.grasp_weight = 0.01;
+        cfg.control.mpc.nearest = nearest;
         let mut planner = CountingUnholdable {
             inner: InProcess {
                 mpc_max_iter: Some(8),
@@ -794,15 +784,13 @@ fn integral_action_tips_a_believed_15_g_object_and_the_async_loop_refuses_it() {
     let r1 = Scenario::r1().unwrap();
     let believed = tactool::paper::trial::believed_mass(&r1, 0.015).unwrap();
     let episode = |asynchronous: bool, integral: f64| {
-        let cfg = EpisodeConfig {
-            controller: Controller::Closed,
-            mpc_async: Some(asynchronous),
-            off_paper: tactool::daemon::OffPaper {
-                integral,
-                ..Default::default()
-            },
-            ..EpisodeConfig::default()
+        let mut cfg = EpisodeConfig::paper();
+        cfg.control.mpc.mode = if asynchronous {
+            MpcMode::Asynchronous
+        } else {
+            MpcMode::Blocking
         };
+        cfg.control.command.integral = integral;
         run(
             &believed,
             &cfg,

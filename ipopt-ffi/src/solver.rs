@@ -260,9 +260,10 @@ impl<'a> Solver<'a> {
         self
     }
 
-    /// Test hook: the first factorization of our linear solver in this solve
-    /// panics, as a bug in it would (the solve must end cleanly).
-    #[doc(hidden)]
+    /// Test hook (feature `test-hooks`): the first factorization of our
+    /// linear solver in this solve panics, as a bug in it would (the solve
+    /// must end cleanly).
+    #[cfg(feature = "test-hooks")]
     pub fn inject_linear_solver_panic(&mut self) -> &mut Self {
         self.inject_panic = true;
         self

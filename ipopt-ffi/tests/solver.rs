@@ -258,14 +258,18 @@ fn nan_or_panic_in_our_linear_solver_ends_the_solve_with_its_reason() {
         Some(StopReason::LinearSolver(m)) => assert!(m.contains("not finite"), "{m}"),
         other => panic!("stop = {other:?}"),
     }
-    let sol = Solver::new()
-        .linear_solver(ipopt_ffi::LinearSolver::Ldl)
-        .inject_linear_solver_panic()
-        .solve(&Hs071::default(), &start())
-        .unwrap();
-    match &sol.stop {
-        Some(StopReason::LinearSolver(m)) => assert!(m.contains("injected fault"), "{m}"),
-        other => panic!("stop = {other:?}"),
+    // The panic is a test hook (`.ci/run` runs this with `--features test-hooks`).
+    #[cfg(feature = "test-hooks")]
+    {
+        let sol = Solver::new()
+            .linear_solver(ipopt_ffi::LinearSolver::Ldl)
+            .inject_linear_solver_panic()
+            .solve(&Hs071::default(), &start())
+            .unwrap();
+        match &sol.stop {
+            Some(StopReason::LinearSolver(m)) => assert!(m.contains("injected fault"), "{m}"),
+            other => panic!("stop = {other:?}"),
+        }
     }
     // The process is fine and the next solve succeeds.
     assert_hs071_optimum(&Solver::new().solve(&Hs071::default(), &start()).unwrap());

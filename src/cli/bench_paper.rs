@@ -2,7 +2,7 @@
 //! from seeded, randomized trials on the rapier2d plant, the paper's numbers
 //! beside ours, and its estimator figure and Fig. mpc_result.
 use super::bench::Progress;
-use crate::daemon::{ControllerKind, InProcess};
+use crate::daemon::{ControllerConfig, ControllerKind, InProcess, Preset};
 use crate::model::Scenario;
 use crate::paper::{cells, figures, run_cells, CellResult, Group, Protocol};
 use ipopt_ffi::LinearSolver;
@@ -55,11 +55,10 @@ pub struct PaperBenchArgs {
     /// after. Default: the machine's cores. The results do not depend on it.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=64))]
     pub jobs: Option<u32>,
+    /// The controller, as `sim`'s (default: the product's; `--preset paper`:
+    /// the paper's).
     #[command(flatten)]
-    pub lead: super::episode::LeadArgs,
-    /// The closed loop's MPC as `sim`'s (default: the paper's).
-    #[command(flatten)]
-    pub off_paper: super::episode::OffPaperArgs,
+    pub control: super::episode::ControllerArgs,
 }
 
 pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
@@ -76,14 +75,14 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         Some(dt) => Scenario::r1()?.with_dt(dt)?,
         None => Scenario::r1()?,
     };
+    let control = a.control.resolve()?;
     let protocol = Protocol {
-        off_paper: a.off_paper.off_paper(),
-        lead_knots: a.lead.lead_knots,
+        control,
         ..Protocol::new(a.contact_force, a.seed)?
     };
     let mut planner = InProcess {
         linear_solver: a.linear_solver,
-        mpc_max_iter: None,
+        mpc_max_iter: control.mpc.max_iter,
     };
     let figure_episodes = if a.out.is_some() { 3 * trials } else { 0 };
     let mut progress = Progress::new(selected.len() * trials * 2 + figure_episodes);
@@ -102,7 +101,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         |j| j as usize,
     );
     let results = if jobs > 1 && selected.len() > 1 {
-        in_children(&selected, jobs, a, &mut |what| tick(0, 0, what))?
+        in_children(&selected, jobs, a, &control, &mut |what| tick(0, 0, what))?
     } else {
         run_cells(
             &selected,
@@ -121,10 +120,10 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         Some(dir) => figures::write(dir, trials, &r1, &protocol, &mut planner, &mut tick)?,
         None => Vec::new(),
     };
-    let out = output(&results, &figures, a, &r1);
+    let out = output(&results, &figures, a, &control, &r1);
     super::emit_results(a.out.as_deref(), a.json, &out)?;
     if !a.json {
-        print_tables(&results, a, &r1);
+        print_tables(&results, a, &control, &r1);
         for f in &figures {
             println!("wrote {}", f.display());
         }
@@ -138,12 +137,13 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
 }
 
 /// Runs each cell in a child process (`bench paper --cells ID --jobs 1
-/// --json`, the other settings as given), `jobs` at a time; its trials'
-/// logs go to `--episodes` as in one process.
+/// --json`, the other settings as given, the controller's serialised),
+/// `jobs` at a time; its trials' logs go to `--episodes` as in one process.
 fn in_children(
     cells: &[cells::Cell],
     jobs: usize,
     a: &PaperBenchArgs,
+    control: &ControllerConfig,
     progress: &mut dyn FnMut(&str),
 ) -> anyhow::Result<Vec<CellResult>> {
     let exe = std::env::current_exe()?;
@@ -164,8 +164,7 @@ fn in_children(
             .args(["--seed", &a.seed.to_string()])
             .args(["--contact-force", &a.contact_force.to_string()])
             .args(["--linear-solver", &a.linear_solver.to_string()])
-            .args(a.lead.args())
-            .args(a.off_paper.args());
+            .args(["--config-toml", &control.to_toml()]);
             if let Some(s) = a.knot_seconds {
                 cmd.args(["--knot-seconds", &s.to_string()]);
             }
@@ -204,7 +203,13 @@ fn knot_seconds(v: &str) -> Result<f64, String> {
 
 /// `{"disturbance1": {"5": cell, …}, "disturbance2": …, "mass": …,
 /// "harder": …, "figures": [paths], "protocol": …}`.
-fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &Scenario) -> Value {
+fn output(
+    results: &[CellResult],
+    figures: &[PathBuf],
+    a: &PaperBenchArgs,
+    control: &ControllerConfig,
+    r1: &Scenario,
+) -> Value {
     let (plant_kg, knot_s) = (r1.object.mass, r1.dt);
     let mut top = Map::new();
     for r in results {
@@ -222,11 +227,12 @@ fn output(results: &[CellResult], figures: &[PathBuf], a: &PaperBenchArgs, r1: &
             "trials": a.trials,
             "seed": a.seed,
             "knot_s": knot_s,
-            "mpc_grasp_weight": a.off_paper.mpc_grasp_weight,
-            "mpc_nearest": a.off_paper.mpc_nearest,
-            "lead_force": a.off_paper.lead_force,
-            "mpc_integral": a.off_paper.mpc_integral,
-            "lead_knots": a.lead.lead_knots,
+            "preset": preset_name(control),
+            "mpc_grasp_weight": control.mpc.grasp_weight,
+            "mpc_nearest": control.mpc.nearest,
+            "lead_force": control.command.lead_force,
+            "mpc_integral": control.command.integral,
+            "lead_knots": control.command.lead_knots,
             "contact": {
                 "force_n": a.contact_force,
                 "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
@@ -249,7 +255,15 @@ fn frac(k: Option<u32>, n: usize) -> String {
     k.map_or("N/A".into(), |k| format!("{k}/{n}"))
 }
 
-fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
+/// The preset `control` equals, or "custom".
+fn preset_name(control: &ControllerConfig) -> &'static str {
+    [(Preset::Default, "default"), (Preset::Paper, "paper")]
+        .into_iter()
+        .find(|(p, _)| p.config() == *control)
+        .map_or("custom", |(_, name)| name)
+}
+
+fn print_tables(results: &[CellResult], a: &PaperBenchArgs, c: &ControllerConfig, r1: &Scenario) {
     let plant_kg = r1.object.mass;
     let mass_title = format!(
         "Table II: believed mass (plant {:.0} g; planner F_max {:.0} N, μ_C {:.1})",
@@ -261,23 +275,17 @@ fn print_tables(results: &[CellResult], a: &PaperBenchArgs, r1: &Scenario) {
         "Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). A failure is the paper's, a broken contact (B lost, A sliding or lifted off the table), or, besides the paper's, θ_O ending more than 2° from the goal.",
         a.trials, r1.dt
     );
-    let off = a.off_paper.off_paper();
-    if off != crate::daemon::OffPaper::default() {
-        println!(
-            "The controller is not the paper's: MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, integral gain {}.",
-            off.grasp_weight,
-            if off.nearest { "on" } else { "off" },
-            if off.lead_force { "on" } else { "off" },
-            off.integral
-        );
-    }
-    let lead = crate::daemon::EpisodeConfig::default().lead_knots;
-    if a.lead.lead_knots != lead {
-        println!(
-            "Both loops command the state {} knots ahead (default {lead}).",
-            a.lead.lead_knots
-        );
-    }
+    let on = |b: bool| if b { "on" } else { "off" };
+    println!(
+        "Controller: preset {}; MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, integral gain {}, a lead of {} knots{}.",
+        preset_name(c),
+        c.mpc.grasp_weight,
+        on(c.mpc.nearest),
+        on(c.command.lead_force),
+        c.command.integral,
+        c.command.lead_knots,
+        if *c == ControllerConfig::paper() { " (the paper's MPC)" } else { "" }
+    );
     for (title, groups) in [
         (
             "Table I: disturbances",

@@ -1,7 +1,7 @@
 //! `tactool bench realtime`: N closed-loop episodes with the planner, the
 //! mock robot on a real-time clock and the daemon as three processes of this
 //! binary on this machine, as on a robot PC.
-use super::episode::MpcLoopArgs;
+use super::episode::ControllerArgs;
 use crate::stats::{median, percentile};
 use crate::tools::start_listening;
 use ipopt_ffi::LinearSolver;
@@ -16,11 +16,9 @@ pub struct RealtimeBenchArgs {
     /// The grasp slip at t = 0 (degrees; 0: no disturbance).
     #[arg(long, default_value_t = 10.0)]
     pub slip_deg: f64,
-    /// Control steps per second (default: one per knot).
-    #[arg(long, value_name = "HZ")]
-    pub rate: Option<f64>,
+    /// The daemon's controller, as `sim`'s.
     #[command(flatten)]
-    pub mpc: MpcLoopArgs,
+    pub control: ControllerArgs,
     /// The planner's KKT solver (its `serve --linear-solver`).
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
@@ -70,6 +68,7 @@ struct Output {
 pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
     super::arg_ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
     super::check_out_dir(a.out.as_deref())?;
+    let control = a.control.resolve()?.to_toml();
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");
     }
@@ -103,25 +102,7 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
             "--out",
         ])
         .arg(&dir)
-        .args(["--max-age-knots", &a.mpc.max_age_knots.to_string()])
-        .args(["--max-misses", &a.mpc.max_misses.to_string()])
-        .args(["--mpc-every-knots", &a.mpc.mpc_every_knots.to_string()])
-        .args(a.mpc.lead.args())
-        .args(a.mpc.off_paper.args())
-        .args([
-            "--mpc-async",
-            match a.mpc.mpc_async {
-                super::episode::MpcAsync::On => "on",
-                super::episode::MpcAsync::Off => "off",
-                super::episode::MpcAsync::Auto => "auto",
-            },
-        ]);
-        if let Some(k) = a.mpc.mpc_max_iter {
-            cmd.args(["--mpc-max-iter", &k.to_string()]);
-        }
-        if let Some(r) = a.rate {
-            cmd.args(["--rate", &r.to_string()]);
-        }
+        .args(["--config-toml", &control]);
         let status = cmd.stdout(Stdio::null()).status()?;
         drop(robot);
         let text = std::fs::read_to_string(dir.join("episode.json")).map_err(|e| {

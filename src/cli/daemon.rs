@@ -3,7 +3,7 @@
 //! robot: the simulator in this process (`--robot sim`) or one served over
 //! gRPC (`--robot ADDR`, e.g. `tactool mock-robot`).
 use super::episode::{report, OutputArgs, SimRobotArgs};
-use super::episode::{ControllerArg, MpcLoopArgs};
+use super::episode::{ControllerArg, ControllerArgs};
 use super::ScenarioArg;
 use crate::daemon::{run_episode_with, EpisodeConfig, StepLog};
 use crate::robot::Robot;
@@ -30,21 +30,15 @@ pub struct DaemonArgs {
     /// open: replay the plan; closed: tactile estimator + MPC every step.
     #[arg(long, value_enum, default_value_t = ControllerArg::Closed)]
     pub controller: ControllerArg,
-    /// Control steps per second (default: one per knot, 1/dt).
-    #[arg(long, value_name = "HZ")]
-    pub rate: Option<f64>,
     /// The θ_S regression (from `tactool calibrate`); default: fitted at
     /// start on a simulated calibration run.
     #[arg(long, value_name = "FILE")]
     pub tactile_model: Option<PathBuf>,
-    /// Samples in the estimator's sliding history (one per step).
-    #[arg(long, default_value_t = 200, value_name = "N")]
-    pub estimator_history: usize,
     /// With `--robot sim` only: the simulated robot's settings.
     #[command(flatten)]
     pub sim: SimRobotArgs,
     #[command(flatten)]
-    pub mpc: MpcLoopArgs,
+    pub control: ControllerArgs,
     /// No progress lines (one per second of robot time, on stderr).
     #[arg(long)]
     pub quiet: bool,
@@ -55,17 +49,7 @@ pub struct DaemonArgs {
 pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
     super::check_out_dir(a.output.out.as_deref())?;
     let sc = a.scenario.load()?;
-    if let Some(r) = a.rate {
-        super::arg_ensure!(
-            r.is_finite() && (0.5..=1000.0).contains(&r),
-            "--rate = {r}: must be within [0.5, 1000] Hz"
-        );
-    }
-    super::arg_ensure!(
-        a.estimator_history >= 2,
-        "--estimator-history = {}: must be >= 2",
-        a.estimator_history
-    );
+    let control = a.control.resolve()?;
     let mut robot: Box<dyn Robot> = if a.robot == "sim" {
         Box::new(a.sim.robot(&sc, None)?)
     } else {
@@ -80,17 +64,15 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
         Some(p) => Some(SlipRegression::load(p)?),
         None => None,
     };
-    let cfg = a.mpc.apply(EpisodeConfig {
+    let cfg = EpisodeConfig {
         controller: a.controller.into(),
-        rate_hz: a.rate,
         tactile_model,
         seed: a.sim.seed,
-        history: a.estimator_history,
-        ..EpisodeConfig::default()
-    });
+        ..EpisodeConfig::with(control)
+    };
     let mut planner = GrpcPlanner::connect(&a.server)
         .with_context(|| format!("cannot reach the planner at {}", a.server))?;
-    planner.mpc_max_iter = a.mpc.mpc_max_iter;
+    planner.mpc_max_iter = control.mpc.max_iter;
     let quiet = a.quiet || a.output.json;
     let mut last = f64::NEG_INFINITY;
     let mut progress = |l: &StepLog| {

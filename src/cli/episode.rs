@@ -1,7 +1,6 @@
 //! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
 //! settings, and an episode's summary, logs and plots.
-use crate::daemon::realtime::RealTimeConfig;
-use crate::daemon::{ControllerKind, EpisodeConfig, EpisodeResult, OffPaper, StepLog};
+use crate::daemon::{ControllerConfig, ControllerKind, EpisodeResult, MpcMode, Preset, StepLog};
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
@@ -151,156 +150,156 @@ impl From<ControllerArg> for ControllerKind {
     }
 }
 
-/// `--mpc-async`: where the MPC runs.
+/// `--mpc-async`: where the MPC runs (`mpc.mode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum MpcAsync {
-    /// The loop waits for each step (measured at 10 Hz: 10 of 10 real-time
-    /// episodes after a 10° slip and 10 of 10 without, on this machine).
+    /// The loop waits for each step: "blocking".
     Off,
-    /// In its own thread; the loop never waits (experimental: see README).
+    /// In its own thread; the loop never waits: "asynchronous" (experimental).
     On,
-    /// On for a real-time robot, off for a lockstep one.
+    /// On for a real-time robot, off for a lockstep one: "auto".
     Auto,
 }
 
-/// How the closed loop runs its MPC, and the lead both loops command
-/// (sim, daemon, bench realtime).
-#[derive(Debug, clap::Args)]
-pub struct MpcLoopArgs {
-    /// off: the loop waits for each MPC step; on: the MPC runs in its own
-    /// thread with delay compensation and the loop never waits for it; auto:
-    /// on for a real-time robot only.
-    #[arg(long, value_enum, default_value_t = MpcAsync::Off)]
-    pub mpc_async: MpcAsync,
-    /// Bound each MPC step's Ipopt iterations (a real-time iteration scheme:
-    /// warm-started from the last step, the last iterate is used).
-    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+impl From<MpcAsync> for MpcMode {
+    fn from(m: MpcAsync) -> Self {
+        match m {
+            MpcAsync::Off => Self::Blocking,
+            MpcAsync::On => Self::Asynchronous,
+            MpcAsync::Auto => Self::Auto,
+        }
+    }
+}
+
+/// The controller's configuration (sim, daemon, bench paper, bench
+/// realtime, config show alike): a preset, optionally a TOML file over it,
+/// and flags over both. `docs/CONTROLLER.md` says what each setting does.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct ControllerArgs {
+    /// The configuration to start from: `default` (the product's, the best
+    /// measured) or `paper` (the paper's eq. mpc_opt exactly).
+    #[arg(long, value_enum, value_name = "NAME", help_heading = "Controller")]
+    pub preset: Option<Preset>,
+    /// A TOML file of the form `tactool config show` prints; its keys
+    /// overlay the preset, the flags below overlay it.
+    #[arg(long, value_name = "FILE", help_heading = "Controller")]
+    pub config: Option<PathBuf>,
+    /// The configuration as TOML text (what a bench passes its child
+    /// processes).
+    #[arg(long, value_name = "TOML", hide = true, conflicts_with_all = ["preset", "config"])]
+    pub config_toml: Option<String>,
+    /// mpc.mode: off (blocking: the loop waits for each step), on
+    /// (asynchronous, with delay compensation), auto (on for a real-time
+    /// robot only).
+    #[arg(long, value_enum, help_heading = "Controller")]
+    pub mpc_async: Option<MpcAsync>,
+    /// mpc.max_iter: bound each MPC step's Ipopt iterations (warm-started,
+    /// the last iterate is used).
+    #[arg(long, value_name = "K", help_heading = "Controller",
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub mpc_max_iter: Option<u32>,
-    /// An MPC answer older than this many knots is not applied.
-    #[arg(long, default_value_t = RealTimeConfig::default().max_age_knots, value_name = "N")]
-    pub max_age_knots: usize,
-    /// After this many dropped MPC answers in a row the asynchronous loop
-    /// holds as the blocking one does at a miss (and says so).
-    #[arg(long, default_value_t = RealTimeConfig::default().max_misses, value_name = "N")]
-    pub max_misses: usize,
-    /// Solve an MPC step at most once per this many knots; a loop faster
-    /// than the knots (--rate) commands the newest answer, interpolated, in
-    /// between (0: at every control step).
-    #[arg(
-        long,
-        default_value_t = RealTimeConfig::default().post_every_knots,
-        value_name = "K",
-        value_parser = knots
-    )]
-    pub mpc_every_knots: f64,
-    #[command(flatten)]
-    pub lead: LeadArgs,
-    #[command(flatten)]
-    pub off_paper: OffPaperArgs,
+    /// mpc.rate_hz: control steps per second (default: one per knot, 1/dt).
+    #[arg(long, value_name = "HZ", value_parser = rate_hz, help_heading = "Controller")]
+    pub rate: Option<f64>,
+    /// mpc.every_knots: solve a step at most once per this many knots (0:
+    /// at every control step).
+    #[arg(long, value_name = "K", value_parser = knots, help_heading = "Controller")]
+    pub mpc_every_knots: Option<f64>,
+    /// mpc.grasp_weight: W_S, holding the grasp angle θ_T − θ_G the step
+    /// starts from (0: the paper's eq. mpc_opt).
+    #[arg(long, value_name = "W", value_parser = grasp_weight, help_heading = "Controller")]
+    pub mpc_grasp_weight: Option<f64>,
+    /// mpc.nearest: step from the nearest state the model can hold when it
+    /// cannot hold x̂ (`--mpc-nearest false`: from x̂, as the paper).
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true",
+          help_heading = "Controller")]
+    pub mpc_nearest: Option<bool>,
+    /// command.lead_knots: both loops command the state this many knots
+    /// ahead (MODEL.md commands x_1, i.e. 1).
+    #[arg(long, value_name = "N", help_heading = "Controller",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=40))]
+    pub lead_knots: Option<usize>,
+    /// command.lead_force: command the lead knot's force, not the present
+    /// knot's (`--lead-force false`: the paper's).
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true",
+          help_heading = "Controller")]
+    pub lead_force: Option<bool>,
+    /// command.integral: integral action's gain L in [0, 1] (blocking loop
+    /// only; 0: none).
+    #[arg(long, value_name = "L", value_parser = integral_gain, help_heading = "Controller")]
+    pub mpc_integral: Option<f64>,
+    /// estimator.history: samples in the estimator's sliding history.
+    #[arg(long, value_name = "N", help_heading = "Controller",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(2..=100_000))]
+    pub estimator_history: Option<usize>,
+    /// safety.max_age_knots: an MPC answer older than this is not applied.
+    #[arg(long, value_name = "N", help_heading = "Controller",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1000))]
+    pub max_age_knots: Option<usize>,
+    /// safety.max_misses: dropped answers in a row after which the
+    /// asynchronous loop holds a safe command.
+    #[arg(long, value_name = "N", help_heading = "Controller",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
+    pub max_misses: Option<usize>,
 }
 
-/// The lead both loops command (sim, daemon, bench realtime, bench paper
-/// alike).
-#[derive(Debug, clap::Args)]
-pub struct LeadArgs {
-    /// Both loops command the state this many knots ahead (the plan's, or
-    /// the MPC's), a lead for the tool's lag behind the gripper; MODEL.md
-    /// commands x_1, i.e. 1 (on R1 the closed loop then ends short of the
-    /// goal: README, "The lead and the rate limit").
-    #[arg(
-        long,
-        default_value_t = EpisodeConfig::default().lead_knots,
-        value_name = "N",
-        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=40)
-    )]
-    pub lead_knots: usize,
-}
-
-impl LeadArgs {
-    /// These settings as command-line arguments, for a child process.
-    pub fn args(&self) -> Vec<String> {
-        vec!["--lead-knots".into(), self.lead_knots.to_string()]
+impl ControllerArgs {
+    /// The effective configuration: the preset, the file's keys over it,
+    /// the flags over both; validated (the error names the field).
+    pub fn resolve(&self) -> anyhow::Result<ControllerConfig> {
+        let base = self.preset.unwrap_or_default().config();
+        let mut c = match (&self.config, &self.config_toml) {
+            (Some(path), _) => {
+                let text = super::read_limited(path, "--config")?;
+                overlay(base, &text)
+                    .map_err(|e| super::InvalidArg(format!("--config {}: {e}", path.display())))?
+            }
+            (None, Some(text)) => {
+                overlay(base, text).map_err(|e| super::InvalidArg(format!("--config-toml: {e}")))?
+            }
+            (None, None) => base,
+        };
+        let set = |dst: &mut f64, v: Option<f64>| *dst = v.unwrap_or(*dst);
+        if let Some(m) = self.mpc_async {
+            c.mpc.mode = m.into();
+        }
+        c.mpc.max_iter = self.mpc_max_iter.or(c.mpc.max_iter);
+        c.mpc.rate_hz = self.rate.or(c.mpc.rate_hz);
+        set(&mut c.mpc.every_knots, self.mpc_every_knots);
+        set(&mut c.mpc.grasp_weight, self.mpc_grasp_weight);
+        c.mpc.nearest = self.mpc_nearest.unwrap_or(c.mpc.nearest);
+        c.command.lead_knots = self.lead_knots.unwrap_or(c.command.lead_knots);
+        c.command.lead_force = self.lead_force.unwrap_or(c.command.lead_force);
+        set(&mut c.command.integral, self.mpc_integral);
+        c.estimator.history = self.estimator_history.unwrap_or(c.estimator.history);
+        c.safety.max_age_knots = self.max_age_knots.unwrap_or(c.safety.max_age_knots);
+        c.safety.max_misses = self.max_misses.unwrap_or(c.safety.max_misses);
+        c.validate().map_err(|e| super::InvalidArg(e.to_string()))?;
+        Ok(c)
     }
 }
 
-/// Where the closed loop's MPC departs from the paper's (sim, daemon, bench
-/// realtime, bench paper alike).
-#[derive(Debug, clap::Args)]
-pub struct OffPaperArgs {
-    /// Off MODEL.md (experimental): add w Σ (θ_T − θ_G − its value at x̂)²
-    /// to each MPC step's cost, holding the grasp angle the step starts
-    /// from; 0 (the default) solves MODEL.md's SolveMpcStep.
-    #[arg(long, default_value_t = 0.0, value_name = "W", value_parser = grasp_weight)]
-    pub mpc_grasp_weight: f64,
-    /// Off the paper's controller (experimental): when the model cannot
-    /// hold x̂ at rest (a step from it is infeasible), step from the nearest
-    /// state it can hold instead.
-    #[arg(long)]
-    pub mpc_nearest: bool,
-    /// Off the paper's controller (experimental; both loops): command the
-    /// force of the knot whose state is commanded (the lead's), not the
-    /// present knot's force.
-    #[arg(long)]
-    pub lead_force: bool,
-    /// Off the paper's controller (experimental; the blocking closed loop,
-    /// `--mpc-async off` on a real-time robot): integral action with gain L
-    /// in [0, 1]: each MPC step adds L times B's shortfall (where the last
-    /// solved answer put B now, less where x̂ has it) to an offset the
-    /// gripper is sent by, unless that answer stepped from the nearest
-    /// holdable state; 0 (the default) is none.
-    #[arg(long, default_value_t = 0.0, value_name = "L", value_parser = integral_gain)]
-    pub mpc_integral: f64,
-}
-
-impl OffPaperArgs {
-    pub fn off_paper(&self) -> OffPaper {
-        OffPaper {
-            grasp_weight: self.mpc_grasp_weight,
-            nearest: self.mpc_nearest,
-            lead_force: self.lead_force,
-            integral: self.mpc_integral,
+/// `base` with the keys of the TOML `text` over it, validated.
+fn overlay(base: ControllerConfig, text: &str) -> Result<ControllerConfig, String> {
+    let over: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+    let mut merged: toml::Table = toml::from_str(&base.to_toml()).map_err(|e| e.to_string())?;
+    for (section, v) in over {
+        match (merged.get_mut(&section), v) {
+            (Some(toml::Value::Table(m)), toml::Value::Table(t)) => m.extend(t),
+            (_, v) => {
+                merged.insert(section, v);
+            }
         }
     }
-
-    /// These settings as command-line arguments, for a child process (f64's
-    /// `Display` round-trips).
-    pub fn args(&self) -> Vec<String> {
-        let mut a = vec![
-            "--mpc-grasp-weight".into(),
-            self.mpc_grasp_weight.to_string(),
-        ];
-        if self.mpc_nearest {
-            a.push("--mpc-nearest".into());
-        }
-        if self.lead_force {
-            a.push("--lead-force".into());
-        }
-        if self.mpc_integral > 0.0 {
-            a.extend(["--mpc-integral".into(), self.mpc_integral.to_string()]);
-        }
-        a
-    }
+    ControllerConfig::from_toml(&toml::to_string(&merged).map_err(|e| e.to_string())?)
+        .map_err(|e| e.to_string())
 }
 
-impl MpcLoopArgs {
-    /// The episode's settings with these.
-    pub fn apply(&self, cfg: EpisodeConfig) -> EpisodeConfig {
-        EpisodeConfig {
-            mpc_async: match self.mpc_async {
-                MpcAsync::Auto => None,
-                MpcAsync::On => Some(true),
-                MpcAsync::Off => Some(false),
-            },
-            realtime: RealTimeConfig {
-                max_age_knots: self.max_age_knots,
-                max_misses: self.max_misses.max(1),
-                post_every_knots: self.mpc_every_knots,
-                ..cfg.realtime
-            },
-            lead_knots: self.lead.lead_knots,
-            off_paper: self.off_paper.off_paper(),
-            ..cfg
-        }
+/// A control rate (Hz) in [0.5, 1000].
+fn rate_hz(v: &str) -> Result<f64, String> {
+    match v.parse::<f64>() {
+        Ok(r) if r.is_finite() && (0.5..=1000.0).contains(&r) => Ok(r),
+        _ => Err(format!("{v:?}: must be within [0.5, 1000] Hz")),
     }
 }
 

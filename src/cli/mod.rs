@@ -6,6 +6,7 @@ pub mod bench_paper;
 mod bench_realtime;
 pub mod calibrate;
 mod children;
+pub mod config;
 pub mod daemon;
 pub mod episode;
 pub mod health;
@@ -36,6 +37,29 @@ macro_rules! arg_ensure {
     };
 }
 pub(crate) use arg_ensure;
+
+/// The most a settings file given on the command line may hold (bytes).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// A text file named by flag `flag`: a regular file of at most
+/// [`MAX_FILE_BYTES`], read with that limit (a device or a FIFO would read
+/// without end or block).
+pub fn read_limited(path: &std::path::Path, flag: &str) -> Result<String, InvalidArg> {
+    use std::io::Read;
+    let bad = |why: String| InvalidArg(format!("{flag} {}: {why}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(bad("not a regular file".into()));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
+        .map_err(|e| bad(e.to_string()))?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(bad(format!("larger than {MAX_FILE_BYTES} bytes")));
+    }
+    Ok(text)
+}
 
 /// `--out DIR`, checked before any work: an existing path must be a
 /// directory (it is created otherwise).
@@ -80,6 +104,7 @@ pub const EXIT_INVALID: i32 = 3;
 pub fn exit_code(e: &anyhow::Error) -> i32 {
     let invalid = e.chain().any(|c| {
         c.is::<InvalidArg>()
+            || c.is::<crate::daemon::config::ConfigError>()
             || c.is::<ScenarioError>()
             || c.is::<crate::model::limits::OutOfRange>()
             || matches!(
@@ -135,6 +160,9 @@ pub enum CliCommand {
     MockRobot(mock_robot::MockRobotArgs),
     /// Serve tactool.v1.Planner over gRPC (solves run in worker processes).
     Serve(serve::ServeArgs),
+    /// The controller's configuration: `config show` prints the effective one as TOML.
+    #[command(subcommand)]
+    Config(config::ConfigCommand),
     /// Ask a running server's health service (exit status 0: SERVING).
     Health(health::HealthArgs),
     /// A solver process of `serve` (started by the server, not by hand).
@@ -240,6 +268,7 @@ pub fn run(cli: Cli) -> anyhow::Result<i32> {
         CliCommand::Library => library(),
         CliCommand::Bench(a) => bench::run(&a),
         CliCommand::Serve(a) => serve::run(&a),
+        CliCommand::Config(c) => config::run(&c),
         CliCommand::Health(a) => health::run(&a),
         CliCommand::BenchGrpc(a) => bench_grpc::run(&a),
         CliCommand::Calibrate(a) => calibrate::run(&a),

@@ -1,7 +1,7 @@
 //! `tactool sim`: one episode on the simulated robot, in one process
 //! (planning in process, or via `--server`).
 use super::episode::{report, OutputArgs, SimRobotArgs};
-use super::episode::{ControllerArg, MpcLoopArgs};
+use super::episode::{ControllerArg, ControllerArgs};
 use super::ScenarioArg;
 use crate::daemon::{run_episode, EpisodeConfig, InProcess};
 use crate::model::Scenario;
@@ -27,7 +27,7 @@ pub struct SimArgs {
     #[arg(long, value_name = "ADDR[,ADDR…]")]
     pub server: Option<String>,
     #[command(flatten)]
-    pub mpc: MpcLoopArgs,
+    pub control: ControllerArgs,
     /// The KKT solver when planning in this process (with --server: the server's).
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
@@ -48,21 +48,22 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
     let mut robot = a
         .robot
         .robot(&plant, a.planner_mass_kg.map(|_| plant.object.mass))?;
-    let cfg = a.mpc.apply(EpisodeConfig {
+    let control = a.control.resolve()?;
+    let cfg = EpisodeConfig {
         controller: a.controller.into(),
         seed: a.robot.seed,
-        ..EpisodeConfig::default()
-    });
+        ..EpisodeConfig::with(control)
+    };
     let r = match &a.server {
         Some(url) => {
             let mut planner = GrpcPlanner::connect(url)?;
-            planner.mpc_max_iter = a.mpc.mpc_max_iter;
+            planner.mpc_max_iter = control.mpc.max_iter;
             run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
         }
         None => {
             let mut planner = InProcess {
                 linear_solver: a.linear_solver,
-                mpc_max_iter: a.mpc.mpc_max_iter,
+                mpc_max_iter: control.mpc.max_iter,
             };
             run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
         }

@@ -2,12 +2,13 @@
 //! ([`super::controller`]: replay the plan, or the tactile closed loop of
 //! pads → θ_S → estimator → MPC → command) on a [`Robot`], and judge it
 //! against the robot's ground truth when it has one (a simulator).
-use super::clock::{ClockLimits, ClockWatch};
+use super::clock::ClockWatch;
+use super::config::ControllerConfig;
 use super::controller::{
     controller, AsyncMpc, Controller, ControllerKind, MpcLink, MpcStats, Setup, Tick,
 };
-use super::planner::{OffPaper, Planner};
-use super::realtime::{solver_thread, RealTimeConfig};
+use super::planner::Planner;
+use super::realtime::solver_thread;
 use super::verdict::{Cause, CauseKind, Verdict};
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
 use crate::model::pivots;
@@ -19,12 +20,13 @@ use crate::tactile::{calibration_run, GelModel, SlipRegression};
 use serde::Serialize;
 use std::sync::mpsc;
 
-/// How an episode runs.
+/// How an episode runs: the control law and its settings, and how the
+/// episode is judged.
 #[derive(Debug, Clone)]
 pub struct EpisodeConfig {
     pub controller: ControllerKind,
-    /// Control steps per second; `None`: one per knot (1 / dt).
-    pub rate_hz: Option<f64>,
+    /// The closed loop's settings (and the open loop's lead).
+    pub control: ControllerConfig,
     /// The θ_S regression; `None`: fitted on a simulated calibration run
     /// with `seed`.
     pub tactile_model: Option<SlipRegression>,
@@ -34,54 +36,30 @@ pub struct EpisodeConfig {
     pub hold: f64,
     /// Longest contact loss at B that still counts as success (s).
     pub max_b_loss: f64,
-    /// The closed loop commands the MPC's predicted state this many knots
-    /// ahead: the stiffness-controlled gripper lags its command, and with
-    /// x_1 alone (a quarter degree ahead) it never pushes the object over
-    /// (measured with K = 2000 N/m: θ_O stayed at 0.1° with x_1, reached the
-    /// goal with x_4).
-    pub lead_knots: usize,
-    /// On a real-time robot, the longest an MPC step may take: a later
-    /// answer is dropped as a miss (a knot lasts 0.1 s on R1). A lockstep
-    /// robot waits for the loop, so its steps have no limit and its runs are
-    /// the same whatever the machine's load.
-    pub step_budget: Option<std::time::Duration>,
-    /// Samples in the estimator's sliding history (one per control step;
-    /// it also restarts after an invalid estimate). The default covers R1's
-    /// whole episode: measured on R1's closed loop, windows of 20 or 50
-    /// samples kept the estimator's error (0.5–0.7°) but made the estimate
-    /// jitter, and the MPC took twice the iterations (4082 against 2177).
-    pub history: usize,
-    /// Run the MPC off the loop, in its own thread (`None`: when the robot
-    /// is real-time). A lockstep robot waits for the loop, so blocking steps
-    /// cost it nothing and keep runs reproducible. The CLI's default is
-    /// `Some(false)` until the asynchronous loop matches the blocking one.
-    pub mpc_async: Option<bool>,
-    /// The asynchronous MPC's limits.
-    pub realtime: RealTimeConfig,
-    /// Where the closed loop's MPC departs from the paper's (default: nowhere).
-    pub off_paper: OffPaper,
-    /// How far a real-time robot's clock may stray from the daemon's
-    /// monotonic clock before the loop stops.
-    pub clock: ClockLimits,
 }
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
+        Self::with(ControllerConfig::default())
+    }
+}
+
+impl EpisodeConfig {
+    /// The closed loop with `control`, judged as every bench judges.
+    pub fn with(control: ControllerConfig) -> Self {
         Self {
             controller: ControllerKind::Closed,
-            rate_hz: None,
+            control,
             tactile_model: None,
             seed: 1,
             hold: 1.0,
             max_b_loss: 0.3,
-            lead_knots: 4,
-            step_budget: Some(std::time::Duration::from_millis(500)),
-            history: 200,
-            mpc_async: None,
-            realtime: RealTimeConfig::default(),
-            off_paper: OffPaper::default(),
-            clock: ClockLimits::default(),
         }
+    }
+
+    /// With the paper's controller ([`ControllerConfig::paper`]).
+    pub fn paper() -> Self {
+        Self::with(ControllerConfig::paper())
     }
 }
 
@@ -188,13 +166,15 @@ pub fn run_episode_with(
     robot: &mut dyn Robot,
     on_step: &mut dyn FnMut(&StepLog),
 ) -> anyhow::Result<EpisodeResult> {
+    let control = &cfg.control;
+    control.validate()?;
     let asynchronous =
-        cfg.controller == ControllerKind::Closed && cfg.mpc_async.unwrap_or(robot.real_time());
-    // Integral action is shown to work in the blocking loop only (README,
-    // "Table II").
+        cfg.controller == ControllerKind::Closed && control.asynchronous(robot.real_time());
+    // Integral action is shown to work in the blocking loop only
+    // (docs/CONTROLLER.md).
     anyhow::ensure!(
-        !(asynchronous && cfg.off_paper.integral > 0.0),
-        "--mpc-integral needs the blocking MPC loop (--mpc-async off)"
+        !(asynchronous && control.command.integral > 0.0),
+        "command.integral (--mpc-integral) needs the blocking MPC loop (--mpc-async off)"
     );
     let (plan, plan_x) = planner.plan(sc)?;
     let n = sc.horizon;
@@ -208,10 +188,10 @@ pub fn run_episode_with(
         n + 1
     );
     let k_grasp = robot.grasp_stiffness()?;
-    let budget = cfg.step_budget.filter(|_| robot.real_time());
+    let budget = Some(control.step_budget()).filter(|_| robot.real_time());
     let regression = tactile_model(cfg)?;
     let reference_frame = robot.tactile_reference()?;
-    let period = 1.0 / cfg.rate_hz.unwrap_or(1.0 / sc.dt);
+    let period = 1.0 / control.mpc.rate_hz.unwrap_or(1.0 / sc.dt);
     anyhow::ensure!(
         period.is_finite() && period > 0.0,
         "the control rate must be > 0"
@@ -227,20 +207,18 @@ pub fn run_episode_with(
         k_grasp,
         period,
         budget,
-        lead_knots: cfg.lead_knots,
-        mpc_every_knots: cfg.realtime.post_every_knots,
-        off_paper: cfg.off_paper,
+        control: *control,
     };
     let mut ctx = LoopState {
         estimator: SlidingEstimator::new(
             EstimatorConfig::for_scenario(sc),
-            cfg.history,
+            control.estimator.history,
             sc.start[0],
         ),
         regression: &regression,
         reference_frame: &reference_frame,
         duration,
-        clock: ClockWatch::new(cfg.clock, robot.real_time()),
+        clock: ClockWatch::new(control.clock_limits(), robot.real_time()),
         segment: 0,
         stopped: None,
     };
@@ -249,7 +227,7 @@ pub fn run_episode_with(
         let (answer_tx, answer_rx) = mpsc::channel();
         std::thread::scope(|scope| {
             scope.spawn(|| solver_thread(planner, sc, job_rx, answer_tx));
-            let link = MpcLink::Async(Box::new(AsyncMpc::new(job_tx, answer_rx, cfg.realtime)));
+            let link = MpcLink::Async(Box::new(AsyncMpc::new(job_tx, answer_rx, *control)));
             // The law holds the jobs' sender: dropping it ends the thread.
             let mut law = controller(cfg.controller, &setup, link);
             control_loop(&setup, &mut ctx, law.as_mut(), robot, on_step)

@@ -16,28 +16,6 @@ pub trait Planner {
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step>;
 }
 
-/// How the controller departs from the paper's (the default: not at all),
-/// from the CLI or a bench down to each step and command.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct OffPaper {
-    /// [`MpcStep::grasp_weight`] (0: MODEL.md's SolveMpcStep).
-    pub grasp_weight: f64,
-    /// Step from the nearest holdable state when x̂ does not hold ([`mpc_step`]).
-    pub nearest: bool,
-    /// Command the lead knot's force with its state (both loops), not the
-    /// present knot's. After a 15° slip the present knot needs about 4 N,
-    /// which, sent with the lead's state, threw the object; the lead knot's
-    /// force is the one planned for where the gripper is sent.
-    pub lead_force: bool,
-    /// Integral action on the blocking closed loop's command (offset-free
-    /// control; the asynchronous loop refuses it): the gain L with which
-    /// each MPC step's shortfall of B, from where the last solved answer put
-    /// it now to where x̂ has it, is added to an offset the gripper is sent
-    /// by (0: none, the paper's command). An answer from the nearest
-    /// holdable state adds nothing ([`nearest`](Self::nearest)).
-    pub integral: f64,
-}
-
 /// A step from x̂ or, when `nearest` (x̂ does not hold and the flag asks for
 /// it: [`from_nearest`], decided by the caller from the x̂'s holding it
 /// already has), from the state nearest x̂ that does ([`nearest_holdable`],

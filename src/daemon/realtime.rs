@@ -9,14 +9,14 @@
 //!   (or the plan) makes between the two knots; its reference starts there.
 //! - **Age**: an answer is applied at `knot_now − its knot` (+ the lead), so
 //!   a late one is never applied to the wrong knot; one older than
-//!   [`RealTimeConfig::max_age_knots`] is not applied at all.
-//! - **Pace**: at most one step per [`RealTimeConfig::post_every_knots`]
+//!   `safety.max_age_knots` is not applied at all.
+//! - **Pace**: at most one step per `mpc.every_knots`
 //!   knots (the blocking loop too); a loop faster than the knots commands
 //!   the newest answer, interpolated, in between. Re-solving at every step
 //!   of a 20 Hz loop fed each solve the estimator's newest swing: after a
 //!   slip the push oscillated and lost B (4 and 5 of 10 episodes).
 //! - **Misses**: an answer later than the step budget, or failed, is dropped
-//!   and counted; after [`RealTimeConfig::max_misses`] in a row the loop
+//!   and counted; after `safety.max_misses` in a row the loop
 //!   holds as the blocking loop does at each miss (the gripper where it was
 //!   sent, the grasp turned back towards the plan's angle) and says so.
 use super::planner::{Planner, Step};
@@ -24,31 +24,6 @@ use crate::model::mpc::MpcStep;
 use crate::model::{Scenario, Trajectory};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError};
 use std::time::{Duration, Instant};
-
-/// How the asynchronous MPC runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RealTimeConfig {
-    /// An answer older than this many knots is not applied.
-    pub max_age_knots: usize,
-    /// Misses in a row after which the loop holds a safe command.
-    pub max_misses: usize,
-    /// The solve latency assumed before one is measured (s).
-    pub initial_latency: f64,
-    /// A step is posted at most once per this many knots (a loop faster
-    /// than the knots commands in between from the newest answer).
-    pub post_every_knots: f64,
-}
-
-impl Default for RealTimeConfig {
-    fn default() -> Self {
-        Self {
-            max_age_knots: 5,
-            max_misses: 3,
-            initial_latency: 0.05,
-            post_every_knots: 1.0,
-        }
-    }
-}
 
 /// A step posted to the solver thread (owned: it crosses threads).
 pub struct Job {
@@ -62,8 +37,8 @@ pub struct Job {
     /// The segment's scenario when the object hands its pivot over (`None`:
     /// the episode's).
     pub segment: Option<Scenario>,
-    /// Where the MPC departs from the paper's.
-    pub off_paper: super::planner::OffPaper,
+    /// W_S of the step's cost (`mpc.grasp_weight`).
+    pub grasp_weight: f64,
     /// Step from the nearest holdable state, not from `x_hat`
     /// ([`from_nearest`](super::planner::from_nearest)).
     pub nearest: bool,
@@ -90,7 +65,7 @@ pub fn solver_thread(
             x_hat: job.x_hat,
             reference: &job.reference,
             warm: job.warm,
-            grasp_weight: job.off_paper.grasp_weight,
+            grasp_weight: job.grasp_weight,
         };
         let result = super::planner::mpc_step(planner, step, job.budget, job.nearest);
         let answer = Answer {

@@ -2,7 +2,7 @@
 //! its range is no tabletop pivoting task: it is refused with the field named
 //! before any solve, whether it came from a scenario file, the CLI or a gRPC
 //! request (finite but absurd values, such as 1e308, otherwise reach Ipopt
-//! and hold a worker for seconds). README's "Input ranges" table is this one
+//! and hold a worker for seconds). `docs/USAGE.md`'s "Input ranges" table is this one
 //! (`tests/docs.rs` keeps the two equal).
 use super::ScenarioError;
 
@@ -142,7 +142,7 @@ pub const MAX_NAME: usize = 256;
 /// The most characters of user input an error message repeats.
 pub const MAX_ECHO: usize = 64;
 
-/// Every range, in the README's order.
+/// Every range, in `docs/USAGE.md`'s order.
 pub const ALL: [Limit; 13] = [
     LENGTH,
     OBJECT_MASS,
@@ -193,7 +193,7 @@ impl Limit {
     }
 }
 
-/// The README's table of ranges (rows `| what | fields | range |`).
+/// `docs/USAGE.md`'s table of ranges (rows `| what | fields | range |`).
 pub fn table() -> String {
     ALL.iter()
         .map(|l| format!("| {} | {} | {} |\n", l.what, l.fields, l.range()))

@@ -2,7 +2,9 @@
 //! believes, the plant's disturbances, and the episode on the rapier2d
 //! plant with the open or the closed loop.
 use super::cells::{Cell, Kind};
-use crate::daemon::{run_episode, ControllerKind, EpisodeConfig, EpisodeResult, OffPaper, Planner};
+use crate::daemon::{
+    run_episode, ControllerConfig, ControllerKind, EpisodeConfig, EpisodeResult, Planner,
+};
 use crate::model::{Scenario, ScenarioError};
 use crate::robot::{Disturbances, SimRobot};
 use crate::sim::{Push, SlipAt, Start};
@@ -52,21 +54,19 @@ pub struct Protocol {
     pub seed: u64,
     /// The θ_S regression every episode uses (fitted once).
     pub tactile: SlipRegression,
-    /// Where the closed loop departs from the paper's (default: nowhere).
-    pub off_paper: OffPaper,
-    /// The lead both loops command ([`EpisodeConfig::lead_knots`]).
-    pub lead_knots: usize,
+    /// The controller's settings (both loops' lead, the closed loop's MPC).
+    pub control: ControllerConfig,
 }
 
 impl Protocol {
-    /// With the θ_S regression an episode seeded `seed` would fit.
+    /// With the θ_S regression an episode seeded `seed` would fit, and the
+    /// default controller.
     pub fn new(contact_force: f64, seed: u64) -> anyhow::Result<Self> {
         Ok(Self {
             contact_force,
             seed,
             tactile: crate::daemon::calibrated_regression(seed)?,
-            off_paper: OffPaper::default(),
-            lead_knots: EpisodeConfig::default().lead_knots,
+            control: ControllerConfig::default(),
         })
     }
 }
@@ -181,10 +181,8 @@ pub fn run(
         controller,
         seed: d.seed,
         tactile_model: Some(p.tactile.clone()),
-        off_paper: p.off_paper,
-        lead_knots: p.lead_knots,
         hold: HOLD_KNOTS * s.planner.dt,
-        ..EpisodeConfig::default()
+        ..EpisodeConfig::with(p.control)
     };
     run_episode(&s.planner, &cfg, planner, &mut robot)
 }

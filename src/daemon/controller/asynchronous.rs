@@ -3,9 +3,8 @@
 use super::tracker::{expected, x_hat, Tracker};
 use super::{Action, RealTimeLog, Setup, Tick};
 use crate::daemon::planner::from_nearest;
-use crate::daemon::realtime::{
-    arrived, index_in, interpolate, predict, Answer, Job, RealTimeConfig,
-};
+use crate::daemon::realtime::{arrived, index_in, interpolate, predict, Answer, Job};
+use crate::daemon::ControllerConfig;
 use crate::model::holding::holding;
 use crate::model::mpc::{reference_from_plan, WarmStart};
 use crate::model::Trajectory;
@@ -15,7 +14,7 @@ use std::time::Instant;
 pub struct AsyncMpc {
     pub jobs: std::sync::mpsc::Sender<(Job, Instant)>,
     pub answers: std::sync::mpsc::Receiver<Answer>,
-    pub config: RealTimeConfig,
+    pub config: ControllerConfig,
     in_flight: bool,
     /// The newest answer applied: its knot and trajectory.
     newest: Option<(usize, Trajectory)>,
@@ -28,7 +27,7 @@ impl AsyncMpc {
     pub fn new(
         jobs: std::sync::mpsc::Sender<(Job, Instant)>,
         answers: std::sync::mpsc::Receiver<Answer>,
-        config: RealTimeConfig,
+        config: ControllerConfig,
     ) -> Self {
         Self {
             jobs,
@@ -83,8 +82,9 @@ impl Tracker {
             link.posted_at = Some(elapsed);
             // Post for the knot the answer is expected at, from the state
             // predicted for then.
-            let latency =
-                expected(&self.stats.latency_ms).map_or(link.config.initial_latency, |ms| ms / 1e3);
+            let latency = expected(&self.stats.latency_ms)
+                .map_or(link.config.mpc.assumed_latency_ms, |ms| ms)
+                / 1e3;
             let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
             let x0 = x_hat(tick);
             let x_pred = match &link.newest {
@@ -101,8 +101,8 @@ impl Tracker {
                 knot: k_then,
                 budget: s.budget,
                 segment,
-                off_paper: s.off_paper,
-                nearest: from_nearest(&from, s.off_paper.nearest),
+                grasp_weight: s.control.mpc.grasp_weight,
+                nearest: from_nearest(&from, s.control.mpc.nearest),
             };
             asked = Some(from);
             self.stats.since.get_or_insert_with(Instant::now);
@@ -112,9 +112,9 @@ impl Tracker {
         let applied = link
             .newest
             .as_ref()
-            .filter(|_| link.consecutive_misses < link.config.max_misses)
+            .filter(|_| link.consecutive_misses < link.config.safety.max_misses)
             .and_then(|(k0, traj)| {
-                let j = index_in(*k0, kf, s.lead_knots, link.config.max_age_knots)?;
+                let j = index_in(*k0, kf, s.lead_knots(), link.config.safety.max_age_knots)?;
                 let age = (kf - *k0 as f64).max(0.0);
                 Some((
                     interpolate(traj, j).0,

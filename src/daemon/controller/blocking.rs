@@ -20,7 +20,7 @@ pub(super) struct Solved {
     pub(super) target: f64,
     pub(super) trajectory: Trajectory,
     /// It stepped from x̂, not from the nearest holdable state
-    /// ([`OffPaper::nearest`](crate::daemon::OffPaper::nearest)).
+    /// (`mpc.nearest`).
     pub(super) from_x_hat: bool,
 }
 
@@ -43,7 +43,7 @@ impl Solved {
 
 impl Tracker {
     /// Between the blocking loop's steps (a loop faster than
-    /// [`Setup::mpc_every_knots`]): the last answer at the present time plus
+    /// `mpc.every_knots`): the last answer at the present time plus
     /// the lead, interpolated, counted from when it was asked as
     /// [`Solved::theta_o_at`] does (counted from its stamp, that time rounded
     /// to a knot, an answer asked off the knots was followed up to half a
@@ -54,7 +54,7 @@ impl Tracker {
         if s.mpc_due(elapsed - last.at) {
             return None;
         }
-        let j = s.lead_knots.max(1) as f64 + last.knots_at(elapsed, s.sc.dt);
+        let j = s.lead_knots().max(1) as f64 + last.knots_at(elapsed, s.sc.dt);
         last.target = j;
         let (x, w) = interpolate(&last.trajectory, j);
         Some(Action {
@@ -87,7 +87,7 @@ impl Tracker {
         Some((self.toward(s, x, w, s.knot(elapsed)), ahead))
     }
 
-    /// Integral action ([`OffPaper::integral`](crate::daemon::OffPaper::integral),
+    /// Integral action (`command.integral`,
     /// the blocking loop), once per MPC step `elapsed` s into tracking: adds L
     /// times B's shortfall to the commands' offset, from where the last solved
     /// answer puts B now, without the lead, to where x̂ has it. The model's p_S
@@ -98,7 +98,7 @@ impl Tracker {
     /// state's gap, which is no shortfall of the plant (counted, it walked the
     /// gripper back after a 20° slip and lost B).
     pub(super) fn integrate(&mut self, s: &Setup, tick: &Tick, x_hat: [f64; 3], elapsed: f64) {
-        let l = s.off_paper.integral;
+        let l = s.control.command.integral;
         let Some(last) = self.solved.as_ref() else {
             return;
         };
@@ -133,9 +133,9 @@ impl Tracker {
             x_hat,
             reference: &reference,
             warm: self.warm.clone(),
-            grasp_weight: s.off_paper.grasp_weight,
+            grasp_weight: s.control.mpc.grasp_weight,
         };
-        let nearest = from_nearest(&from, s.off_paper.nearest);
+        let nearest = from_nearest(&from, s.control.mpc.nearest);
         let asked = Instant::now();
         let answer = mpc_step(planner, step, s.budget, nearest);
         let waited = asked.elapsed();
@@ -145,7 +145,7 @@ impl Tracker {
             Ok(step) if !late && s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
-                let lead = s.lead_knots.clamp(1, step.trajectory.knots() - 1);
+                let lead = s.lead_knots().clamp(1, step.trajectory.knots() - 1);
                 let x1 = step.trajectory.state(lead);
                 let w = step.trajectory.w_g[s.force_knot(0, lead)];
                 self.held_force = w;
@@ -191,7 +191,7 @@ fn shortfall(sc: &Scenario, expected: f64, x_hat: [f64; 3]) -> [f64; 2] {
 mod tests {
     use super::*;
     use crate::daemon::controller::MpcStats;
-    use crate::daemon::planner::OffPaper;
+    use crate::daemon::ControllerConfig;
     use crate::model::transcription::Layout;
     use std::f64::consts::FRAC_PI_2;
     use std::time::Duration;
@@ -265,9 +265,7 @@ mod tests {
             k_grasp: 500.0,
             period,
             budget: None,
-            lead_knots: 4,
-            mpc_every_knots: 1.0,
-            off_paper: OffPaper::default(),
+            control: ControllerConfig::paper(),
         }
     }
 

@@ -13,7 +13,8 @@ pub use asynchronous::AsyncMpc;
 pub use closed_loop::{ClosedLoop, Phase};
 pub use open_loop::OpenLoop;
 
-use super::planner::{OffPaper, Planner, Step};
+use super::config::ControllerConfig;
+use super::planner::{Planner, Step};
 use crate::estimator::EstimatorConfig;
 use crate::estimator::Observation;
 use crate::model::geometry::{add, rot_c};
@@ -57,13 +58,8 @@ pub struct Setup<'a> {
     pub period: f64,
     /// The longest an MPC step may take (real-time robots only).
     pub budget: Option<Duration>,
-    /// The MPC's predicted state this many knots ahead is commanded.
-    pub lead_knots: usize,
-    /// An MPC step is solved at most once per this many knots; a loop
-    /// faster than the knots commands from the newest answer in between.
-    pub mpc_every_knots: f64,
-    /// Where the controller departs from the paper's.
-    pub off_paper: OffPaper,
+    /// The controller's settings (the lead, the MPC's pace and terms).
+    pub control: ControllerConfig,
 }
 
 impl Setup<'_> {
@@ -71,18 +67,23 @@ impl Setup<'_> {
     /// (half a control step of slack: a loop at the knot rate solves at
     /// every step whatever its jitter).
     fn mpc_due(&self, since_last: f64) -> bool {
-        since_last >= self.mpc_every_knots * self.sc.dt - self.period / 2.0
+        since_last >= self.control.mpc.every_knots * self.sc.dt - self.period / 2.0
     }
 
     /// Which knot's force a command carries: the present one's (MODEL.md:
-    /// f_0 with x_1), or with [`OffPaper::lead_force`] the lead's, whose
+    /// f_0 with x_1), or with `command.lead_force` the lead's, whose
     /// state it is sent to.
     fn force_knot<T>(&self, present: T, lead: T) -> T {
-        if self.off_paper.lead_force {
+        if self.control.command.lead_force {
             lead
         } else {
             present
         }
+    }
+
+    /// The MPC's predicted state this many knots ahead is commanded.
+    fn lead_knots(&self) -> usize {
+        self.control.command.lead_knots
     }
 
     /// The plan's last knot.

@@ -4,7 +4,7 @@ use crate::model::geometry::{add, sub};
 use crate::model::transcription::kinematics;
 
 /// Replays the plan with the pivot grip, commanding the knot
-/// `lead_knots` ahead (as the closed loop commands its MPC's), from where
+/// `command.lead_knots` ahead (as the closed loop commands its MPC's), from where
 /// the gripper starts: the plan's gripper motion is offset by where the
 /// encoders put S at t = 0 against the plan's start (a robot replaying a
 /// trajectory does not re-localise; after a slip in the grasp this offset
@@ -21,7 +21,7 @@ impl Controller for OpenLoop {
 
     fn act(&mut self, s: &Setup, tick: &Tick) -> Action {
         let knot = s.knot(tick.t);
-        let next = (knot + s.lead_knots).min(s.last());
+        let next = (knot + s.lead_knots()).min(s.last());
         let x = s.plan.state(next);
         let anchor = *self
             .anchor

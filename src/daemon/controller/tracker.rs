@@ -17,7 +17,7 @@ pub(super) struct Tracker {
     /// The blocking loop's last solved step.
     pub(super) solved: Option<Solved>,
     /// The integral action's offset of the blocking loop's commands (W, m;
-    /// [`OffPaper::integral`](crate::daemon::OffPaper::integral)).
+    /// `command.integral`).
     pub(super) offset: [f64; 2],
     /// How long the blocking loop's steps took, asked to answered (s).
     pub(super) waits: Vec<f64>,
