@@ -1,22 +1,13 @@
 //! tactool: planning and closed-loop control of tactile tool manipulation.
 //!
-//! Layers: `ipopt-ffi` (the solver) → [`nlp`] (blocks, exact sparse
-//! derivatives) → [`model`] (MODEL.md) → [`daemon`] (the control loop) over
-//! [`robot`] (the robot interface), with [`sim`] (the physics plant),
-//! [`tactile`] and [`estimator`]; [`wire`] (protobuf ↔ domain) and
-//! [`service`] (the gRPC planner, the robot over gRPC) at the edge → [`cli`]
-//! (the binary's commands).
+//! The crates, from the solver up: `ipopt-ffi` (all `unsafe`), `kkt` (our
+//! LDLᵀ), `tactool-core` (nlp → model → estimator, tactile, sim, robot →
+//! daemon), `tactool-service` (wire, gRPC), `tactool-lab` (the paper's
+//! experiments and benches); this crate is the `tactool` binary's commands
+//! ([`cli`]) and re-exports the three under one name.
+#![forbid(unsafe_code)]
 pub mod cli;
-pub mod daemon;
-pub mod estimator;
-pub mod model;
-pub mod nlp;
-pub mod paper;
-pub mod report;
-pub mod robot;
-pub mod service;
-pub mod sim;
-pub mod stats;
-pub mod tactile;
-pub mod tools;
-pub mod wire;
+
+pub use tactool_core::{daemon, estimator, model, nlp, report, robot, sim, stats, tactile};
+pub use tactool_lab::{grpc_bench, paper, tools};
+pub use tactool_service::{service, wire};

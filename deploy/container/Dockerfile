@@ -25,20 +25,24 @@ ENV CARGO_PROFILE_RELEASE_DEBUG=0 CARGO_PROFILE_RELEASE_STRIP=true
 # Dependencies first, in their own layer: the manifests, the build scripts
 # and the protos, with empty sources; a change of our code does not rebuild
 # them.
-COPY Cargo.toml Cargo.lock build.rs ./
+COPY Cargo.toml Cargo.lock ./
 COPY proto proto
 COPY ipopt-ffi/Cargo.toml ipopt-ffi/build.rs ipopt-ffi/
 COPY kkt/Cargo.toml kkt/
 COPY hsl/Cargo.toml hsl/
-RUN mkdir -p src ipopt-ffi/src kkt/src hsl/src \
-    && echo 'fn main() {}' > src/main.rs && touch src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
+COPY core/Cargo.toml core/
+COPY service/Cargo.toml service/build.rs service/
+COPY lab/Cargo.toml lab/
+RUN for c in ipopt-ffi kkt hsl core service lab; do mkdir -p $c/src && touch $c/src/lib.rs; done \
+    && mkdir -p src && echo 'fn main() {}' > src/main.rs && touch src/lib.rs \
     && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked \
-    && rm -rf src ipopt-ffi/src kkt/src hsl/src
+    && rm -rf src ipopt-ffi/src kkt/src hsl/src core/src service/src lab/src
 # Our code. The workspace's default members are tactool and tactool-hsl,
 # whose library an Ipopt without LSL_setMA27 (3.14, Debian 13) loads to reach
 # our LDLᵀ (`hsllib`).
 COPY . .
 RUN touch src/main.rs src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib.rs \
+       core/src/lib.rs service/src/lib.rs lab/src/lib.rs \
     && ${HOST_CA:+env CARGO_HTTP_CAINFO=$HOST_CA} cargo build --release --locked
 
 FROM ${BASE}

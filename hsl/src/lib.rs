@@ -10,6 +10,8 @@
 //! tell this copy the problem's constraint rows and bring its failures back
 //! to the solve. The routines are `ipopt_ffi::hsl`'s; this crate only names
 //! them.
+#![deny(unsafe_op_in_unsafe_fn)]
+#![deny(clippy::undocumented_unsafe_blocks)]
 use ipopt_ffi::hsl;
 use std::os::raw::c_int;
 

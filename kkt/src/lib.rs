@@ -16,6 +16,7 @@
 //!   Pivots below the tolerance are reported as zero eigenvalues (singular).
 //!
 //! Safe Rust only; `ipopt-ffi` plugs it into Ipopt through MA27's interface.
+#![forbid(unsafe_code)]
 mod analysis;
 mod factor;
 

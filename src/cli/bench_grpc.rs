@@ -1,5 +1,5 @@
-//! `tactool bench-grpc` (the benchmark itself: `service::bench`).
-use crate::service::bench::{self, GrpcBench};
+//! `tactool bench-grpc` (the benchmark itself: `tactool_lab::grpc_bench`).
+use crate::grpc_bench::{self as bench, GrpcBench};
 
 #[derive(Debug, clap::Args)]
 pub struct BenchGrpcArgs {

@@ -257,10 +257,7 @@ fn frac(k: Option<u32>, n: usize) -> String {
 
 /// The preset `control` equals, or "custom".
 fn preset_name(control: &ControllerConfig) -> &'static str {
-    [(Preset::Default, "default"), (Preset::Paper, "paper")]
-        .into_iter()
-        .find(|(p, _)| p.config() == *control)
-        .map_or("custom", |(_, name)| name)
+    Preset::of(control).map_or("custom", Preset::name)
 }
 
 fn print_tables(results: &[CellResult], a: &PaperBenchArgs, c: &ControllerConfig, r1: &Scenario) {

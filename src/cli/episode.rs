@@ -178,7 +178,7 @@ impl From<MpcAsync> for MpcMode {
 pub struct ControllerArgs {
     /// The configuration to start from: `default` (the product's, the best
     /// measured) or `paper` (the paper's eq. mpc_opt exactly).
-    #[arg(long, value_enum, value_name = "NAME", help_heading = "Controller")]
+    #[arg(long, value_name = "default|paper", value_parser = preset, help_heading = "Controller")]
     pub preset: Option<Preset>,
     /// A TOML file of the form `tactool config show` prints; its keys
     /// overlay the preset, the flags below overlay it.
@@ -293,6 +293,14 @@ fn overlay(base: ControllerConfig, text: &str) -> Result<ControllerConfig, Strin
     }
     ControllerConfig::from_toml(&toml::to_string(&merged).map_err(|e| e.to_string())?)
         .map_err(|e| e.to_string())
+}
+
+/// A preset by name.
+fn preset(v: &str) -> Result<Preset, String> {
+    Preset::from_name(v).ok_or_else(|| {
+        let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
+        format!("{v:?}: not a preset (one of {})", names.join(", "))
+    })
 }
 
 /// A control rate (Hz) in [0.5, 1000].

@@ -103,7 +103,7 @@ pub struct SafetyConfig {
 }
 
 /// A named configuration.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Preset {
     /// The product's controller: the best measured (`docs/CONTROLLER.md`).
     #[default]
@@ -114,6 +114,26 @@ pub enum Preset {
 }
 
 impl Preset {
+    pub const ALL: [Preset; 2] = [Preset::Default, Preset::Paper];
+
+    /// As `--preset` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Default => "default",
+            Self::Paper => "paper",
+        }
+    }
+
+    /// The preset named `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// The preset `c` is, if any.
+    pub fn of(c: &ControllerConfig) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.config() == *c)
+    }
+
     pub fn config(self) -> ControllerConfig {
         match self {
             Self::Default => ControllerConfig::default(),

@@ -35,7 +35,7 @@ pub struct Plot<'a> {
     pub y_from_before: Option<f64>,
 }
 
-const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../../assets/DejaVuSans.ttf");
 
 /// Registers the embedded font, so that no system font is needed.
 pub fn register_font() -> anyhow::Result<()> {

@@ -2,7 +2,6 @@
 //! model, solves in worker processes, reflection and health, Prometheus
 //! metrics, graceful shutdown.
 pub mod balance;
-pub mod bench;
 pub mod client;
 mod frame;
 mod handler;

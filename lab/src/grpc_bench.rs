@@ -1,10 +1,10 @@
 //! `tactool bench-grpc`: SolveMpcStep over gRPC against the in-process
 //! solve (M2), and throughput with ghz at 1, 2 and 4 concurrent clients.
 //! The server is this binary's `serve`, started for the run.
-use super::client;
 use crate::model::mpc::{run_cases, M1_KNOT, M1_SLIP_DEG};
 use crate::model::plan::plan;
 use crate::model::{Scenario, SolveOptions};
+use crate::service::client;
 use crate::stats::{median, percentile as pct};
 use crate::tools::{start_listening, which};
 use crate::wire::pb;

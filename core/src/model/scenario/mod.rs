@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// The reference scenario R1 "box-stick", embedded in the binary.
-pub const R1_TOML: &str = include_str!("../../../scenarios/box_stick.toml");
+pub const R1_TOML: &str = include_str!("../../../../scenarios/box_stick.toml");
 /// The library of objects, tools and surfaces, embedded in the binary.
-pub const LIBRARY_TOML: &str = include_str!("../../../scenarios/library.toml");
+pub const LIBRARY_TOML: &str = include_str!("../../../../scenarios/library.toml");
 /// The longest horizon accepted (knots after the start).
 pub const MAX_HORIZON: usize = 2000;
 
