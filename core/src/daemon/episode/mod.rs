@@ -2,19 +2,18 @@
 //! ([`super::controller`]: replay the plan, or the tactile closed loop of
 //! pads → θ_S → estimator → MPC → command) on a [`Robot`], and judge it
 //! against the robot's ground truth when it has one (a simulator).
+mod step;
+
 use super::clock::ClockWatch;
 use super::config::ControllerConfig;
-use super::controller::{
-    controller, AsyncMpc, Controller, ControllerKind, MpcLink, MpcStats, Setup, Tick,
-};
+use super::controller::{controller, AsyncMpc, ControllerKind, MpcLink, Setup};
 use super::planner::Planner;
 use super::realtime::solver_thread;
 use super::verdict::{Cause, CauseKind, Verdict};
-use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator};
-use crate::model::pivots;
+use crate::estimator::{EstimatorConfig, SlidingEstimator};
 use crate::model::transcription::Layout;
 use crate::model::Scenario;
-use crate::robot::{GripperCommand, Robot};
+use crate::robot::Robot;
 use crate::sim::Truth;
 use crate::tactile::{calibration_run, GelModel, SlipRegression};
 use serde::Serialize;
@@ -158,7 +157,9 @@ pub fn run_episode(
     run_episode_with(sc, cfg, planner, robot, &mut |_| {})
 }
 
-/// [`run_episode`], calling `on_step` after every control step.
+/// [`run_episode`], calling `on_step` after every control step: plan, set
+/// the law up, step the robot to the episode's end ([`step::Stepper`]),
+/// judge.
 pub fn run_episode_with(
     sc: &Scenario,
     cfg: &EpisodeConfig,
@@ -177,39 +178,33 @@ pub fn run_episode_with(
         "command.integral (--mpc-integral) needs the blocking MPC loop (--mpc-async off)"
     );
     let (plan, plan_x) = planner.plan(sc)?;
-    let n = sc.horizon;
-    let layout = Layout::new(n);
+    let layout = Layout::new(sc.horizon);
     anyhow::ensure!(
-        plan_x.len() == layout.num_variables() && plan.knots() == n + 1,
+        plan_x.len() == layout.num_variables() && plan.knots() == sc.horizon + 1,
         "the plan has {} variables and {} knots; the scenario needs {} and {}",
         plan_x.len(),
         plan.knots(),
         layout.num_variables(),
-        n + 1
+        sc.horizon + 1
     );
-    let k_grasp = robot.grasp_stiffness()?;
-    let budget = Some(control.step_budget()).filter(|_| robot.real_time());
-    let regression = tactile_model(cfg)?;
-    let reference_frame = robot.tactile_reference()?;
     let period = 1.0 / control.mpc.rate_hz.unwrap_or(1.0 / sc.dt);
     anyhow::ensure!(
         period.is_finite() && period > 0.0,
         "the control rate must be > 0"
     );
-    // The episode lasts the plan and the hold, on the robot's clock (a
-    // real-time loop that falls behind takes fewer steps, not more time).
-    let duration = n as f64 * sc.dt + cfg.hold;
     let setup = Setup {
         sc,
         plan: &plan,
         plan_x: &plan_x,
         layout,
-        k_grasp,
+        k_grasp: robot.grasp_stiffness()?,
         period,
-        budget,
+        budget: Some(control.step_budget()).filter(|_| robot.real_time()),
         control: *control,
     };
-    let mut ctx = LoopState {
+    let regression = tactile_model(cfg)?;
+    let reference_frame = robot.tactile_reference()?;
+    let sensing = step::Sensing {
         estimator: SlidingEstimator::new(
             EstimatorConfig::for_scenario(sc),
             control.estimator.history,
@@ -217,29 +212,41 @@ pub fn run_episode_with(
         ),
         regression: &regression,
         reference_frame: &reference_frame,
-        duration,
+        // The plan and the hold, on the robot's clock (a real-time loop
+        // that falls behind takes fewer steps, not more time).
+        duration: sc.horizon as f64 * sc.dt + cfg.hold,
         clock: ClockWatch::new(control.clock_limits(), robot.real_time()),
         segment: 0,
-        stopped: None,
     };
-    let (log, max_err, stats, kind) = if asynchronous {
+    let run = if asynchronous {
         let (job_tx, job_rx) = mpsc::channel();
         let (answer_tx, answer_rx) = mpsc::channel();
         std::thread::scope(|scope| {
             scope.spawn(|| solver_thread(planner, sc, job_rx, answer_tx));
             let link = MpcLink::Async(Box::new(AsyncMpc::new(job_tx, answer_rx, *control)));
             // The law holds the jobs' sender: dropping it ends the thread.
-            let mut law = controller(cfg.controller, &setup, link);
-            control_loop(&setup, &mut ctx, law.as_mut(), robot, on_step)
+            let law = controller(cfg.controller, &setup, link);
+            step::Stepper::new(&setup, sensing, law, robot)?.run(on_step)
         })?
     } else {
-        let mut law = controller(cfg.controller, &setup, MpcLink::Blocking(planner));
-        control_loop(&setup, &mut ctx, law.as_mut(), robot, on_step)?
+        let law = controller(cfg.controller, &setup, MpcLink::Blocking(planner));
+        step::Stepper::new(&setup, sensing, law, robot)?.run(on_step)?
     };
     let truth = robot.truth_log()?;
+    Ok(result(sc, cfg, run, truth))
+}
+
+/// The episode's result: the run's log and statistics, judged on `truth`.
+fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>) -> EpisodeResult {
     let verdict = Verdict::judge(sc.goal, &truth, cfg.max_b_loss);
-    let stopped = ctx.stopped.take();
-    Ok(EpisodeResult {
+    let step::Run {
+        log,
+        max_err,
+        stats,
+        kind,
+        stopped,
+    } = run;
+    EpisodeResult {
         controller: kind,
         // An episode the loop abandoned is no success, whatever the truth.
         success: verdict.success && stopped.is_none(),
@@ -274,166 +281,5 @@ pub fn run_episode_with(
         stopped,
         log,
         truth,
-    })
-}
-
-/// How long the gripper takes to reach a command sent `spent` after the
-/// reading at `t` (s), and when it is reached: until the next reading, as on
-/// a lockstep robot (which waits for the loop), so that the next step sees
-/// the gripper where this one sent it. On a real-time robot the step's own
-/// time (the MPC solve) has already used part of the period; a quarter period
-/// at least keeps a late command from becoming a jerk.
-fn command_timing(real_time: bool, t: f64, period: f64, spent: std::time::Duration) -> (f64, f64) {
-    if real_time {
-        let spent = spent.as_secs_f64();
-        let duration = (period - spent).max(period / 4.0);
-        (duration, t + spent + duration)
-    } else {
-        (period, t + period)
     }
-}
-
-/// What the control loop carries from step to step besides the law.
-struct LoopState<'a> {
-    estimator: SlidingEstimator,
-    regression: &'a SlipRegression,
-    reference_frame: &'a crate::tactile::TactileFrame,
-    /// The episode's length on the robot's clock (s).
-    duration: f64,
-    clock: ClockWatch,
-    /// The pivot segment the estimator fits.
-    segment: usize,
-    /// Why the loop stopped early.
-    stopped: Option<String>,
-}
-
-/// Steps the robot at the setup's rate until the episode's end: read, check
-/// the robot's clock, θ_S, estimate, act, log, command, wait. When the
-/// robot's clock cannot be trusted the loop commands a firm hold where the
-/// gripper was last sent and stops.
-fn control_loop(
-    setup: &Setup,
-    ctx: &mut LoopState,
-    law: &mut dyn Controller,
-    robot: &mut dyn Robot,
-    on_step: &mut dyn FnMut(&StepLog),
-) -> anyhow::Result<(Vec<StepLog>, f64, MpcStats, ControllerKind)> {
-    let (plan, period) = (setup.plan, setup.period);
-    let mut log = Vec::new();
-    let mut max_err: f64 = 0.0;
-    let start = robot.read()?;
-    let t_start = start.t;
-    let mut command = (start.p_s, start.theta_g);
-    let mut command_until = 0.0;
-    for i in 0.. {
-        let now = robot.read()?;
-        let read_at = std::time::Instant::now();
-        if let Err(fault) = ctx.clock.check(now.t, read_at) {
-            tracing::warn!("{fault}: holding and stopping");
-            robot.command(&GripperCommand {
-                p_g: command.0,
-                theta_g: command.1,
-                grip: crate::sim::Grip::Firm,
-                duration: period,
-            })?;
-            ctx.stopped = Some(fault.to_string());
-            break;
-        }
-        let t = now.t - t_start;
-        if t > ctx.duration + period / 2.0 {
-            break;
-        }
-        let theta_s_est = ctx.regression.predict(&now.frame, ctx.reference_frame);
-        let obs = Observation {
-            p_s: now.p_s,
-            theta_g: now.theta_g,
-            theta_s: theta_s_est,
-        };
-        let update = ctx.estimator.update(obs);
-        // A hand-over: the estimator fits the next pivot's circle.
-        let segment = pivots::segment_tracked(setup.sc.pivots(), ctx.segment, update.theta_o);
-        if segment != ctx.segment {
-            if let Ok(seg) = setup.sc.segment_for(segment, update.theta_o) {
-                ctx.estimator.switch(EstimatorConfig::for_scenario(&seg));
-                ctx.segment = segment;
-            }
-        }
-        let truth_o = now.truth.map_or(f64::NAN, |tr| tr.theta_o);
-        if truth_o.is_finite() {
-            max_err = max_err.max((update.theta_o - truth_o).abs());
-        }
-        let tick = Tick {
-            t,
-            reading: &now,
-            obs,
-            theta_o: update.theta_o,
-            estimate_valid: update.valid(),
-            estimator: ctx.estimator.config(),
-            segment: ctx.segment,
-            command,
-            command_until,
-        };
-        // A lockstep robot waits for the loop: nothing moves while it solves.
-        let bridge = robot
-            .real_time()
-            .then(|| law.bridge(setup, &tick))
-            .flatten();
-        let tick = match bridge {
-            Some((b, ahead)) => {
-                robot.command(&GripperCommand {
-                    p_g: b.p_g,
-                    theta_g: b.theta_g,
-                    grip: b.grip,
-                    duration: ahead,
-                })?;
-                command = (b.p_g, b.theta_g);
-                command_until = t + read_at.elapsed().as_secs_f64() + ahead;
-                Tick {
-                    command,
-                    command_until,
-                    ..tick
-                }
-            }
-            None => tick,
-        };
-        let a = law.act(setup, &tick);
-        log.push(StepLog {
-            t,
-            knot: i,
-            theta_o_true: truth_o,
-            theta_o_est: update.theta_o,
-            theta_o_ref: plan.theta_o[a.ref_knot],
-            theta_s_true: now.truth.map_or(f64::NAN, |tr| tr.theta_s),
-            theta_s_est,
-            theta_g_cmd: a.theta_g,
-            w_g: a.w_g,
-            estimator_valid: update.valid(),
-            estimator_rms_mm: update.estimate.as_ref().map_or(f64::NAN, |e| e.rms * 1e3),
-            contact: a.contact,
-            solve_ms: a.solve_ms,
-            iterations: a.iterations,
-            latency_ms: a.rt.latency_ms,
-            age_knots: a.rt.age_knots,
-            misses: a.rt.misses,
-            late: a.rt.late,
-            holding: a.rt.holding,
-            asked_margin_n: a.asked.map_or(f64::NAN, |h| h.margin),
-            asked_binding: a.asked.map(|h| h.binding.name()),
-        });
-        if let Some(l) = log.last() {
-            on_step(l);
-        }
-        ctx.estimator.touching(a.contact);
-        command = (a.p_g, a.theta_g);
-        let (duration, until) = command_timing(robot.real_time(), t, period, read_at.elapsed());
-        command_until = until;
-        robot.command(&GripperCommand {
-            p_g: a.p_g,
-            theta_g: a.theta_g,
-            grip: a.grip,
-            duration,
-        })?;
-        robot.wait(period)?;
-    }
-    Ok((log, max_err, law.mpc_stats(), law.kind()))
 }

@@ -1,0 +1,271 @@
+//! The control loop as a pipeline, one `Stepper::step` per control step:
+//! **sense** (read the robot, check its clock, θ_S from the pads, the
+//! estimate, the pivot segment) → the law's **act** → **actuate** (the
+//! real-time bridge before a blocking solve, the command and its timing,
+//! the wait), with each step's [`StepLog`] handed to an observer.
+use super::StepLog;
+use crate::daemon::clock::ClockWatch;
+use crate::daemon::controller::{Action, Controller, ControllerKind, MpcStats, Setup, Tick};
+use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator, Update};
+use crate::model::pivots;
+use crate::robot::{GripperCommand, Reading, Robot};
+use crate::tactile::{SlipRegression, TactileFrame};
+use std::time::Instant;
+
+/// What sensing carries from step to step: the estimator and its inputs.
+pub(super) struct Sensing<'a> {
+    pub estimator: SlidingEstimator,
+    pub regression: &'a SlipRegression,
+    pub reference_frame: &'a TactileFrame,
+    /// The episode's length on the robot's clock (s).
+    pub duration: f64,
+    pub clock: ClockWatch,
+    /// The pivot segment the estimator fits.
+    pub segment: usize,
+}
+
+/// One step's sensing: the reading and what the loop derives from it.
+struct Sensed {
+    reading: Reading,
+    read_at: Instant,
+    /// Seconds since the episode started (robot clock).
+    t: f64,
+    theta_s: f64,
+    obs: Observation,
+    update: Update,
+}
+
+/// Why sensing ends the loop.
+enum Stop {
+    /// The episode's time is up.
+    End,
+    /// The robot's clock cannot be trusted (the loop has held and says why).
+    Clock(String),
+}
+
+/// What the loop gives back: the steps' log, the estimator's largest error
+/// against the ground truth (rad), the MPC's statistics, the law, and why
+/// it stopped early (if it did).
+pub(super) struct Run {
+    pub log: Vec<StepLog>,
+    pub max_err: f64,
+    pub stats: MpcStats,
+    pub kind: ControllerKind,
+    pub stopped: Option<String>,
+}
+
+/// The loop's state: the law, the robot, the last command.
+pub(super) struct Stepper<'s, 'a, 'l, 'r> {
+    setup: &'s Setup<'s>,
+    sensing: Sensing<'a>,
+    law: Box<dyn Controller + 'l>,
+    robot: &'r mut dyn Robot,
+    t_start: f64,
+    /// The last command (gripper position, angle) and when it is reached.
+    command: ([f64; 2], f64),
+    command_until: f64,
+    log: Vec<StepLog>,
+    max_err: f64,
+}
+
+impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
+    pub fn new(
+        setup: &'s Setup<'s>,
+        sensing: Sensing<'a>,
+        law: Box<dyn Controller + 'l>,
+        robot: &'r mut dyn Robot,
+    ) -> anyhow::Result<Self> {
+        let start = robot.read()?;
+        Ok(Self {
+            setup,
+            sensing,
+            law,
+            robot,
+            t_start: start.t,
+            command: (start.p_s, start.theta_g),
+            command_until: 0.0,
+            log: Vec::new(),
+            max_err: 0.0,
+        })
+    }
+
+    /// Steps until the episode's end or a stop, calling `on_step` with each
+    /// step's log.
+    pub fn run(mut self, on_step: &mut dyn FnMut(&StepLog)) -> anyhow::Result<Run> {
+        let stopped = loop {
+            match self.step(on_step)? {
+                None => {}
+                Some(Stop::End) => break None,
+                Some(Stop::Clock(why)) => break Some(why),
+            }
+        };
+        Ok(Run {
+            stats: self.law.mpc_stats(),
+            kind: self.law.kind(),
+            log: self.log,
+            max_err: self.max_err,
+            stopped,
+        })
+    }
+
+    /// One control step: sense, act, log, actuate (`Some`: the loop stops).
+    fn step(&mut self, on_step: &mut dyn FnMut(&StepLog)) -> anyhow::Result<Option<Stop>> {
+        let s = match self.sense()? {
+            Ok(s) => s,
+            Err(stop) => return Ok(Some(stop)),
+        };
+        let mut tick = Tick {
+            t: s.t,
+            reading: &s.reading,
+            obs: s.obs,
+            theta_o: s.update.theta_o,
+            estimate_valid: s.update.valid(),
+            estimator: self.sensing.estimator.config(),
+            segment: self.sensing.segment,
+            command: self.command,
+            command_until: self.command_until,
+        };
+        // On a real-time robot, the command that keeps the gripper moving
+        // while a blocking MPC step is solved (a lockstep robot waits for
+        // the loop: nothing moves while it solves).
+        let bridge = if self.robot.real_time() {
+            self.law.bridge(self.setup, &tick)
+        } else {
+            None
+        };
+        if let Some((b, ahead)) = bridge {
+            self.robot.command(&GripperCommand {
+                p_g: b.p_g,
+                theta_g: b.theta_g,
+                grip: b.grip,
+                duration: ahead,
+            })?;
+            self.command = (b.p_g, b.theta_g);
+            self.command_until = s.t + s.read_at.elapsed().as_secs_f64() + ahead;
+            tick.command = self.command;
+            tick.command_until = self.command_until;
+        }
+        let a = self.law.act(self.setup, &tick);
+        self.record(&s, &a);
+        if let Some(l) = self.log.last() {
+            on_step(l);
+        }
+        self.actuate(&s, &a)?;
+        Ok(None)
+    }
+
+    /// Reads the robot, checks its clock (holding firm where the gripper
+    /// was last sent when it cannot be trusted), θ_S, the estimate and the
+    /// pivot segment.
+    fn sense(&mut self) -> anyhow::Result<Result<Sensed, Stop>> {
+        let reading = self.robot.read()?;
+        let read_at = Instant::now();
+        let period = self.setup.period;
+        let ctx = &mut self.sensing;
+        if let Err(fault) = ctx.clock.check(reading.t, read_at) {
+            tracing::warn!("{fault}: holding and stopping");
+            self.robot.command(&GripperCommand {
+                p_g: self.command.0,
+                theta_g: self.command.1,
+                grip: crate::sim::Grip::Firm,
+                duration: period,
+            })?;
+            return Ok(Err(Stop::Clock(fault.to_string())));
+        }
+        let t = reading.t - self.t_start;
+        if t > ctx.duration + period / 2.0 {
+            return Ok(Err(Stop::End));
+        }
+        let theta_s = ctx.regression.predict(&reading.frame, ctx.reference_frame);
+        let obs = Observation {
+            p_s: reading.p_s,
+            theta_g: reading.theta_g,
+            theta_s,
+        };
+        let update = ctx.estimator.update(obs);
+        // A hand-over: the estimator fits the next pivot's circle.
+        let sc = self.setup.sc;
+        let segment = pivots::segment_tracked(sc.pivots(), ctx.segment, update.theta_o);
+        if segment != ctx.segment {
+            if let Ok(seg) = sc.segment_for(segment, update.theta_o) {
+                ctx.estimator.switch(EstimatorConfig::for_scenario(&seg));
+                ctx.segment = segment;
+            }
+        }
+        Ok(Ok(Sensed {
+            reading,
+            read_at,
+            t,
+            theta_s,
+            obs,
+            update,
+        }))
+    }
+
+    /// The step's log (ground truth NaN without one).
+    fn record(&mut self, s: &Sensed, a: &Action) {
+        let truth = s.reading.truth;
+        let truth_o = truth.map_or(f64::NAN, |tr| tr.theta_o);
+        if truth_o.is_finite() {
+            self.max_err = self.max_err.max((s.update.theta_o - truth_o).abs());
+        }
+        self.log.push(StepLog {
+            t: s.t,
+            knot: self.log.len(),
+            theta_o_true: truth_o,
+            theta_o_est: s.update.theta_o,
+            theta_o_ref: self.setup.plan.theta_o[a.ref_knot],
+            theta_s_true: truth.map_or(f64::NAN, |tr| tr.theta_s),
+            theta_s_est: s.theta_s,
+            theta_g_cmd: a.theta_g,
+            w_g: a.w_g,
+            estimator_valid: s.update.valid(),
+            estimator_rms_mm: s.update.estimate.as_ref().map_or(f64::NAN, |e| e.rms * 1e3),
+            contact: a.contact,
+            solve_ms: a.solve_ms,
+            iterations: a.iterations,
+            latency_ms: a.rt.latency_ms,
+            age_knots: a.rt.age_knots,
+            misses: a.rt.misses,
+            late: a.rt.late,
+            holding: a.rt.holding,
+            asked_margin_n: a.asked.map_or(f64::NAN, |h| h.margin),
+            asked_binding: a.asked.map(|h| h.binding.name()),
+        });
+    }
+
+    /// Sends the law's command, timed to be reached by the next reading,
+    /// and waits out the period.
+    fn actuate(&mut self, s: &Sensed, a: &Action) -> anyhow::Result<()> {
+        self.sensing.estimator.touching(a.contact);
+        self.command = (a.p_g, a.theta_g);
+        let real_time = self.robot.real_time();
+        let period = self.setup.period;
+        let (duration, until) = command_timing(real_time, s.t, period, s.read_at.elapsed());
+        self.command_until = until;
+        self.robot.command(&GripperCommand {
+            p_g: a.p_g,
+            theta_g: a.theta_g,
+            grip: a.grip,
+            duration,
+        })?;
+        self.robot.wait(period)?;
+        Ok(())
+    }
+}
+
+/// How long the gripper takes to reach a command sent `spent` after the
+/// reading at `t` (s), and when it is reached: until the next reading, as on
+/// a lockstep robot (which waits for the loop), so that the next step sees
+/// the gripper where this one sent it. On a real-time robot the step's own
+/// time (the MPC solve) has already used part of the period; a quarter period
+/// at least keeps a late command from becoming a jerk.
+fn command_timing(real_time: bool, t: f64, period: f64, spent: std::time::Duration) -> (f64, f64) {
+    if real_time {
+        let spent = spent.as_secs_f64();
+        let duration = (period - spent).max(period / 4.0);
+        (duration, t + spent + duration)
+    } else {
+        (period, t + period)
+    }
+}
