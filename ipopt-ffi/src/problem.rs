@@ -42,6 +42,17 @@ pub struct Multipliers {
     pub lambda: Vec<f64>,
 }
 
+impl Multipliers {
+    /// All zero, for n variables and m constraints.
+    pub fn zeros(n: usize, m: usize) -> Self {
+        Self {
+            z_l: vec![0.0; n],
+            z_u: vec![0.0; n],
+            lambda: vec![0.0; m],
+        }
+    }
+}
+
 /// Where a solve starts. With multipliers, the solver warm-starts
 /// (`warm_start_init_point yes`, unless the caller set that option).
 #[derive(Debug, Clone, PartialEq, Default)]

@@ -294,43 +294,10 @@ impl<'a> Solver<'a> {
         problem: &dyn Problem,
         start: &StartingPoint,
     ) -> Result<Solution, SolveError> {
-        let n = problem.num_variables();
-        let m = problem.num_constraints();
-        check_len("x0", n, start.x.len())?;
-        if let Some(mu) = &start.multipliers {
-            check_len("z_l", n, mu.z_l.len())?;
-            check_len("z_u", n, mu.z_u.len())?;
-            check_len("lambda", m, mu.lambda.len())?;
-        }
+        let (n, m) = check_start(problem, start)?;
         let jac = index_pairs(problem.jacobian_structure(), m, n, "Jacobian")?;
         let hess = index_pairs(problem.hessian_structure(), n, n, "Hessian")?;
-        let (mut x_l, mut x_u) = (vec![0.0; n], vec![0.0; n]);
-        problem.variable_bounds(&mut x_l, &mut x_u);
-        let (mut g_l, mut g_u) = (vec![0.0; m], vec![0.0; m]);
-        problem.constraint_bounds(&mut g_l, &mut g_u);
-
-        let mut options = self.linear_solver_options()?;
-        options.extend(self.options.iter().cloned());
-        if start.multipliers.is_some() && !options.iter().any(|(k, _)| k == "warm_start_init_point")
-        {
-            options.push((
-                "warm_start_init_point".into(),
-                OptionValue::Str("yes".into()),
-            ));
-        }
-        let options = options
-            .into_iter()
-            .map(|(k, v)| {
-                let key = CString::new(k.clone()).map_err(|_| SolveError::Nul(k.clone()))?;
-                let sval = match &v {
-                    OptionValue::Str(s) => {
-                        Some(CString::new(s.clone()).map_err(|_| SolveError::Nul(s.clone()))?)
-                    }
-                    _ => None,
-                };
-                Ok((k, key, v, sval))
-            })
-            .collect::<Result<Vec<_>, SolveError>>()?;
+        let options = self.c_options(start.multipliers.is_some())?;
 
         let mut ctx = Ctx {
             problem,
@@ -346,120 +313,213 @@ impl<'a> Solver<'a> {
             callback_time: Duration::ZERO,
         };
         let mut x = start.x.clone();
-        let mut mult = start.multipliers.clone().unwrap_or_else(|| Multipliers {
-            z_l: vec![0.0; n],
-            z_u: vec![0.0; n],
-            lambda: vec![0.0; m],
-        });
+        let mut mult = start
+            .multipliers
+            .clone()
+            .unwrap_or_else(|| Multipliers::zeros(n, m));
         let mut g = vec![0.0; m];
         let mut obj = 0.0;
 
         let _guard = SOLVE_LOCK.lock().unwrap_or_else(|p| p.into_inner());
-        if self.linear_solver == LinearSolver::Ldl {
-            ma27::register();
-        }
-        // Where Ipopt loads our LDLᵀ itself, that copy too (its hooks).
-        let library = self.linear_solver.hsllib().and_then(|(_, h)| h);
-        ma27::begin_solve(m, self.inject_panic);
-        if let Some(h) = library {
-            h.begin(m, self.inject_panic);
-        }
+        let library = begin_linear_solver(self.linear_solver, self.inject_panic, m);
         let _end = EndSolve(library);
         let log = ErrorLog::new();
-        // SAFETY: the bound arrays hold n and m values (checked above);
-        // Ipopt copies them; the callbacks have the C prototypes it expects.
-        let raw = unsafe {
-            sys::CreateIpoptProblem(
-                n as sys::Index,
-                x_l.as_mut_ptr(),
-                x_u.as_mut_ptr(),
-                m as sys::Index,
-                g_l.as_mut_ptr(),
-                g_u.as_mut_ptr(),
-                ctx.jac.len() as sys::Index,
-                ctx.hess.len() as sys::Index,
-                0,
-                Some(eval_f),
-                Some(eval_g),
-                Some(eval_grad_f),
-                Some(eval_jac_g),
-                Some(eval_h),
-            )
-        };
-        if raw.is_null() {
-            return Err(SolveError::Create);
-        }
         // Frees the problem on every path from here.
-        let handle = ProblemHandle(raw);
+        let handle = create(problem, ctx.jac.len(), ctx.hess.len())?;
+        let raw = handle.0;
         if let Some(path) = &log.path {
             // SAFETY: `raw` is live; `path` is NUL-terminated and outlives
             // the call (Ipopt copies it).
             unsafe { sys::OpenIpoptOutputFile(raw, path.as_ptr() as _, 1) };
         }
-        for (name, key, value, sval) in &options {
-            // SAFETY: `raw` is live; keys and string values are
-            // NUL-terminated and outlive the call (Ipopt copies them).
-            let ok = unsafe {
-                match (value, sval) {
-                    (_, Some(s)) => sys::AddIpoptStrOption(raw, key.as_ptr() as _, s.as_ptr() as _),
-                    (OptionValue::Int(i), None) => {
-                        sys::AddIpoptIntOption(raw, key.as_ptr() as _, *i as _)
-                    }
-                    (OptionValue::Num(v), None) => {
-                        sys::AddIpoptNumOption(raw, key.as_ptr() as _, *v)
-                    }
-                    (OptionValue::Str(_), None) => sys::Bool::from_rust(false),
-                }
-            };
-            if !ok.to_rust() {
-                drop(handle); // closes (and so flushes) Ipopt's error file
-                return Err(SolveError::InvalidOption {
-                    name: name.clone(),
-                    value: value.to_string(),
-                    message: log.read(),
-                });
-            }
+        if let Err((name, value)) = add_options(raw, &options) {
+            drop(handle); // closes (and so flushes) Ipopt's error file
+            return Err(SolveError::InvalidOption {
+                name,
+                value,
+                message: log.read(),
+            });
         }
         // SAFETY: `raw` is live; `intermediate` has the prototype Ipopt expects.
         unsafe { sys::SetIntermediateCallback(raw, Some(intermediate)) };
         let t0 = Instant::now();
-        // SAFETY: `raw` is live; x and z_L, z_U hold n values, g and λ m;
-        // `ctx` outlives the call and is reached only through the user-data
-        // pointer while Ipopt runs (the trampolines' `with_ctx`).
-        let raw_status = unsafe {
-            sys::IpoptSolve(
-                raw,
-                x.as_mut_ptr(),
-                g.as_mut_ptr(),
-                &mut obj,
-                mult.lambda.as_mut_ptr(),
-                mult.z_l.as_mut_ptr(),
-                mult.z_u.as_mut_ptr(),
-                (&mut ctx as *mut Ctx).cast(),
-            )
-        };
+        let raw_status = ipopt_solve(&handle, &mut x, &mut g, &mut obj, &mut mult, &mut ctx);
         drop(handle);
-        let status = (raw_status, t0.elapsed());
+        let solve_time = t0.elapsed();
         let failure = ma27::end_solve().or_else(|| library.and_then(hsllib::Hooks::end));
-        if let (None, Some(msg)) = (&ctx.stop, failure) {
-            ctx.stop = Some(StopReason::LinearSolver(msg));
-        }
-        if Status::from_raw(status.0) == Status::InvalidOption {
+        let status = Status::from_raw(raw_status);
+        if status == Status::InvalidOption {
             // Ipopt's reason is in its error file (closed with the problem).
             return Err(SolveError::OptionsRejected(log.read()));
         }
         Ok(Solution {
-            status: Status::from_raw(status.0),
-            stop: ctx.stop,
+            status,
+            // Our LDLᵀ's failure, unless the solve stopped for another reason.
+            stop: ctx.stop.or(failure.map(StopReason::LinearSolver)),
             x,
             objective: obj,
             g,
             multipliers: mult,
             iterations: ctx.iterations.max(0) as u32,
-            solve_time: status.1,
+            solve_time,
             callback_time: ctx.callback_time,
         })
     }
+}
+
+impl Solver<'_> {
+    /// The options Ipopt is given, as C strings: the linear solver's, the
+    /// caller's after them (they win), and a warm start's initial point
+    /// when `warm` (multipliers given) unless the caller chose.
+    fn c_options(&self, warm: bool) -> Result<Vec<COption>, SolveError> {
+        let mut options = self.linear_solver_options()?;
+        options.extend(self.options.iter().cloned());
+        if warm && !options.iter().any(|(k, _)| k == "warm_start_init_point") {
+            options.push((
+                "warm_start_init_point".into(),
+                OptionValue::Str("yes".into()),
+            ));
+        }
+        options
+            .into_iter()
+            .map(|(k, v)| {
+                let key = CString::new(k.clone()).map_err(|_| SolveError::Nul(k.clone()))?;
+                let sval = match &v {
+                    OptionValue::Str(s) => {
+                        Some(CString::new(s.clone()).map_err(|_| SolveError::Nul(s.clone()))?)
+                    }
+                    _ => None,
+                };
+                Ok((k, key, v, sval))
+            })
+            .collect()
+    }
+}
+
+/// The Ipopt problem for `problem`, its bounds copied in and the
+/// trampolines as its callbacks (`nnz_jac`, `nnz_hess`: the structures'
+/// sizes).
+fn create(
+    problem: &dyn Problem,
+    nnz_jac: usize,
+    nnz_hess: usize,
+) -> Result<ProblemHandle, SolveError> {
+    let (n, m) = (problem.num_variables(), problem.num_constraints());
+    let (mut x_l, mut x_u) = (vec![0.0; n], vec![0.0; n]);
+    problem.variable_bounds(&mut x_l, &mut x_u);
+    let (mut g_l, mut g_u) = (vec![0.0; m], vec![0.0; m]);
+    problem.constraint_bounds(&mut g_l, &mut g_u);
+    // SAFETY: the bound arrays hold n and m values; Ipopt copies them; the
+    // callbacks have the C prototypes it expects.
+    let raw = unsafe {
+        sys::CreateIpoptProblem(
+            n as sys::Index,
+            x_l.as_mut_ptr(),
+            x_u.as_mut_ptr(),
+            m as sys::Index,
+            g_l.as_mut_ptr(),
+            g_u.as_mut_ptr(),
+            nnz_jac as sys::Index,
+            nnz_hess as sys::Index,
+            0,
+            Some(eval_f),
+            Some(eval_g),
+            Some(eval_grad_f),
+            Some(eval_jac_g),
+            Some(eval_h),
+        )
+    };
+    if raw.is_null() {
+        return Err(SolveError::Create);
+    }
+    Ok(ProblemHandle(raw))
+}
+
+/// Runs Ipopt on the live problem `handle` from `x` and `mult` (sized by
+/// [`check_start`]), the callbacks reaching `ctx`; Ipopt's raw status.
+fn ipopt_solve(
+    handle: &ProblemHandle,
+    x: &mut [f64],
+    g: &mut [f64],
+    obj: &mut f64,
+    mult: &mut Multipliers,
+    ctx: &mut Ctx,
+) -> sys::ApplicationReturnStatus::Type {
+    // SAFETY: the problem is live (its handle is borrowed); x and z_L, z_U
+    // hold n values, g and λ m (checked against the problem); `ctx`
+    // outlives the call and is reached only through the user-data pointer
+    // while Ipopt runs (the trampolines' `with_ctx`).
+    unsafe {
+        sys::IpoptSolve(
+            handle.0,
+            x.as_mut_ptr(),
+            g.as_mut_ptr(),
+            obj,
+            mult.lambda.as_mut_ptr(),
+            mult.z_l.as_mut_ptr(),
+            mult.z_u.as_mut_ptr(),
+            (ctx as *mut Ctx).cast(),
+        )
+    }
+}
+
+/// Our LDLᵀ's routines registered (when chosen) and its hooks told of this
+/// solve's `m` constraints; where Ipopt loads our LDLᵀ from its library
+/// itself, that copy's hooks too (returned). Called under the solve lock.
+fn begin_linear_solver(
+    ls: LinearSolver,
+    inject_panic: bool,
+    m: usize,
+) -> Option<&'static hsllib::Hooks> {
+    if ls == LinearSolver::Ldl {
+        ma27::register();
+    }
+    let library = ls.hsllib().and_then(|(_, h)| h);
+    ma27::begin_solve(m, inject_panic);
+    if let Some(h) = library {
+        h.begin(m, inject_panic);
+    }
+    library
+}
+
+/// The problem's sizes (n, m), with the starting point's checked against them.
+fn check_start(problem: &dyn Problem, start: &StartingPoint) -> Result<(usize, usize), SolveError> {
+    let (n, m) = (problem.num_variables(), problem.num_constraints());
+    check_len("x0", n, start.x.len())?;
+    if let Some(mu) = &start.multipliers {
+        check_len("z_l", n, mu.z_l.len())?;
+        check_len("z_u", n, mu.z_u.len())?;
+        check_len("lambda", m, mu.lambda.len())?;
+    }
+    Ok((n, m))
+}
+
+/// An option as Ipopt takes it: its name, the name and (for a string) the
+/// value as C strings, the value.
+type COption = (String, CString, OptionValue, Option<CString>);
+
+/// Gives `raw` the options; the first Ipopt refuses is returned, its name
+/// and value (its message is in Ipopt's error file, read by the caller).
+fn add_options(raw: sys::IpoptProblem, options: &[COption]) -> Result<(), (String, String)> {
+    for (name, key, value, sval) in options {
+        // SAFETY: `raw` is live (the caller holds its handle); keys and
+        // string values are NUL-terminated and outlive the call (Ipopt
+        // copies them).
+        let ok = unsafe {
+            match (value, sval) {
+                (_, Some(s)) => sys::AddIpoptStrOption(raw, key.as_ptr() as _, s.as_ptr() as _),
+                (OptionValue::Int(i), None) => {
+                    sys::AddIpoptIntOption(raw, key.as_ptr() as _, *i as _)
+                }
+                (OptionValue::Num(v), None) => sys::AddIpoptNumOption(raw, key.as_ptr() as _, *v),
+                (OptionValue::Str(_), None) => sys::Bool::from_rust(false),
+            }
+        };
+        if !ok.to_rust() {
+            return Err((name.clone(), value.to_string()));
+        }
+    }
+    Ok(())
 }
 
 impl Solver<'_> {

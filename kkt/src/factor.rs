@@ -74,25 +74,33 @@ impl Factor {
         &self.a
     }
 
-    /// Factors the matrix whose triplet values (in the analysis' order) are
-    /// `values`, and returns its inertia.
-    pub fn factor(&mut self, values: &[f64]) -> Result<Inertia, Error> {
-        self.inertia = None;
-        let a = Arc::clone(&self.a);
-        if values.len() != a.map.len() {
+    /// Sums the triplet `values` into the permuted upper triangle (duplicates
+    /// add up), refusing a wrong count or a value that is not finite.
+    fn load(&mut self, values: &[f64]) -> Result<(), Error> {
+        let map = &self.a.map;
+        if values.len() != map.len() {
             return Err(Error::Dimension {
                 what: "values",
-                expected: a.map.len(),
+                expected: map.len(),
                 got: values.len(),
             });
         }
         self.ax.iter_mut().for_each(|v| *v = 0.0);
-        for (t, (&v, &pos)) in values.iter().zip(&a.map).enumerate() {
+        for (t, (&v, &pos)) in values.iter().zip(map).enumerate() {
             if !v.is_finite() {
                 return Err(Error::NotFinite { entry: t, value: v });
             }
             self.ax[pos] += v;
         }
+        Ok(())
+    }
+
+    /// Factors the matrix whose triplet values (in the analysis' order) are
+    /// `values`, and returns its inertia.
+    pub fn factor(&mut self, values: &[f64]) -> Result<Inertia, Error> {
+        self.inertia = None;
+        let a = Arc::clone(&self.a);
+        self.load(values)?;
         self.norm_inf = self.row_norm_inf();
         let tiny = self.settings.pivot_tol;
         let eps = self.settings.static_reg;

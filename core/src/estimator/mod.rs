@@ -184,9 +184,26 @@ pub fn estimate(
     }) {
         return Err(EstimatorError::NotFinite(i));
     }
-    let m = history.len();
     let tips: Vec<[f64; 2]> = history.iter().map(|o| cfg.tip_from_robot(o)).collect();
-    // Variables: θ_O,0..m-1, then r_O, p_A.
+    let nlp = problem(cfg, &tips);
+    // Start: each sample's angle about the model's pivot.
+    let mut x: Vec<f64> = tips.iter().map(|&t| cfg.angle_of_tip(t)).collect();
+    x.extend([cfg.r_o, cfg.p_a[0], cfg.p_a[1]]);
+    let sol = Solver::new()
+        .linear_solver(cfg.linear_solver)
+        .num_option("tol", 1e-12)
+        .int_option("max_iter", 200)
+        .solve(&nlp, &StartingPoint::primal(x))?;
+    if !sol.status.is_success() {
+        return Err(EstimatorError::NotConverged(sol.status));
+    }
+    Ok(judged(cfg, &tips, sol.x))
+}
+
+/// The least squares over the tips seen through the robot: θ_O,0..m-1,
+/// then r_O and p_A (bounded), with the prior on the model's values.
+fn problem(cfg: &EstimatorConfig, tips: &[[f64; 2]]) -> crate::nlp::Nlp {
+    let m = tips.len();
     let (ir, ia) = (m, m + 1);
     let mut lo = vec![-std::f64::consts::PI; m + 3];
     let mut hi = vec![std::f64::consts::PI; m + 3];
@@ -211,19 +228,14 @@ pub fn estimate(
         },
         [0, ir, ia, ia + 1],
     )]);
-    let nlp = b.build();
-    // Start: each sample's angle about the model's pivot.
-    let mut x: Vec<f64> = tips.iter().map(|&t| cfg.angle_of_tip(t)).collect();
-    x.extend([cfg.r_o, cfg.p_a[0], cfg.p_a[1]]);
-    let sol = Solver::new()
-        .linear_solver(cfg.linear_solver)
-        .num_option("tol", 1e-12)
-        .int_option("max_iter", 200)
-        .solve(&nlp, &StartingPoint::primal(x))?;
-    if !sol.status.is_success() {
-        return Err(EstimatorError::NotConverged(sol.status));
-    }
-    let x = sol.x;
+    b.build()
+}
+
+/// The estimate at the solution `x`, valid unless a residual or the
+/// pivot's shift says a contact slipped.
+fn judged(cfg: &EstimatorConfig, tips: &[[f64; 2]], x: Vec<f64>) -> Estimate {
+    let m = tips.len();
+    let (ir, ia) = (m, m + 1);
     let (r_o, p_a) = (x[ir], [x[ia], x[ia + 1]]);
     let residuals: Vec<f64> = tips
         .iter()
@@ -250,12 +262,12 @@ pub fn estimate(
     } else {
         None
     };
-    Ok(Estimate {
+    Estimate {
         theta_o: x[..m].to_vec(),
         r_o,
         p_a,
         rms,
         valid: reason.is_none(),
         reason,
-    })
+    }
 }

@@ -213,6 +213,91 @@ fn unwrap_near(angle: f64, near: f64) -> f64 {
     angle + tau * ((near - angle) / tau).round()
 }
 
+/// The object, its origin at A (at `p_a`, turned by `tilt`), with its mass
+/// and a non-convex outline as convex pieces.
+fn add_object(
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    sc: &Scenario,
+    mass: f64,
+    (p_a, tilt): ([f64; 2], f64),
+) -> (RigidBodyHandle, ColliderHandle) {
+    let a = sc.object.polygon[sc.object.pivot];
+    let pts: Vec<Vector> = sc.object.polygon.iter().map(|p| v(sub(*p, a))).collect();
+    let (w, h) = extent(&pts);
+    let object = bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(v(p_a))
+            .rotation(tilt)
+            .additional_mass_properties(MassProperties::new(
+                v(sc.r_o_o()),
+                mass,
+                mass * (w * w + h * h) / 12.0,
+            ))
+            .can_sleep(false),
+    );
+    // A non-convex outline as convex pieces (its edges as the boundary).
+    let n = pts.len() as u32;
+    let edges: Vec<[u32; 2]> = (0..n).map(|i| [i, (i + 1) % n]).collect();
+    let shape = if is_convex(&sc.object.polygon) {
+        ColliderBuilder::convex_hull(&pts)
+    } else {
+        Some(ColliderBuilder::convex_decomposition(&pts, &edges))
+    };
+    let hull = shape
+        .unwrap_or_else(|| ColliderBuilder::cuboid(w / 2.0, h / 2.0))
+        .density(0.0)
+        .friction(10.0)
+        .friction_combine_rule(CoefficientCombineRule::Min);
+    let collider = colliders.insert_with_parent(hull, object, bodies);
+    (object, collider)
+}
+
+/// The tool, its origin at S: its tip face 0.2 mm into B (so that the
+/// contact exists from the start) at the plan's tool angle, or at the
+/// slipped one when the slip came after contact; a slip before contact
+/// turns the tool about S, moving its tip off B. Where S starts.
+fn add_tool(
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    sc: &Scenario,
+    start: &Start,
+    (p_a, tilt): ([f64; 2], f64),
+    mu_b: f64,
+) -> (RigidBodyHandle, ColliderHandle, [f64; 2]) {
+    let theta_t = sc.start[1] + start.slip;
+    let p_b = add(p_a, rot_c(tilt, sc.r_b_o()));
+    let touching = match start.slip_at {
+        SlipAt::Contact => theta_t,
+        SlipAt::Before => sc.start[1],
+    };
+    let p_s = sub(
+        sub(p_b, rot_c(touching, sc.tool.tip)),
+        rot_c(touching, [0.0, -2e-4]),
+    );
+    let tip = sc.tool.tip;
+    let len = tip[1].abs().max(1e-3);
+    let m_t = sc.tool.mass;
+    let tool = bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .translation(v(p_s))
+            .rotation(theta_t)
+            .additional_mass_properties(MassProperties::new(
+                v(sc.tool.com),
+                m_t,
+                m_t * len * len / 12.0,
+            ))
+            .can_sleep(false),
+    );
+    let bar = ColliderBuilder::cuboid(0.012, len / 2.0)
+        .translation(Vector::new(tip[0], tip[1] - len / 2.0))
+        .density(0.0)
+        .friction(mu_b)
+        .friction_combine_rule(CoefficientCombineRule::Min);
+    let collider = colliders.insert_with_parent(bar, tool, bodies);
+    (tool, collider, p_s)
+}
+
 impl Sim {
     /// A scene at the scenario's start, the object and the tool's grasp as
     /// `start` says.
@@ -236,70 +321,19 @@ impl Sim {
             table,
             &mut bodies,
         );
-        // Object, origin at A.
         let a = sc.object.polygon[sc.object.pivot];
-        let pts: Vec<Vector> = sc.object.polygon.iter().map(|p| v(sub(*p, a))).collect();
         let mass = cfg.object_mass.unwrap_or(sc.object.mass);
-        let (w, h) = extent(&pts);
-        let object = bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(v(p_a))
-                .rotation(tilt)
-                .additional_mass_properties(MassProperties::new(
-                    v(sc.r_o_o()),
-                    mass,
-                    mass * (w * w + h * h) / 12.0,
-                ))
-                .can_sleep(false),
-        );
-        // A non-convex outline as convex pieces (its edges as the boundary).
-        let n = pts.len() as u32;
-        let edges: Vec<[u32; 2]> = (0..n).map(|i| [i, (i + 1) % n]).collect();
-        let shape = if is_convex(&sc.object.polygon) {
-            ColliderBuilder::convex_hull(&pts)
-        } else {
-            Some(ColliderBuilder::convex_decomposition(&pts, &edges))
-        };
-        let hull = shape
-            .unwrap_or_else(|| ColliderBuilder::cuboid(w / 2.0, h / 2.0))
-            .density(0.0)
-            .friction(10.0)
-            .friction_combine_rule(CoefficientCombineRule::Min);
-        let object_collider = colliders.insert_with_parent(hull, object, &mut bodies);
-        // Tool, origin at S: its tip face 0.2 mm into B (so that the
-        // contact exists from the start) at the plan's tool angle, or at the
-        // slipped one when the slip came after contact; a slip before
-        // contact turns the tool about S, moving its tip off B.
+        let (object, object_collider) =
+            add_object(&mut bodies, &mut colliders, sc, mass, (p_a, tilt));
         let theta_t = sc.start[1] + start.slip;
-        let p_b = add(p_a, rot_c(tilt, sc.r_b_o()));
-        let touching = match start.slip_at {
-            SlipAt::Contact => theta_t,
-            SlipAt::Before => sc.start[1],
-        };
-        let p_s = sub(
-            sub(p_b, rot_c(touching, sc.tool.tip)),
-            rot_c(touching, [0.0, -2e-4]),
+        let (tool, tool_collider, p_s) = add_tool(
+            &mut bodies,
+            &mut colliders,
+            sc,
+            &start,
+            (p_a, tilt),
+            mu.mu_b,
         );
-        let tip = sc.tool.tip;
-        let len = tip[1].abs().max(1e-3);
-        let m_t = sc.tool.mass;
-        let tool = bodies.insert(
-            RigidBodyBuilder::dynamic()
-                .translation(v(p_s))
-                .rotation(theta_t)
-                .additional_mass_properties(MassProperties::new(
-                    v(sc.tool.com),
-                    m_t,
-                    m_t * len * len / 12.0,
-                ))
-                .can_sleep(false),
-        );
-        let bar = ColliderBuilder::cuboid(0.012, len / 2.0)
-            .translation(Vector::new(tip[0], tip[1] - len / 2.0))
-            .density(0.0)
-            .friction(mu.mu_b)
-            .friction_combine_rule(CoefficientCombineRule::Min);
-        let tool_collider = colliders.insert_with_parent(bar, tool, &mut bodies);
         // More solver iterations and no contact recycling: the defaults let B
         // creep millimetres along the tool face. Decimetre-sized bodies:
         // scale the tolerances.

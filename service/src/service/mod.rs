@@ -50,20 +50,27 @@ pub struct ServeConfig {
     pub max_message: usize,
 }
 
+/// Prometheus metrics on `http://ADDR/metrics`, the solve times in buckets
+/// from 5 ms to 10 s.
+fn install_metrics(addr: std::net::SocketAddr) -> anyhow::Result<()> {
+    metrics_exporter_prometheus::PrometheusBuilder::new()
+        .with_http_listener(addr)
+        .set_buckets_for_metric(
+            metrics_exporter_prometheus::Matcher::Full("tactool_solve_seconds".into()),
+            &[
+                0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
+            ],
+        )?
+        .install()?;
+    tracing::info!(%addr, "metrics on http://{addr}/metrics");
+    Ok(())
+}
+
 /// Serves until SIGTERM or SIGINT, then drains (bounded by `grace`).
 pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
     let mut signal = ShutdownSignal::listen()?;
     if let Some(addr) = cfg.metrics {
-        metrics_exporter_prometheus::PrometheusBuilder::new()
-            .with_http_listener(addr)
-            .set_buckets_for_metric(
-                metrics_exporter_prometheus::Matcher::Full("tactool_solve_seconds".into()),
-                &[
-                    0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.5, 5.0, 10.0,
-                ],
-            )?
-            .install()?;
-        tracing::info!(%addr, "metrics on http://{addr}/metrics");
+        install_metrics(addr)?;
     }
     let pool = Pool::start(cfg.pool.clone()).await?;
     let (health_reporter, health) = tonic_health::server::health_reporter();

@@ -331,39 +331,7 @@ impl Pool {
             return Box::pin(self.run(job, budget, done)).await;
         }
         let id = job.id;
-        let sent = frame::write(
-            &mut w.tx,
-            &wpb::ToWorker {
-                msg: Some(wpb::to_worker::Msg::Job(job)),
-            },
-        )
-        .await;
-        // A worker that does not answer soon after its budget (or after a
-        // cancel) is frozen or stuck.
-        let hard_limit = tokio::time::sleep(budget.saturating_add(GRACE));
-        tokio::pin!(hard_limit);
-        let mut cancelled = false;
-        let outcome = if sent.is_err() {
-            Err(Lost::Died("the worker's socket is closed".to_owned()))
-        } else {
-            loop {
-                tokio::select! {
-                    reply = frame::read::<wpb::Reply>(&mut w.rx) => break reply.map_err(|e| Lost::Died(e.to_string())),
-                    _ = done.closed(), if !cancelled => {
-                        cancelled = true;
-                        let cancel = wpb::ToWorker { msg: Some(wpb::to_worker::Msg::Cancel(wpb::Cancel { id })) };
-                        if frame::write(&mut w.tx, &cancel).await.is_err() {
-                            break Err(Lost::Died("the worker's socket is closed".to_owned()));
-                        }
-                        let sooner = tokio::time::Instant::now() + GRACE;
-                        if sooner < hard_limit.deadline() {
-                            hard_limit.as_mut().reset(sooner);
-                        }
-                    }
-                    _ = &mut hard_limit => break Err(Lost::Frozen),
-                }
-            }
-        };
+        let outcome = exchange(&mut w, job, budget, &mut done).await;
         match outcome {
             Ok(reply) if reply.id == id => {
                 let _ = done.send(Ok(reply));
@@ -394,6 +362,48 @@ impl Pool {
             }
         }
         Ok(())
+    }
+}
+
+/// Sends `job` to worker `w` and waits for its reply: a cancel when the
+/// caller leaves, and a worker that does not answer soon after its budget
+/// (or after a cancel) is frozen or stuck.
+async fn exchange(
+    w: &mut Worker,
+    job: wpb::Job,
+    budget: Duration,
+    done: &mut oneshot::Sender<Result<wpb::Reply, Status>>,
+) -> Result<wpb::Reply, Lost> {
+    let id = job.id;
+    let sent = frame::write(
+        &mut w.tx,
+        &wpb::ToWorker {
+            msg: Some(wpb::to_worker::Msg::Job(job)),
+        },
+    )
+    .await;
+    if sent.is_err() {
+        return Err(Lost::Died("the worker's socket is closed".to_owned()));
+    }
+    let hard_limit = tokio::time::sleep(budget.saturating_add(GRACE));
+    tokio::pin!(hard_limit);
+    let mut cancelled = false;
+    loop {
+        tokio::select! {
+            reply = frame::read::<wpb::Reply>(&mut w.rx) => break reply.map_err(|e| Lost::Died(e.to_string())),
+            _ = done.closed(), if !cancelled => {
+                cancelled = true;
+                let cancel = wpb::ToWorker { msg: Some(wpb::to_worker::Msg::Cancel(wpb::Cancel { id })) };
+                if frame::write(&mut w.tx, &cancel).await.is_err() {
+                    break Err(Lost::Died("the worker's socket is closed".to_owned()));
+                }
+                let sooner = tokio::time::Instant::now() + GRACE;
+                if sooner < hard_limit.deadline() {
+                    hard_limit.as_mut().reset(sooner);
+                }
+            }
+            _ = &mut hard_limit => break Err(Lost::Frozen),
+        }
     }
 }
 

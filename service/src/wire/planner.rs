@@ -314,9 +314,31 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
     let scenario = scenario(&r.scenario)?;
     let x_hat = state(&r.x_hat, "x_hat")?;
     in_range(&limits::ANGLE, &x_hat, "x_hat")?;
-    let reference = match &r.reference_source {
+    let reference = reference(r, scenario.horizon)?;
+    let layout = Layout::new(reference.len());
+    let warm = match &r.warm_start {
+        None => None,
+        Some(w) => Some(warm_start(w, layout, r.warm_start_shift)?),
+    };
+    let grasp_weight = limits::GRASP_WEIGHT
+        .check("grasp_weight", r.grasp_weight.unwrap_or(0.0))
+        .map_err(out_of_range)?;
+    Ok(MpcInput {
+        scenario,
+        x_hat,
+        reference,
+        warm,
+        options: solver_options(&r.solver, base)?,
+        grasp_weight,
+    })
+}
+
+/// The request's reference over the horizon: given, held at its last value,
+/// or the plan's from a knot (the error names the field).
+fn reference(r: &pb::MpcRequest, horizon: usize) -> Result<Vec<f64>, Status> {
+    Ok(match &r.reference_source {
         Some(pb::mpc_request::ReferenceSource::Reference(re)) => {
-            let (n, horizon) = (re.theta_o.len(), scenario.horizon);
+            let n = re.theta_o.len();
             if n == 0 || n > horizon {
                 return Err(bad(
                     "reference.theta_o",
@@ -342,69 +364,57 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
                     format!("{}: the plan has {n} knots", p.knot),
                 ));
             }
-            reference_from_plan(&p.plan_theta_o, p.knot as usize, scenario.horizon)
+            reference_from_plan(&p.plan_theta_o, p.knot as usize, horizon)
         }
         None => return Err(bad("reference_source", "give reference or plan")),
-    };
-    let layout = Layout::new(reference.len());
-    let warm = match &r.warm_start {
-        None => None,
-        Some(w) => {
-            let prev = Layout::new(w.horizon as usize);
-            if w.horizon as usize != layout.horizon() {
-                return Err(bad(
-                    "warm_start.horizon",
-                    format!("{}: this step's horizon is {}", w.horizon, layout.horizon()),
-                ));
-            }
-            if w.x.len() != prev.num_variables() {
-                return Err(bad(
-                    "warm_start.x",
-                    format!("{} values, expected {}", w.x.len(), prev.num_variables()),
-                ));
-            }
-            in_range(&limits::WARM, &w.x, "warm_start.x")?;
-            let shift = r.warm_start_shift.unwrap_or(1) as usize;
-            if shift > layout.horizon() {
-                return Err(bad(
-                    "warm_start_shift",
-                    format!("{shift}: at most the horizon {}", layout.horizon()),
-                ));
-            }
-            let has_duals = !(w.z_l.is_empty() && w.z_u.is_empty() && w.lambda.is_empty());
-            let mult = if has_duals {
-                for (v, n, f) in [
-                    (&w.z_l, prev.num_variables(), "warm_start.z_l"),
-                    (&w.z_u, prev.num_variables(), "warm_start.z_u"),
-                    (&w.lambda, prev.num_constraints(), "warm_start.lambda"),
-                ] {
-                    if v.len() != n {
-                        return Err(bad(f, format!("{} values, expected {n}", v.len())));
-                    }
-                    in_range(&limits::WARM, v, f)?;
-                }
-                Some(Multipliers {
-                    z_l: w.z_l.clone(),
-                    z_u: w.z_u.clone(),
-                    lambda: w.lambda.clone(),
-                })
-            } else {
-                None
-            };
-            Some(WarmStart::shifted(layout, &w.x, mult.as_ref(), shift))
-        }
-    };
-    let grasp_weight = limits::GRASP_WEIGHT
-        .check("grasp_weight", r.grasp_weight.unwrap_or(0.0))
-        .map_err(out_of_range)?;
-    Ok(MpcInput {
-        scenario,
-        x_hat,
-        reference,
-        warm,
-        options: solver_options(&r.solver, base)?,
-        grasp_weight,
     })
+}
+
+/// A warm start from the previous step's solution, checked against this
+/// step's layout and shifted by `shift` knots (default 1).
+fn warm_start(w: &pb::Solution, layout: Layout, shift: Option<u32>) -> Result<WarmStart, Status> {
+    let prev = Layout::new(w.horizon as usize);
+    if w.horizon as usize != layout.horizon() {
+        return Err(bad(
+            "warm_start.horizon",
+            format!("{}: this step's horizon is {}", w.horizon, layout.horizon()),
+        ));
+    }
+    if w.x.len() != prev.num_variables() {
+        return Err(bad(
+            "warm_start.x",
+            format!("{} values, expected {}", w.x.len(), prev.num_variables()),
+        ));
+    }
+    in_range(&limits::WARM, &w.x, "warm_start.x")?;
+    let shift = shift.unwrap_or(1) as usize;
+    if shift > layout.horizon() {
+        return Err(bad(
+            "warm_start_shift",
+            format!("{shift}: at most the horizon {}", layout.horizon()),
+        ));
+    }
+    let has_duals = !(w.z_l.is_empty() && w.z_u.is_empty() && w.lambda.is_empty());
+    let mult = if has_duals {
+        for (v, n, f) in [
+            (&w.z_l, prev.num_variables(), "warm_start.z_l"),
+            (&w.z_u, prev.num_variables(), "warm_start.z_u"),
+            (&w.lambda, prev.num_constraints(), "warm_start.lambda"),
+        ] {
+            if v.len() != n {
+                return Err(bad(f, format!("{} values, expected {n}", v.len())));
+            }
+            in_range(&limits::WARM, v, f)?;
+        }
+        Some(Multipliers {
+            z_l: w.z_l.clone(),
+            z_u: w.z_u.clone(),
+            lambda: w.lambda.clone(),
+        })
+    } else {
+        None
+    };
+    Ok(WarmStart::shifted(layout, &w.x, mult.as_ref(), shift))
 }
 
 /// A checked plan request.

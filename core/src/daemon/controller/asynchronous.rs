@@ -5,7 +5,7 @@ use super::{Action, RealTimeLog, Setup, Tick};
 use crate::daemon::planner::from_nearest;
 use crate::daemon::realtime::{arrived, index_in, interpolate, predict, Answer, Job};
 use crate::daemon::ControllerConfig;
-use crate::model::holding::holding;
+use crate::model::holding::{holding, Holding};
 use crate::model::mpc::{reference_from_plan, WarmStart};
 use crate::model::Trajectory;
 use std::time::Instant;
@@ -52,62 +52,15 @@ impl Tracker {
         link: &mut AsyncMpc,
     ) -> Action {
         let mut rt = RealTimeLog::default();
-        let mut asked = None;
-        let (answers, gone) = arrived(&link.answers);
-        for a in answers {
-            link.in_flight = false;
-            let ms = a.latency.as_secs_f64() * 1e3;
-            self.stats.latency_ms.push(ms);
-            rt.latency_ms = ms;
-            let late = s.late(a.latency);
-            match a.result {
-                Ok(step) if !late && s.usable(&step) => {
-                    self.stats.solve_ms.push(step.solve_ms);
-                    self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
-                    self.warm_knot = a.knot;
-                    link.newest = Some((a.knot, step.trajectory));
-                    link.consecutive_misses = 0;
-                }
-                _ => {
-                    self.stats.miss(late);
-                    link.consecutive_misses += 1;
-                    self.restart_from_plan(s, a.knot);
-                }
-            }
-        }
+        let gone = self.take_answers(s, link, &mut rt);
         let elapsed = tick.t - since;
         let k_now = s.knot(elapsed);
         let due = link.posted_at.is_none_or(|t0| s.mpc_due(elapsed - t0));
-        if !link.in_flight && !gone && due {
-            link.posted_at = Some(elapsed);
-            // Post for the knot the answer is expected at, from the state
-            // predicted for then.
-            let latency = expected(&self.stats.latency_ms)
-                .map_or(link.config.mpc.assumed_latency_ms, |ms| ms)
-                / 1e3;
-            let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
-            let x0 = x_hat(tick);
-            let x_pred = match &link.newest {
-                Some((k0, traj)) => predict(x0, traj, *k0, k_at, k_then),
-                None => predict(x0, s.plan, 0, k_at, k_then),
-            };
-            self.move_warm_to(s, k_then);
-            let segment = s.segment(tick.segment, x_pred[0]);
-            let from = holding(segment.as_ref().unwrap_or(s.sc), x_pred);
-            let job = Job {
-                x_hat: x_pred,
-                reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
-                warm: self.warm.clone(),
-                knot: k_then,
-                budget: s.budget,
-                segment,
-                grasp_weight: s.control.mpc.grasp_weight,
-                nearest: from_nearest(&from, s.control.mpc.nearest),
-            };
-            asked = Some(from);
-            self.stats.since.get_or_insert_with(Instant::now);
-            link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
-        }
+        let asked = if !link.in_flight && !gone && due {
+            Some(self.post(s, tick, elapsed, link))
+        } else {
+            None
+        };
         let kf = elapsed / s.sc.dt;
         let applied = link
             .newest
@@ -143,5 +96,65 @@ impl Tracker {
             rt: self.stats.counted(rt),
             ..command
         }
+    }
+
+    /// Takes the answers that arrived: a usable one becomes the newest and
+    /// the warm start, a late or failed one a miss. Whether the solver
+    /// thread is gone.
+    fn take_answers(&mut self, s: &Setup, link: &mut AsyncMpc, rt: &mut RealTimeLog) -> bool {
+        let (answers, gone) = arrived(&link.answers);
+        for a in answers {
+            link.in_flight = false;
+            let ms = a.latency.as_secs_f64() * 1e3;
+            self.stats.latency_ms.push(ms);
+            rt.latency_ms = ms;
+            let late = s.late(a.latency);
+            match a.result {
+                Ok(step) if !late && s.usable(&step) => {
+                    self.stats.solve_ms.push(step.solve_ms);
+                    self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
+                    self.warm_knot = a.knot;
+                    link.newest = Some((a.knot, step.trajectory));
+                    link.consecutive_misses = 0;
+                }
+                _ => {
+                    self.stats.miss(late);
+                    link.consecutive_misses += 1;
+                    self.restart_from_plan(s, a.knot);
+                }
+            }
+        }
+        gone
+    }
+
+    /// Posts a step for the knot its answer is expected at, from the state
+    /// predicted for then; how that state sits against what the model holds.
+    fn post(&mut self, s: &Setup, tick: &Tick, elapsed: f64, link: &mut AsyncMpc) -> Holding {
+        link.posted_at = Some(elapsed);
+        let latency = expected(&self.stats.latency_ms)
+            .map_or(link.config.mpc.assumed_latency_ms, |ms| ms)
+            / 1e3;
+        let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
+        let x0 = x_hat(tick);
+        let x_pred = match &link.newest {
+            Some((k0, traj)) => predict(x0, traj, *k0, k_at, k_then),
+            None => predict(x0, s.plan, 0, k_at, k_then),
+        };
+        self.move_warm_to(s, k_then);
+        let segment = s.segment(tick.segment, x_pred[0]);
+        let from = holding(segment.as_ref().unwrap_or(s.sc), x_pred);
+        let job = Job {
+            x_hat: x_pred,
+            reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
+            warm: self.warm.clone(),
+            knot: k_then,
+            budget: s.budget,
+            segment,
+            grasp_weight: s.control.mpc.grasp_weight,
+            nearest: from_nearest(&from, s.control.mpc.nearest),
+        };
+        self.stats.since.get_or_insert_with(Instant::now);
+        link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
+        from
     }
 }
