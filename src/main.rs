@@ -3,6 +3,7 @@ use clap::Parser;
 use tactool::cli;
 
 fn main() {
+    stdout_errors_exit();
     let parsed = match cli::Cli::try_parse() {
         Ok(c) => c,
         // --help and --version print and succeed; a bad argument is invalid
@@ -19,4 +20,25 @@ fn main() {
             std::process::exit(cli::exit_code(&e));
         }
     }
+}
+
+/// `println!` panics when stdout cannot be written (a closed pipe, as in
+/// `tactool library | head -1`, or a full disk): such a panic ends the
+/// program with a one-line message and exit status 1 instead; any other
+/// panic is reported as before.
+fn stdout_errors_exit() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if let Some(why) = msg.strip_prefix("failed printing to stdout: ") {
+            eprintln!("tactool: cannot write to stdout: {why}");
+            std::process::exit(cli::EXIT_FAILED);
+        }
+        default(info);
+    }));
 }

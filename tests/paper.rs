@@ -456,7 +456,7 @@ fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_
 /// What the paper's Table I and II say of the closed loop, which ours does
 /// not do yet (`bench/PAPER.md`: the MPC's gripper drift).
 #[test]
-#[ignore = "the closed loop fails these cells today (issue 11)"]
+#[ignore = "the paper preset fails these cells (docs/BENCHMARKS.md); the default preset passes them (the test with the grasp term above)"]
 fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_the_closed_loop_succeeds() {
     let (sc, p) = (Scenario::r1().unwrap(), protocol());
     let mut planner = InProcess::default();

@@ -24,7 +24,9 @@ fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
         return;
     }
     let planner = Server::start(&["--workers", "1"]);
-    for (extra, keeps_rate) in [(&["--mpc-async", "on"][..], true), (&[][..], false)] {
+    // The asynchronous loop refuses integral action (the default preset's).
+    let asynchronous = &["--mpc-async", "on", "--mpc-integral", "0"][..];
+    for (extra, keeps_rate) in [(asynchronous, true), (&[][..], false)] {
         let robot = Server::mock_robot(&["--clock", "realtime"]);
         let t0 = std::time::Instant::now();
         let r = daemon_with(&planner, &robot, "closed", extra);

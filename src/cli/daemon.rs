@@ -5,7 +5,7 @@
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::episode::{ControllerArg, ControllerArgs};
 use super::ScenarioArg;
-use crate::daemon::{run_episode_with, EpisodeConfig, StepLog};
+use crate::daemon::{run_episode_with, ControllerConfig, EpisodeConfig, StepLog};
 use crate::robot::Robot;
 use crate::service::client::GrpcPlanner;
 use crate::service::robot::RemoteRobot;
@@ -58,7 +58,9 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
             d == crate::robot::Disturbances::default(),
             "--slip-deg and --push-at are for --robot sim; a served robot has its own (tactool mock-robot --slip-deg …)"
         );
-        Box::new(RemoteRobot::connect(&crate::service::url(&a.robot))?)
+        let mut r = RemoteRobot::connect(&crate::service::url(&a.robot))?;
+        r.timeout = ControllerConfig::ms(control.safety.robot_timeout_ms);
+        Box::new(r)
     };
     let tactile_model = match &a.tactile_model {
         Some(p) => Some(SlipRegression::load(p)?),
@@ -73,6 +75,8 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
     let mut planner = GrpcPlanner::connect(&a.server)
         .with_context(|| format!("cannot reach the planner at {}", a.server))?;
     planner.mpc_max_iter = control.mpc.max_iter;
+    planner.step_timeout = Some(ControllerConfig::ms(control.safety.planner_timeout_ms));
+    planner.plan_timeout = Some(ControllerConfig::ms(control.safety.plan_timeout_ms));
     let quiet = a.quiet || a.output.json;
     let mut last = f64::NEG_INFINITY;
     let mut progress = |l: &StepLog| {
@@ -80,7 +84,9 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
             last = l.t;
             // Blocking steps report their solve; asynchronous ones the
             // applied answer's age and the misses.
-            let mpc = if l.age_knots.is_finite() || l.misses > 0 || l.holding {
+            let mpc = if l.holding && !l.age_knots.is_finite() {
+                format!("MPC: no answer, HOLDING ({} missed)", l.misses)
+            } else if l.age_knots.is_finite() || l.misses > 0 || l.holding {
                 format!(
                     "MPC answer {:.1} knots old, {} missed ({} late){}",
                     l.age_knots,

@@ -38,27 +38,11 @@ macro_rules! arg_ensure {
 }
 pub(crate) use arg_ensure;
 
-/// The most a settings file given on the command line may hold (bytes).
-pub const MAX_FILE_BYTES: u64 = 1 << 20;
-
-/// A text file named by flag `flag`: a regular file of at most
-/// [`MAX_FILE_BYTES`], read with that limit (a device or a FIFO would read
-/// without end or block).
+/// A text file named by flag `flag` ([`crate::model::limits::read_file`]:
+/// a regular file, read with a limit).
 pub fn read_limited(path: &std::path::Path, flag: &str) -> Result<String, InvalidArg> {
-    use std::io::Read;
-    let bad = |why: String| InvalidArg(format!("{flag} {}: {why}", path.display()));
-    let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
-    if !meta.is_file() {
-        return Err(bad("not a regular file".into()));
-    }
-    let mut text = String::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
-        .map_err(|e| bad(e.to_string()))?;
-    if text.len() as u64 > MAX_FILE_BYTES {
-        return Err(bad(format!("larger than {MAX_FILE_BYTES} bytes")));
-    }
-    Ok(text)
+    crate::model::limits::read_file(path)
+        .map_err(|e| InvalidArg(format!("{flag} {}: {e}", path.display())))
 }
 
 /// `--out DIR`, checked before any work: an existing path must be a

@@ -100,6 +100,18 @@ pub struct SafetyConfig {
     /// The longest the robot's clock may stand still while ours runs (s;
     /// inf: unchecked).
     pub clock_max_stall_s: f64,
+    /// The longest a call to the robot (a read, a command, a step of its
+    /// clock) may take before the robot counts as lost (ms).
+    pub robot_timeout_ms: f64,
+    /// The longest an MPC step's call to the planner may take, whatever
+    /// the robot (ms; a real-time robot's step budget is the tighter).
+    pub planner_timeout_ms: f64,
+    /// The longest the plan's call may take, before the robot moves (ms).
+    pub plan_timeout_ms: f64,
+    /// How long the planner may fail every call (errors or time-outs, not
+    /// failed solves) before the loop stops (ms; on the robot's clock or
+    /// ours, whichever ran longer).
+    pub planner_lost_ms: f64,
 }
 
 /// A named configuration.
@@ -180,6 +192,10 @@ impl Default for SafetyConfig {
             max_misses: 3,
             clock_max_jump_s: 0.25,
             clock_max_stall_s: 0.5,
+            robot_timeout_ms: 800.0,
+            planner_timeout_ms: 1000.0,
+            plan_timeout_ms: 10_000.0,
+            planner_lost_ms: 500.0,
         }
     }
 }
@@ -242,6 +258,25 @@ impl ControllerConfig {
         range("safety.step_budget_ms", s.step_budget_ms, 1.0, 60_000.0)?;
         range("safety.max_age_knots", s.max_age_knots as f64, 0.0, 1000.0)?;
         range("safety.max_misses", s.max_misses as f64, 1.0, 1000.0)?;
+        range(
+            "safety.robot_timeout_ms",
+            s.robot_timeout_ms,
+            10.0,
+            60_000.0,
+        )?;
+        range(
+            "safety.planner_timeout_ms",
+            s.planner_timeout_ms,
+            10.0,
+            60_000.0,
+        )?;
+        range(
+            "safety.plan_timeout_ms",
+            s.plan_timeout_ms,
+            100.0,
+            600_000.0,
+        )?;
+        range("safety.planner_lost_ms", s.planner_lost_ms, 0.0, 60_000.0)?;
         // inf turns a clock check off (a plant that only claims real time).
         at_least("safety.clock_max_jump_s", s.clock_max_jump_s, 0.001)?;
         at_least("safety.clock_max_stall_s", s.clock_max_stall_s, 0.001)?;
@@ -278,6 +313,11 @@ impl ControllerConfig {
 
     pub fn step_budget(&self) -> Duration {
         Duration::from_secs_f64(self.safety.step_budget_ms / 1e3)
+    }
+
+    /// `safety.*_ms` as a duration.
+    pub fn ms(ms: f64) -> Duration {
+        Duration::from_secs_f64(ms / 1e3)
     }
 
     pub fn clock_limits(&self) -> super::clock::ClockLimits {

@@ -40,21 +40,28 @@ pub enum CauseKind {
     ALifted,
     /// The contacts held but θ_O ended away from the goal.
     Goal,
-    /// The loop stopped early (the robot's clock).
-    Stopped,
+    /// The loop stopped early: the robot's clock jumped or stalled.
+    RobotClock,
+    /// The loop stopped early: the robot did not answer in time, or failed.
+    RobotLost,
+    /// The loop stopped early: the planner failed every call for longer
+    /// than `safety.planner_lost_ms`.
+    PlannerLost,
     /// No ground truth to judge by.
     NotJudged,
 }
 
 impl CauseKind {
     /// Every kind (what `bench paper` reads back from a child's JSON).
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 9] = [
         Self::BLost,
         Self::BNeverMade,
         Self::ASlid,
         Self::ALifted,
         Self::Goal,
-        Self::Stopped,
+        Self::RobotClock,
+        Self::RobotLost,
+        Self::PlannerLost,
         Self::NotJudged,
     ];
 
@@ -66,7 +73,9 @@ impl CauseKind {
             Self::ASlid => "a_slid",
             Self::ALifted => "a_lifted",
             Self::Goal => "goal",
-            Self::Stopped => "stopped",
+            Self::RobotClock => "robot_clock",
+            Self::RobotLost => "robot_lost",
+            Self::PlannerLost => "planner_lost",
             Self::NotJudged => "not_judged",
         }
     }

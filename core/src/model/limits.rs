@@ -139,6 +139,29 @@ pub const GRASP_WEIGHT: Limit = Limit {
 pub const MIN_VERTEX_GAP: f64 = 1e-4;
 /// The longest scenario name (characters).
 pub const MAX_NAME: usize = 256;
+/// The most a scenario or settings file may hold (bytes).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// A text file a user names: a regular file of at most
+/// [`MAX_FILE_BYTES`], read with that limit (a device such as /dev/zero
+/// would read without end, a FIFO would block).
+pub fn read_file(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::Read;
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(MAX_FILE_BYTES + 1)
+        .read_to_string(&mut text)?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(std::io::Error::other(format!(
+            "larger than {MAX_FILE_BYTES} bytes"
+        )));
+    }
+    Ok(text)
+}
+
 /// The most characters of user input an error message repeats.
 pub const MAX_ECHO: usize = 64;
 

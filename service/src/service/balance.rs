@@ -88,7 +88,19 @@ impl Replicas {
             let i = self.next;
             self.next = (self.next + 1) % self.clients.len();
             let (url, client) = &self.clients[i];
-            match call(i, client.clone(), left).await {
+            // Bounded here too, not only by the request's grpc-timeout: a
+            // frozen server never answers even the connection's handshake.
+            let answer = match left {
+                Some(l) => tokio::time::timeout(l, call(i, client.clone(), left))
+                    .await
+                    .unwrap_or_else(|_| {
+                        Err(Status::deadline_exceeded(format!(
+                            "no answer from {url} within {l:?}"
+                        )))
+                    }),
+                None => call(i, client.clone(), left).await,
+            };
+            match answer {
                 Err(e) if retryable(&e) => {
                     tracing::warn!(replica = %url, "unavailable: {}", e.message());
                     last = e;

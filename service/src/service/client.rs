@@ -64,6 +64,12 @@ pub struct GrpcPlanner {
     replicas: Replicas,
     /// Bounds each MPC step's iterations (a real-time iteration scheme).
     pub mpc_max_iter: Option<u32>,
+    /// The longest an MPC step's call may take when the caller gives no
+    /// budget, and the plan's (`None`: no limit). A frozen server answers
+    /// nothing: the daemon sets both (`safety.planner_timeout_ms`,
+    /// `safety.plan_timeout_ms`).
+    pub step_timeout: Option<Duration>,
+    pub plan_timeout: Option<Duration>,
 }
 
 impl GrpcPlanner {
@@ -78,6 +84,8 @@ impl GrpcPlanner {
             rt,
             replicas,
             mpc_max_iter: None,
+            step_timeout: None,
+            plan_timeout: None,
         })
     }
 
@@ -92,8 +100,11 @@ impl Planner for GrpcPlanner {
         let req = plan_request(planner::spec_ref(sc));
         let r = self
             .rt
-            .block_on(self.replicas.call(None, |_, mut c, _| {
-                let req = req.clone();
+            .block_on(self.replicas.call(self.plan_timeout, |_, mut c, left| {
+                let mut req = tonic::Request::new(req.clone());
+                if let Some(l) = left {
+                    req.set_timeout(l);
+                }
                 async move { c.plan_trajectory(req).await }
             }))?
             .into_inner();
@@ -105,6 +116,10 @@ impl Planner for GrpcPlanner {
 
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
         let msg = planner::step_request(step, self.mpc_max_iter);
+        let budget = match (budget, self.step_timeout) {
+            (Some(b), Some(t)) => Some(b.min(t)),
+            (b, t) => b.or(t),
+        };
         let r = self
             .rt
             .block_on(self.replicas.call(budget, |_, mut c, left| {

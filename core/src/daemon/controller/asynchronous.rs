@@ -117,7 +117,11 @@ impl Tracker {
                     link.newest = Some((a.knot, step.trajectory));
                     link.consecutive_misses = 0;
                 }
-                _ => {
+                other => {
+                    if let Err(e) = &other {
+                        tracing::warn!("the planner failed: {e:#}");
+                        rt.planner_failed = true;
+                    }
                     self.stats.miss(late);
                     link.consecutive_misses += 1;
                     self.restart_from_plan(s, a.knot);

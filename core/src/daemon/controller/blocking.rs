@@ -163,6 +163,9 @@ impl Tracker {
                 self.stats.miss(late);
                 self.solved = None;
                 self.restart_from_plan(s, stamp);
+                if let Err(e) = &other {
+                    tracing::warn!("the planner failed: {e:#}");
+                }
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
                 (self.hold(s, tick, k), ms, its, true)
             }
@@ -173,6 +176,7 @@ impl Tracker {
             asked: Some(from),
             rt: self.stats.counted(RealTimeLog {
                 holding: held,
+                planner_failed: held && solve_ms.is_nan(),
                 ..RealTimeLog::default()
             }),
             ..command

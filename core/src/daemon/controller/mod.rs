@@ -218,6 +218,9 @@ pub struct RealTimeLog {
     /// The loop holds a safe command (too many misses in a row, or no
     /// answer young enough).
     pub holding: bool,
+    /// The planner's call failed (an error or a time-out, not a failed
+    /// solve): what the episode's watchdog counts.
+    pub planner_failed: bool,
 }
 
 impl Default for RealTimeLog {
@@ -228,6 +231,7 @@ impl Default for RealTimeLog {
             misses: 0,
             late: 0,
             holding: false,
+            planner_failed: false,
         }
     }
 }

@@ -125,8 +125,9 @@ pub struct EpisodeResult {
     pub max_age_knots: f64,
     pub steps: usize,
     /// Why the loop stopped before the episode's end (the robot's clock
-    /// jumped or stalled), having commanded a firm hold; `None`: it ran to
-    /// the end.
+    /// jumped or stalled, a call to the robot failed, the planner failed
+    /// every call; `cause` names which), having commanded a firm hold;
+    /// `None`: it ran to the end.
     pub stopped: Option<String>,
     pub log: Vec<StepLog>,
     pub truth: Vec<Truth>,
@@ -232,7 +233,12 @@ pub fn run_episode_with(
         let law = controller(cfg.controller, &setup, MpcLink::Blocking(planner));
         step::Stepper::new(&setup, sensing, law, robot)?.run(on_step)?
     };
-    let truth = robot.truth_log()?;
+    // A lost robot has no truth to give (and asking would cost another
+    // time-out); the stop says why.
+    let truth = match &run.stopped {
+        Some((CauseKind::RobotLost, _)) => Vec::new(),
+        _ => robot.truth_log()?,
+    };
     Ok(result(sc, cfg, run, truth))
 }
 
@@ -252,10 +258,10 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
         success: verdict.success && stopped.is_none(),
         failure: stopped
             .as_ref()
-            .map(|s| format!("stopped: {s}"))
+            .map(|(_, why)| format!("stopped: {why}"))
             .or(verdict.failure),
         cause: match &stopped {
-            Some(_) => Some(Cause::new(CauseKind::Stopped, None)),
+            Some((kind, _)) => Some(Cause::new(*kind, None)),
             None => verdict.cause,
         },
         final_theta_o: verdict.final_theta_o,
@@ -278,7 +284,7 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
             .filter(|a| a.is_finite())
             .fold(f64::NAN, f64::max),
         steps: log.len(),
-        stopped,
+        stopped: stopped.map(|(_, why)| why),
         log,
         truth,
     }

@@ -3,9 +3,17 @@
 //! estimate, the pivot segment) → the law's **act** → **actuate** (the
 //! real-time bridge before a blocking solve, the command and its timing,
 //! the wait), with each step's [`StepLog`] handed to an observer.
+//!
+//! One safe stop for every fault: when the robot's clock cannot be trusted,
+//! when a call to the robot fails or times out, or when the planner has
+//! failed every call for `safety.planner_lost_ms`, the loop commands a firm
+//! hold where the gripper was last sent (it does not move; its stiffness
+//! keeps the force that command carried, so that the object stays where it
+//! is rather than falling back) and stops, the cause named.
 use super::StepLog;
 use crate::daemon::clock::ClockWatch;
 use crate::daemon::controller::{Action, Controller, ControllerKind, MpcStats, Setup, Tick};
+use crate::daemon::CauseKind;
 use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator, Update};
 use crate::model::pivots;
 use crate::robot::{GripperCommand, Reading, Robot};
@@ -35,12 +43,12 @@ struct Sensed {
     update: Update,
 }
 
-/// Why sensing ends the loop.
+/// Why the loop ends.
 enum Stop {
     /// The episode's time is up.
     End,
-    /// The robot's clock cannot be trusted (the loop has held and says why).
-    Clock(String),
+    /// A fault: the loop has held, and says what and why.
+    Fault(CauseKind, String),
 }
 
 /// What the loop gives back: the steps' log, the estimator's largest error
@@ -51,7 +59,7 @@ pub(super) struct Run {
     pub max_err: f64,
     pub stats: MpcStats,
     pub kind: ControllerKind,
-    pub stopped: Option<String>,
+    pub stopped: Option<(CauseKind, String)>,
 }
 
 /// The loop's state: the law, the robot, the last command.
@@ -66,6 +74,9 @@ pub(super) struct Stepper<'s, 'a, 'l, 'r> {
     command_until: f64,
     log: Vec<StepLog>,
     max_err: f64,
+    /// Since when every call to the planner has failed (our clock, the
+    /// robot's).
+    planner_down: Option<(Instant, f64)>,
 }
 
 impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
@@ -86,6 +97,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             command_until: 0.0,
             log: Vec::new(),
             max_err: 0.0,
+            planner_down: None,
         })
     }
 
@@ -93,10 +105,18 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
     /// step's log.
     pub fn run(mut self, on_step: &mut dyn FnMut(&StepLog)) -> anyhow::Result<Run> {
         let stopped = loop {
-            match self.step(on_step)? {
-                None => {}
-                Some(Stop::End) => break None,
-                Some(Stop::Clock(why)) => break Some(why),
+            match self.step(on_step) {
+                Ok(None) => {}
+                Ok(Some(Stop::End)) => break None,
+                Ok(Some(Stop::Fault(kind, why))) => break Some((kind, why)),
+                // Every error here is the robot's (the law does not fail).
+                Err(e) => {
+                    let why = format!("{e:#}");
+                    tracing::warn!("{why}: holding and stopping");
+                    // The robot may be gone: the hold is tried, not required.
+                    let _ = self.hold();
+                    break Some((CauseKind::RobotLost, why));
+                }
             }
         };
         Ok(Run {
@@ -150,8 +170,44 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
         if let Some(l) = self.log.last() {
             on_step(l);
         }
+        if let Some(why) = self.planner_lost(&s, &a) {
+            tracing::warn!("{why}: holding and stopping");
+            self.hold()?;
+            return Ok(Some(Stop::Fault(CauseKind::PlannerLost, why)));
+        }
         self.actuate(&s, &a)?;
         Ok(None)
+    }
+
+    /// Whether the planner has failed every call for longer than
+    /// `safety.planner_lost_ms` (on our clock or the robot's, whichever ran
+    /// longer: a lockstep robot's steps come fast when calls fail at once),
+    /// and then why. An answer, even a failed solve, resets it.
+    fn planner_lost(&mut self, s: &Sensed, a: &Action) -> Option<String> {
+        let answered = a.solve_ms.is_finite() || a.rt.latency_ms.is_finite();
+        if !a.rt.planner_failed {
+            if answered {
+                self.planner_down = None;
+            }
+            return None;
+        }
+        let (wall, t) = *self.planner_down.get_or_insert((s.read_at, s.t));
+        let down = wall.elapsed().as_secs_f64().max(s.t - t);
+        let limit = self.setup.control.safety.planner_lost_ms / 1e3;
+        (down >= limit).then(|| {
+            format!("the planner has failed every call for {down:.2} s (limit {limit:.2} s)")
+        })
+    }
+
+    /// The safe stop's command: a firm hold where the gripper was last sent.
+    fn hold(&mut self) -> anyhow::Result<()> {
+        self.robot.command(&GripperCommand {
+            p_g: self.command.0,
+            theta_g: self.command.1,
+            grip: crate::sim::Grip::Firm,
+            duration: self.setup.period,
+        })?;
+        Ok(())
     }
 
     /// Reads the robot, checks its clock (holding firm where the gripper
@@ -164,13 +220,8 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
         let ctx = &mut self.sensing;
         if let Err(fault) = ctx.clock.check(reading.t, read_at) {
             tracing::warn!("{fault}: holding and stopping");
-            self.robot.command(&GripperCommand {
-                p_g: self.command.0,
-                theta_g: self.command.1,
-                grip: crate::sim::Grip::Firm,
-                duration: period,
-            })?;
-            return Ok(Err(Stop::Clock(fault.to_string())));
+            self.hold()?;
+            return Ok(Err(Stop::Fault(CauseKind::RobotClock, fault.to_string())));
         }
         let t = reading.t - self.t_start;
         if t > ctx.duration + period / 2.0 {

@@ -243,7 +243,7 @@ impl Scenario {
     }
 
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+        let text = limits::read_file(path).map_err(|source| ScenarioError::Io {
             path: path.display().to_string(),
             source,
         })?;

@@ -9,8 +9,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tonic::transport::Channel;
 
-/// How long a read waits for the tactile frame the robot says it has.
-const FRAME_WAIT: Duration = Duration::from_secs(2);
+/// How long a call waits by default (`RemoteRobot::timeout`).
+const TIMEOUT: Duration = Duration::from_secs(1);
 
 /// The newest frame from the stream (robot time, message).
 type Newest = Arc<Mutex<Option<rpb::TactileFrame>>>;
@@ -24,6 +24,9 @@ pub struct RemoteRobot {
     /// Real time: when the last wait ended (the next one is counted from it,
     /// so that the loop keeps its rate whatever the time spent in between).
     deadline: Option<Instant>,
+    /// The longest a call may take (a read also waits this long for the
+    /// tactile frame the robot says it has): past it the robot is lost.
+    pub timeout: Duration,
 }
 
 impl RemoteRobot {
@@ -42,13 +45,23 @@ impl RemoteRobot {
         let mut client = rt
             .block_on(RobotClient::connect(endpoint))?
             .max_decoding_message_size(64 << 20);
+        let within = |what: &str| {
+            let what = what.to_owned();
+            move |_| RobotError::Protocol(format!("{what}: no answer within {TIMEOUT:?}"))
+        };
         let info = rt
-            .block_on(client.get_info(rpb::InfoRequest {}))?
+            .block_on(async {
+                tokio::time::timeout(TIMEOUT, client.get_info(rpb::InfoRequest {})).await
+            })
+            .map_err(within("GetInfo"))??
             .into_inner();
         let rest = info.marker_rest.iter().map(|v| [v.x, v.y]).collect();
         let newest: Newest = Arc::default();
         let mut stream = rt
-            .block_on(client.stream_tactile(rpb::TactileRequest {}))?
+            .block_on(async {
+                tokio::time::timeout(TIMEOUT, client.stream_tactile(rpb::TactileRequest {})).await
+            })
+            .map_err(within("StreamTactile"))??
             .into_inner();
         let sink = newest.clone();
         rt.spawn(async move {
@@ -65,7 +78,24 @@ impl RemoteRobot {
             rest,
             newest,
             deadline: None,
+            timeout: TIMEOUT,
         })
+    }
+
+    /// Runs the call `f` within [`Self::timeout`] (a frozen robot answers
+    /// nothing: without a limit the loop would wait for ever).
+    fn call<T, F>(&mut self, what: &str, f: F) -> Result<T, RobotError>
+    where
+        F: std::future::Future<Output = Result<tonic::Response<T>, tonic::Status>>,
+    {
+        let t = self.timeout;
+        // The timer is made inside the runtime (it needs its clock).
+        match self.rt.block_on(async { tokio::time::timeout(t, f).await }) {
+            Ok(r) => Ok(r?.into_inner()),
+            Err(_) => Err(RobotError::Protocol(format!(
+                "{what}: no answer from the robot within {t:?}"
+            ))),
+        }
     }
 
     fn lockstep(&self) -> bool {
@@ -74,7 +104,7 @@ impl RemoteRobot {
 
     /// The streamed frame of time `t` or later.
     fn frame_since(&self, t: f64) -> Result<TactileFrame, RobotError> {
-        let until = Instant::now() + FRAME_WAIT;
+        let until = Instant::now() + self.timeout;
         loop {
             let newest = self
                 .newest
@@ -85,7 +115,8 @@ impl RemoteRobot {
                 Some(f) if f.t >= t => return wire::frame(&f, &self.rest),
                 _ if Instant::now() > until => {
                     return Err(RobotError::Protocol(format!(
-                        "no tactile frame of t = {t:.3} s within {FRAME_WAIT:?}"
+                        "no tactile frame of t = {t:.3} s within {:?}",
+                        self.timeout
                     )))
                 }
                 _ => std::thread::sleep(Duration::from_millis(1)),
@@ -113,10 +144,8 @@ impl Robot for RemoteRobot {
     }
 
     fn read(&mut self) -> Result<Reading, RobotError> {
-        let s = self
-            .rt
-            .block_on(self.client.get_state(rpb::StateRequest {}))?
-            .into_inner();
+        let mut c = self.client.clone();
+        let s = self.call("GetState", c.get_state(rpb::StateRequest {}))?;
         let frame = self.frame_since(s.tactile_t)?;
         Ok(Reading {
             t: s.t,
@@ -128,15 +157,15 @@ impl Robot for RemoteRobot {
     }
 
     fn command(&mut self, c: &GripperCommand) -> Result<(), RobotError> {
-        self.rt
-            .block_on(self.client.command(wire::command_msg(c)))?;
+        let mut client = self.client.clone();
+        self.call("Command", client.command(wire::command_msg(c)))?;
         Ok(())
     }
 
     fn wait(&mut self, seconds: f64) -> Result<(), RobotError> {
         if self.lockstep() {
-            self.rt
-                .block_on(self.client.advance(rpb::AdvanceRequest { seconds }))?;
+            let mut c = self.client.clone();
+            self.call("Advance", c.advance(rpb::AdvanceRequest { seconds }))?;
             return Ok(());
         }
         let now = Instant::now();
@@ -156,13 +185,11 @@ impl Robot for RemoteRobot {
         let mut out = Vec::new();
         let mut offset = 0;
         loop {
-            let page = self
-                .rt
-                .block_on(
-                    self.client
-                        .get_truth_log(rpb::TruthLogRequest { offset, limit: 0 }),
-                )?
-                .into_inner();
+            let mut c = self.client.clone();
+            let page = self.call(
+                "GetTruthLog",
+                c.get_truth_log(rpb::TruthLogRequest { offset, limit: 0 }),
+            )?;
             out.extend(page.samples.iter().map(wire::truth));
             offset = page.offset + page.samples.len() as u64;
             if page.samples.is_empty() || offset >= page.total {
