@@ -11,7 +11,7 @@ use tactool::robot::Robot;
 use tactool::service::robot::RemoteRobot;
 
 /// The longest the test waits for the daemon after a fault. The daemon's
-/// own limit is `safety.planner_timeout_ms` (1 s) or
+/// own limit is twice `safety.planner_timeout_ms` (0.75 s) or
 /// `safety.robot_timeout_ms` (0.8 s, then as long for the hold it tries) after
 /// the fault; the rest is this loaded machine's slack.
 const EXIT_WITHIN: Duration = Duration::from_secs(8);

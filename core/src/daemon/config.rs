@@ -108,9 +108,10 @@ pub struct SafetyConfig {
     pub planner_timeout_ms: f64,
     /// The longest the plan's call may take, before the robot moves (ms).
     pub plan_timeout_ms: f64,
-    /// How long the planner may fail every call (errors or time-outs, not
-    /// failed solves) before the loop stops (ms; on the robot's clock or
-    /// ours, whichever ran longer).
+    /// How long the planner may be unreachable at every call (no answer in
+    /// time, no connection; not a refused request or a failed solve),
+    /// counted from the first such call's end, before the loop stops (ms;
+    /// on the robot's clock or ours, whichever ran longer).
     pub planner_lost_ms: f64,
 }
 
@@ -193,7 +194,7 @@ impl Default for SafetyConfig {
             clock_max_jump_s: 0.25,
             clock_max_stall_s: 0.5,
             robot_timeout_ms: 800.0,
-            planner_timeout_ms: 1000.0,
+            planner_timeout_ms: 750.0,
             plan_timeout_ms: 10_000.0,
             planner_lost_ms: 500.0,
         }

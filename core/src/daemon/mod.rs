@@ -16,5 +16,5 @@ pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};
 pub use episode::{
     calibrated_regression, run_episode, run_episode_with, EpisodeConfig, EpisodeResult, StepLog,
 };
-pub use planner::{InProcess, Planner, Step, Warm};
+pub use planner::{InProcess, Planner, Step, Unreachable, Warm};
 pub use verdict::{Cause, CauseKind, Verdict};

@@ -16,6 +16,14 @@ pub trait Planner {
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step>;
 }
 
+/// The planner could not be reached: no answer in time, or no connection
+/// to any replica. What the episode's watchdog counts
+/// (`safety.planner_lost_ms`); an answer that is an error (a refused
+/// request, a failed solve) is not.
+#[derive(Debug, thiserror::Error)]
+#[error("the planner is unreachable: {0}")]
+pub struct Unreachable(pub String);
+
 /// A step from x̂ or, when `nearest` (x̂ does not hold and the flag asks for
 /// it: [`from_nearest`], decided by the caller from the x̂'s holding it
 /// already has), from the state nearest x̂ that does ([`nearest_holdable`],

@@ -44,7 +44,7 @@ pub enum CauseKind {
     RobotClock,
     /// The loop stopped early: the robot did not answer in time, or failed.
     RobotLost,
-    /// The loop stopped early: the planner failed every call for longer
+    /// The loop stopped early: the planner was unreachable for longer
     /// than `safety.planner_lost_ms`.
     PlannerLost,
     /// No ground truth to judge by.

@@ -116,7 +116,7 @@ impl Replicas {
 /// connection (tonic's UNKNOWN "transport error", which carries the
 /// transport's error as its source; a status the server sent has none).
 /// A solve is stateless, so asking another replica is always safe.
-fn retryable(e: &Status) -> bool {
+pub(crate) fn retryable(e: &Status) -> bool {
     e.code() == Code::Unavailable
         || (e.code() == Code::Unknown && std::error::Error::source(e).is_some())
 }

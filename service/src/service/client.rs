@@ -1,7 +1,7 @@
 //! A small Rust client for the Planner service, and the daemon's planner
 //! over it ([`GrpcPlanner`]).
 pub use super::balance::Replicas;
-use crate::daemon::{Planner, Step};
+use crate::daemon::{Planner, Step, Unreachable};
 use crate::model::mpc::MpcStep;
 use crate::model::{Scenario, Trajectory};
 use crate::wire::{pb, planner};
@@ -95,6 +95,22 @@ impl GrpcPlanner {
     }
 }
 
+/// A call's failure as the daemon's watchdog sees it: no answer in time or
+/// no replica reached is [`Unreachable`]; a status the server answered with
+/// (a refused request, a failed solve) is an answer.
+fn unreachable_or_answer(e: tonic::Status) -> anyhow::Error {
+    if super::balance::retryable(&e)
+        || matches!(
+            e.code(),
+            tonic::Code::DeadlineExceeded | tonic::Code::Cancelled
+        )
+    {
+        anyhow::Error::new(Unreachable(format!("{}: {}", e.code(), e.message())))
+    } else {
+        e.into()
+    }
+}
+
 impl Planner for GrpcPlanner {
     fn plan(&mut self, sc: &Scenario) -> anyhow::Result<(Trajectory, Vec<f64>)> {
         let req = plan_request(planner::spec_ref(sc));
@@ -128,7 +144,8 @@ impl Planner for GrpcPlanner {
                     req.set_timeout(l);
                 }
                 async move { c.solve_mpc_step(req).await }
-            }))?
+            }))
+            .map_err(unreachable_or_answer)?
             .into_inner();
         Ok(planner::step(r))
     }

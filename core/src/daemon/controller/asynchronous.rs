@@ -2,7 +2,7 @@
 //! while the loop goes on from the newest answer (a real-time robot).
 use super::tracker::{expected, x_hat, Tracker};
 use super::{Action, RealTimeLog, Setup, Tick};
-use crate::daemon::planner::from_nearest;
+use crate::daemon::planner::{from_nearest, Unreachable};
 use crate::daemon::realtime::{arrived, index_in, interpolate, predict, Answer, Job};
 use crate::daemon::ControllerConfig;
 use crate::model::holding::{holding, Holding};
@@ -120,7 +120,7 @@ impl Tracker {
                 other => {
                     if let Err(e) = &other {
                         tracing::warn!("the planner failed: {e:#}");
-                        rt.planner_failed = true;
+                        rt.planner_failed |= e.is::<Unreachable>();
                     }
                     self.stats.miss(late);
                     link.consecutive_misses += 1;

@@ -2,7 +2,7 @@
 //! what the gripper does between and during them.
 use super::tracker::{expected, x_hat, Tracker};
 use super::{Action, RealTimeLog, Setup, Tick};
-use crate::daemon::planner::{from_nearest, mpc_step, Planner};
+use crate::daemon::planner::{from_nearest, mpc_step, Planner, Unreachable};
 use crate::daemon::realtime::interpolate;
 use crate::model::geometry::{add, sub};
 use crate::model::holding::holding;
@@ -141,6 +141,7 @@ impl Tracker {
         let waited = asked.elapsed();
         self.waits.push(waited.as_secs_f64());
         let late = s.late(waited);
+        let mut unreachable = false;
         let (command, solve_ms, iterations, held) = match answer {
             Ok(step) if !late && s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
@@ -166,6 +167,7 @@ impl Tracker {
                 if let Err(e) = &other {
                     tracing::warn!("the planner failed: {e:#}");
                 }
+                unreachable = other.as_ref().is_err_and(|e| e.is::<Unreachable>());
                 let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
                 (self.hold(s, tick, k), ms, its, true)
             }
@@ -176,7 +178,7 @@ impl Tracker {
             asked: Some(from),
             rt: self.stats.counted(RealTimeLog {
                 holding: held,
-                planner_failed: held && solve_ms.is_nan(),
+                planner_failed: unreachable,
                 ..RealTimeLog::default()
             }),
             ..command

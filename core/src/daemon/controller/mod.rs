@@ -218,8 +218,8 @@ pub struct RealTimeLog {
     /// The loop holds a safe command (too many misses in a row, or no
     /// answer young enough).
     pub holding: bool,
-    /// The planner's call failed (an error or a time-out, not a failed
-    /// solve): what the episode's watchdog counts.
+    /// The planner could not be reached ([`Unreachable`](super::planner::Unreachable)):
+    /// what the episode's watchdog counts.
     pub planner_failed: bool,
 }
 

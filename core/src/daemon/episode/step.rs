@@ -6,7 +6,7 @@
 //!
 //! One safe stop for every fault: when the robot's clock cannot be trusted,
 //! when a call to the robot fails or times out, or when the planner has
-//! failed every call for `safety.planner_lost_ms`, the loop commands a firm
+//! been unreachable for `safety.planner_lost_ms`, the loop commands a firm
 //! hold where the gripper was last sent (it does not move; its stiffness
 //! keeps the force that command carried, so that the object stays where it
 //! is rather than falling back) and stops, the cause named.
@@ -179,10 +179,11 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
         Ok(None)
     }
 
-    /// Whether the planner has failed every call for longer than
-    /// `safety.planner_lost_ms` (on our clock or the robot's, whichever ran
-    /// longer: a lockstep robot's steps come fast when calls fail at once),
-    /// and then why. An answer, even a failed solve, resets it.
+    /// Whether the planner has been unreachable at every call for longer
+    /// than `safety.planner_lost_ms` since the first such call ended (on our
+    /// clock or the robot's, whichever ran longer: a lockstep robot's steps
+    /// come fast when calls fail at once), and then why. An answer, even a
+    /// failed solve, resets it.
     fn planner_lost(&mut self, s: &Sensed, a: &Action) -> Option<String> {
         let answered = a.solve_ms.is_finite() || a.rt.latency_ms.is_finite();
         if !a.rt.planner_failed {
@@ -191,11 +192,12 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             }
             return None;
         }
-        let (wall, t) = *self.planner_down.get_or_insert((s.read_at, s.t));
-        let down = wall.elapsed().as_secs_f64().max(s.t - t);
+        let now = Instant::now();
+        let (wall, t) = *self.planner_down.get_or_insert((now, s.t));
+        let down = now.duration_since(wall).as_secs_f64().max(s.t - t);
         let limit = self.setup.control.safety.planner_lost_ms / 1e3;
         (down >= limit).then(|| {
-            format!("the planner has failed every call for {down:.2} s (limit {limit:.2} s)")
+            format!("the planner has been unreachable for {down:.2} s (limit {limit:.2} s)")
         })
     }
 
