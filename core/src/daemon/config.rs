@@ -4,7 +4,7 @@
 //! ([`ControllerConfig::validate`]: the error names the field); two named
 //! presets ([`Preset`]). `docs/CONTROLLER.md` says what each setting does
 //! and what it measured.
-use crate::model::limits::{OutOfRange, GRASP_WEIGHT};
+use crate::model::limits::{Limit, OutOfRange, GRASP_WEIGHT};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -337,20 +337,16 @@ fn at_least(field: &str, v: f64, lo: f64) -> Result<(), OutOfRange> {
     range(field, v, lo, f64::MAX)
 }
 
-/// `field = v` within [lo, hi].
+/// `field = v` within [lo, hi] ([`Limit::check`], as every numeric input).
 fn range(field: &str, v: f64, lo: f64, hi: f64) -> Result<(), OutOfRange> {
-    if v.is_finite() && (lo..=hi).contains(&v) {
-        return Ok(());
-    }
-    Err(OutOfRange {
-        field: field.into(),
-        value: v.to_string(),
-        reason: if v.is_finite() {
-            format!("must be in [{lo}, {hi}]")
-        } else {
-            "must be a finite number".into()
-        },
-    })
+    let limit = Limit {
+        what: "",
+        fields: "",
+        lo,
+        hi,
+        unit: "",
+    };
+    limit.check(field, v).map(|_| ())
 }
 
 #[cfg(test)]
