@@ -255,7 +255,7 @@ fn ipopt_checker(horizon: usize, break_hessian: bool) -> String {
     let costs: Vec<KnotCost> = (0..=horizon)
         .map(|k| KnotCost {
             q: if k == 0 { [0.0; 3] } else { sc.q },
-            target: [sc.goal, sc.start[1], sc.start[2]],
+            target: [sc.goal, sc.start.theta_t, sc.start.theta_g],
             r: sc.r,
             grasp: [0.0; 2],
         })

@@ -9,7 +9,7 @@ use tactool::model::{Scenario, SolveOptions, Trajectory};
 /// What the robot would report along a trajectory with sticking contacts:
 /// the gripper at p_S, and the pads' θ_S = θ_T - θ_G - δ.
 fn history(sc: &Scenario, t: &Trajectory, knots: std::ops::Range<usize>) -> Vec<Observation> {
-    let delta = sc.start[1] - sc.start[2];
+    let delta = sc.start.theta_t - sc.start.theta_g;
     knots
         .map(|k| Observation {
             p_s: kinematics(sc, t.state(k)).p_s,
@@ -22,9 +22,9 @@ fn history(sc: &Scenario, t: &Trajectory, knots: std::ops::Range<usize>) -> Vec<
 /// What the robot reports with the object at `deg` about `sc`'s pivot and
 /// the tool and gripper at `sc`'s start angles (θ_S = 0), sticking.
 fn at(sc: &Scenario, deg: f64) -> Observation {
-    let x = [deg.to_radians(), sc.start[1], sc.start[2]];
+    let x = [deg.to_radians(), sc.start.theta_t, sc.start.theta_g];
     Observation {
-        p_s: kinematics(sc, x).p_s,
+        p_s: kinematics(sc, x.into()).p_s,
         theta_g: x[2],
         theta_s: 0.0,
     }

@@ -255,7 +255,7 @@ fn random_extreme_mpc_inputs_are_refused_clearly() {
         let mut reference = theta.clone();
         let i = rng.below(reference.len());
         reference[i] = rng.nasty();
-        let req = client::mpc_request(client::r1(), x_hat, reference.clone(), 0, None, 0);
+        let req = client::mpc_request(client::r1(), x_hat.into(), reference.clone(), 0, None, 0);
         let what = format!(
             "case {case}: x_hat[0] = {:e}, plan_theta_o[{i}] = {:e}",
             x_hat[0], reference[i]
@@ -263,7 +263,10 @@ fn random_extreme_mpc_inputs_are_refused_clearly() {
         match planner::mpc_input(&req, SolveOptions::default()) {
             Ok(m) => {
                 assert!(
-                    m.x_hat.iter().all(|v| v.abs() <= std::f64::consts::TAU),
+                    m.x_hat
+                        .to_array()
+                        .iter()
+                        .all(|v| v.abs() <= std::f64::consts::TAU),
                     "{what}"
                 );
                 assert!(
@@ -320,7 +323,7 @@ fn accepted_random_scenarios_solve_correctly_or_end_with_a_status_in_time() {
         );
         let r = &p.report;
         if r.outcome == Outcome::Solved {
-            let res = common::residuals(&sc, &r.trajectory, sc.start, Some(sc.goal));
+            let res = common::residuals(&sc, &r.trajectory, sc.start.to_array(), Some(sc.goal));
             assert!(
                 res.max_eq < 1e-6 && res.min_ineq > -1e-6,
                 "{what}: residuals {} {}",

@@ -116,7 +116,7 @@ fn cold_step(
 ) -> tactool::model::Report {
     let step = MpcStep {
         scenario: sc,
-        x_hat,
+        x_hat: x_hat.into(),
         reference,
         warm: None,
         grasp_weight,
@@ -164,7 +164,7 @@ fn the_grasp_term_holds_the_grasp_angle_the_step_starts_from() {
     let bad = solve_step(
         &MpcStep {
             scenario: &sc,
-            x_hat,
+            x_hat: x_hat.into(),
             reference: &reference,
             warm: None,
             grasp_weight: f64::NAN,
@@ -237,9 +237,12 @@ fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() 
         std::array::from_fn(|i| a[i] + t * (b[i] - a[i]))
     };
     // R1's start holds: it is its own nearest.
-    let s = sc.start;
+    let s = sc.start.to_array();
     assert!(holding_margin(&sc, s) >= -1e-9);
-    let x = nearest_holdable(&sc, s, &opts).unwrap().unwrap();
+    let x = nearest_holdable(&sc, s.into(), &opts)
+        .unwrap()
+        .unwrap()
+        .to_array();
     assert!(dist(x, s) < 1e-6, "{x:?}");
     // Table I's largest slip at the start: the model cannot hold it, so the
     // MPC step from it (knot 0 pinned to x̂) fails.
@@ -256,7 +259,10 @@ fn the_nearest_holdable_state_is_the_nearest_point_of_the_models_feasible_set() 
     let reference = reference_from_plan(&plan.trajectory.theta_o, 0, sc.horizon);
     let step = |x_hat| cold_step(&sc, x_hat, &reference, 0.0);
     assert_ne!(step(slipped).outcome, Outcome::Solved);
-    let x = nearest_holdable(&sc, slipped, &opts).unwrap().unwrap();
+    let x = nearest_holdable(&sc, slipped.into(), &opts)
+        .unwrap()
+        .unwrap()
+        .to_array();
     assert!(
         holding_margin(&sc, x) >= -1e-7,
         "{}",
@@ -313,7 +319,7 @@ fn past_the_goal_with_the_grasp_turned_50_degrees_the_pads_cone_is_crossed_and_t
         cone_c(past)
     );
     assert_eq!(holding_margin(&sc, past), cone_c(past));
-    let h = holding(&sc, past);
+    let h = holding(&sc, past.into());
     assert!(!h.holds() && h.binding == Inequality::ConeC, "{h:?}");
     // A step pinned to the state past the goal cannot be solved; one from
     // the goal can.
@@ -342,7 +348,7 @@ fn the_models_holding_is_the_one_the_statics_give_by_elimination() {
                     (85.0 + 10.5 * j as f64).to_radians(),
                     (85.0 + 10.5 * k as f64).to_radians(),
                 ];
-                let ours = holding(&sc, x);
+                let ours = holding(&sc, x.into());
                 let (margin, name) = binding(&sc, x);
                 assert!(
                     (ours.margin - margin).abs() <= 1e-9 * (1.0 + margin.abs()),
@@ -368,8 +374,12 @@ fn the_models_holding_is_the_one_the_statics_give_by_elimination() {
     assert!(named.len() >= 3 && named.contains("bounds"), "{named:?}");
     assert!(holding(&sc, sc.start).holds());
     // The 15° slip: over F_max at A (`bench/PAPER.md`'s 5.8 N).
-    let slipped = [sc.start[0], sc.start[1] + 15f64.to_radians(), sc.start[2]];
-    let h = holding(&sc, slipped);
+    let slipped = [
+        sc.start.theta_o,
+        sc.start.theta_t + 15f64.to_radians(),
+        sc.start.theta_g,
+    ];
+    let h = holding(&sc, slipped.into());
     assert!(!h.holds() && h.binding == Inequality::ForceLimit, "{h:?}");
 }
 

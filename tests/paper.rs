@@ -5,7 +5,7 @@ use tactool::daemon::{run_episode, ControllerConfig, ControllerKind, EpisodeConf
 use tactool::model::geometry::{add, rot_c};
 use tactool::model::mpc::{reference_from_plan, solve_step, MpcStep};
 use tactool::model::transcription::kinematics;
-use tactool::model::{Scenario, SolveOptions};
+use tactool::model::{Scenario, SolveOptions, State};
 use tactool::paper::{cells, run_trial, Draw, Outcome, Protocol, CONTACT_FORCE};
 use tactool::robot::{Disturbances, Robot, SimRobot};
 use tactool::sim::{SlipAt, Start, Truth};
@@ -316,7 +316,7 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     let opts = SolveOptions::default();
     let plan = tactool::model::plan::plan(&believed, &opts).unwrap().report;
     let l = e.log.last().unwrap();
-    let x_hat = [l.theta_o_est, l.theta_g_cmd + l.theta_s_est, l.theta_g_cmd];
+    let x_hat = State::new(l.theta_o_est, l.theta_g_cmd + l.theta_s_est, l.theta_g_cmd);
     let reference =
         reference_from_plan(&plan.trajectory.theta_o, believed.horizon, believed.horizon);
     let step = MpcStep {
@@ -328,7 +328,7 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     };
     let t = solve_step(&step, &opts).unwrap().trajectory;
     // It plans θ_O up at the rate limit, 1° over the lead's 4 knots.
-    assert!((t.theta_o[4] - x_hat[0] - 1f64.to_radians()).abs() < 0.05f64.to_radians());
+    assert!((t.theta_o[4] - x_hat.theta_o - 1f64.to_radians()).abs() < 0.05f64.to_radians());
     let s_of = |x| kinematics(&believed, x).p_s;
     // The model's p_S at x̂ is 0.5–1.5 mm off the plant's S, and the lead
     // moves it by about as much.
@@ -347,7 +347,7 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     eprintln!(
         "last step: x̂ θ_O {:.2}° (plant {:.2}°), B {:.2} mm along the face; p_S {:.2} mm off \
          the plant's S, the lead moves it {:.2} mm, the lead's p_S {:.2} mm from the plant's S",
-        x_hat[0].to_degrees(),
+        x_hat.theta_o.to_degrees(),
         end.theta_o.to_degrees(),
         end.slide_b * 1e3,
         off * 1e3,

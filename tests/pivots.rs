@@ -176,7 +176,10 @@ fn the_peg_plans_segment_by_segment_and_each_segment_holds() {
     );
     for k in 0..sc.horizon {
         for i in 0..3 {
-            assert!((t.state(k + 1)[i] - t.state(k)[i]).abs() <= sc.rate[i] + 1e-8);
+            assert!(
+                (t.state(k + 1).to_array()[i] - t.state(k).to_array()[i]).abs()
+                    <= sc.rate[i] + 1e-8
+            );
         }
     }
     assert!((t.theta_o[sc.horizon] - sc.goal).abs() < 1e-8);

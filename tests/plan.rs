@@ -33,7 +33,7 @@ fn r1_plan_is_optimal_and_feasible() {
         "{j} vs {}",
         r.objective
     );
-    let res = common::residuals(&sc, t, sc.start, Some(sc.goal));
+    let res = common::residuals(&sc, t, sc.start.to_array(), Some(sc.goal));
     assert!(res.max_eq <= 1e-6, "equality residual {}", res.max_eq);
     assert!(
         res.min_ineq >= -1e-6,
@@ -87,8 +87,8 @@ fn short_horizon_is_infeasible_and_says_so() {
 fn initial_guess_forces_are_in_equilibrium() {
     let sc = Scenario::r1().unwrap();
     for deg in [0.0, 7.5, 20.0] {
-        let th = [f64::to_radians(deg), sc.start[1], sc.start[2]];
-        let [w_g, w_e, w_to] = statics_forces(&sc, th).unwrap();
+        let th = [f64::to_radians(deg), sc.start.theta_t, sc.start.theta_g];
+        let [w_g, w_e, w_to] = statics_forces(&sc, th.into()).unwrap();
         for e in common::statics(&sc, th, w_g, w_e, w_to) {
             assert!(e.abs() < 1e-12, "residual {e} at {deg}°");
         }

@@ -515,7 +515,7 @@ fn bad_input_is_invalid_argument_naming_the_field() {
         let theta: Vec<f64> = plan.knots.iter().map(|k| k.theta_o).collect();
         let good = client::mpc_request(
             client::r1(),
-            [theta[20], 2.5, 2.3],
+            [theta[20], 2.5, 2.3].into(),
             theta.clone(),
             20,
             plan.solution.clone(),
@@ -559,7 +559,7 @@ fn bad_input_is_invalid_argument_naming_the_field() {
         // M1 over gRPC (x̂ slipped by 10°, warm start from the plan's primal)
         // gives the in-process M1.
         let k = &plan.knots[20];
-        let x_hat = [k.theta_o, k.theta_t + 10f64.to_radians(), k.theta_g];
+        let x_hat = [k.theta_o, k.theta_t + 10f64.to_radians(), k.theta_g].into();
         let primal = plan.solution.clone().map(|s| pb::Solution {
             z_l: vec![],
             z_u: vec![],
@@ -782,7 +782,7 @@ fn a_failed_mpc_step_says_why_before_ipopt_s_status() {
                 horizon: Some(10),
                 ..client::r1()
             },
-            [0.0, 3.0, 1.7],
+            [0.0, 3.0, 1.7].into(),
             vec![0.0, 0.01, 0.02],
             0,
             None,

@@ -44,14 +44,14 @@ fn robot(sc: &Scenario, slip_deg: f64, seed: u64) -> SimRobot {
 #[test]
 fn open_loop_without_disturbance_succeeds_and_the_estimator_follows() {
     let r = episode(Controller::Open, 0.0, 1);
-    assert!(r.success, "{:?}", r.failure);
-    assert!((r.final_theta_o - 20f64.to_radians()).abs() < 2f64.to_radians());
+    assert!(r.summary.success, "{:?}", r.summary.failure);
+    assert!((r.summary.final_theta_o - 20f64.to_radians()).abs() < 2f64.to_radians());
     // The estimator, from encoders and tactile θ_S only, within 1° of the
     // simulator's ground truth over the whole run.
     assert!(
-        r.max_estimator_error_deg < 1.0,
+        r.summary.max_estimator_error_deg < 1.0,
         "{}°",
-        r.max_estimator_error_deg
+        r.summary.max_estimator_error_deg
     );
     assert!(r.log.iter().all(|l| l.estimator_valid));
 }
@@ -76,8 +76,9 @@ fn after_a_forced_contact_loss_the_estimator_flags_itself_invalid() {
     };
     let mut robot = SimRobot::new(&sc, &d, 1, 30.0);
     let r = run(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
-    assert!(!r.success);
+    assert!(!r.summary.success);
     assert!(r
+        .summary
         .failure
         .as_deref()
         .unwrap_or_default()
@@ -98,7 +99,7 @@ fn the_same_seed_gives_the_same_episode() {
         episode(Controller::Open, 0.0, 7),
         episode(Controller::Open, 0.0, 7),
     );
-    assert_eq!(a.final_theta_o, b.final_theta_o);
+    assert_eq!(a.summary.final_theta_o, b.summary.final_theta_o);
     assert_eq!(a.log.len(), b.log.len());
     for (x, y) in a.log.iter().zip(&b.log) {
         assert_eq!(
@@ -118,12 +119,12 @@ fn the_same_seed_gives_the_same_episode() {
 #[test]
 fn closed_loop_without_disturbance_succeeds() {
     let r = episode(Controller::Closed, 0.0, 1);
-    assert!(r.success, "{:?}", r.failure);
-    assert!(r.mpc_median_ms > 0.0);
+    assert!(r.summary.success, "{:?}", r.summary.failure);
+    assert!(r.summary.mpc_median_ms > 0.0);
     assert!(
-        r.max_estimator_error_deg < 1.5,
+        r.summary.max_estimator_error_deg < 1.5,
         "{}°",
-        r.max_estimator_error_deg
+        r.summary.max_estimator_error_deg
     );
 }
 
@@ -134,12 +135,12 @@ fn after_a_grasp_slip_closed_loop_succeeds_where_open_loop_fails() {
     // the pads, re-approaches B along the tool's axis and re-plans from the
     // slipped tool angle (MODEL.md's M1 situation, at knot 0).
     let open = episode(Controller::Open, 10.0, 1);
-    assert!(!open.success);
-    let f = open.failure.clone().unwrap_or_default();
+    assert!(!open.summary.success);
+    let f = open.summary.failure.clone().unwrap_or_default();
     assert!(f.contains("contact B"), "{f}");
-    assert!((open.final_theta_o - 20f64.to_radians()).abs() > 2f64.to_radians());
+    assert!((open.summary.final_theta_o - 20f64.to_radians()).abs() > 2f64.to_radians());
     let closed = episode(Controller::Closed, 10.0, 1);
-    assert!(closed.success, "{:?}", closed.failure);
+    assert!(closed.summary.success, "{:?}", closed.summary.failure);
     // The approach took some knots before the MPC started.
     let first = closed.log.iter().position(|l| l.contact).unwrap_or(0);
     assert!(first > 0 && !closed.log[0].estimator_valid);
@@ -152,7 +153,7 @@ fn after_a_slip_the_other_way_the_closed_loop_hands_over_only_with_the_face_on_b
     // estimator's fit is valid a few millimetres short of B; the MPC must
     // not start before the face presses on B, or B slides along the face.
     let closed = episode(Controller::Closed, -10.0, 1);
-    assert!(closed.success, "{:?}", closed.failure);
+    assert!(closed.summary.success, "{:?}", closed.summary.failure);
     assert_hands_over_pressing_on_b(&closed);
 }
 
@@ -191,9 +192,9 @@ fn closed_loop_over_grpc_is_the_in_process_episode() {
 /// in-process closed-loop episode of `seed`.
 fn assert_is_the_in_process_episode(remote: &EpisodeResult, seed: u64) {
     let local = episode(Controller::Closed, 0.0, seed);
-    assert!(remote.success, "{:?}", remote.failure);
-    assert_eq!(remote.steps, local.steps);
-    assert!((remote.final_theta_o - local.final_theta_o).abs() < 1e-9);
+    assert!(remote.summary.success, "{:?}", remote.summary.failure);
+    assert_eq!(remote.summary.steps, local.summary.steps);
+    assert!((remote.summary.final_theta_o - local.summary.final_theta_o).abs() < 1e-9);
     // A step the solver could not finish reports no iterations over gRPC
     // (the status is an error); compare the answered ones.
     for (a, b) in remote.log.iter().zip(&local.log) {
@@ -272,7 +273,7 @@ fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
     let r = asynchronous_on_lockstep(&mut Stalled(InProcess::default()));
     // Every step of the episode ran: the loop did not wait for the solver
     // (171 steps at 0.4 s would take over a minute).
-    assert_eq!(r.steps, 171);
+    assert_eq!(r.summary.steps, 171);
     assert!(t0.elapsed().as_secs_f64() < 40.0, "{:?}", t0.elapsed());
     // On the lockstep plant an answer is many knots old when it arrives:
     // none is applied, and the loop says it holds.
@@ -282,7 +283,11 @@ fn a_stalled_solver_makes_the_async_loop_hold_not_block() {
         .iter()
         .all(|l| l.age_knots.is_nan() || l.age_knots <= max_age));
     assert!(r.log.iter().any(|l| l.holding), "never reported holding");
-    assert!(r.mpc_latency_p50_ms >= 400.0, "{}", r.mpc_latency_p50_ms);
+    assert!(
+        r.summary.mpc_latency_p50_ms >= 400.0,
+        "{}",
+        r.summary.mpc_latency_p50_ms
+    );
 }
 
 /// The lockstep simulator reporting a real-time clock: the loop gives each MPC
@@ -394,7 +399,7 @@ fn claimed_real_time(
     c.safety.clock_max_stall_s = f64::INFINITY;
     let robot = &mut RealTimeClaim(robot(&sc, slip_deg, 1));
     let r = run(&sc, &cfg, planner, robot).unwrap();
-    assert!(r.stopped.is_none(), "{:?}", r.stopped);
+    assert!(r.summary.stopped.is_none(), "{:?}", r.summary.stopped);
     r
 }
 
@@ -402,8 +407,11 @@ fn claimed_real_time(
 fn misses(planner: &mut Answering, budget: Duration, asynchronous: bool) -> (usize, usize) {
     let r = claimed_real_time(planner, budget, asynchronous, 0.0);
     let last = r.log.last().unwrap();
-    assert_eq!((last.misses, last.late), (r.mpc_misses, r.mpc_late));
-    (r.mpc_misses, r.mpc_late)
+    assert_eq!(
+        (last.misses, last.late),
+        (r.summary.mpc_misses, r.summary.mpc_late)
+    );
+    (r.summary.mpc_misses, r.summary.mpc_late)
 }
 
 #[test]
@@ -585,14 +593,18 @@ fn a_robot_clock_that_jumps_or_stalls_stops_the_loop_with_a_firm_hold() {
             ..EpisodeConfig::paper()
         };
         let r = run(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
-        let why = r.stopped.clone().expect("the loop did not stop");
+        let why = r.summary.stopped.clone().expect("the loop did not stop");
         let expected = match fault {
             ClockFault::Jump(_) => "jumped",
             ClockFault::Stall => "stalled",
         };
         assert!(why.contains(expected), "{why}");
-        assert!(!r.success);
-        assert!(r.failure.as_deref().is_some_and(|f| f.contains(expected)));
+        assert!(!r.summary.success);
+        assert!(r
+            .summary
+            .failure
+            .as_deref()
+            .is_some_and(|f| f.contains(expected)));
         // It stopped soon after the fault, not at the episode's end (171
         // steps): a jump at its first reading, a stall once it lasted 0.5 s
         // (5 readings 0.1 s apart; 8 with margin).
@@ -605,7 +617,7 @@ fn a_robot_clock_that_jumps_or_stalls_stops_the_loop_with_a_firm_hold() {
             "{} readings after the fault",
             robot.reads_after
         );
-        assert!(r.steps < 40, "{} steps", r.steps);
+        assert!(r.summary.steps < 40, "{} steps", r.summary.steps);
         // Its last command holds the previous one's pose with a firm grip.
         let n = robot.commands.len();
         let (last, before) = (robot.commands[n - 1], robot.commands[n - 2]);
@@ -629,7 +641,7 @@ fn at_twice_the_knot_rate_the_mpc_solves_once_per_knot_and_the_loop_interpolates
         &mut robot(&sc, 10.0, 1),
     )
     .unwrap();
-    assert!(r.success, "{:?}", r.failure);
+    assert!(r.summary.success, "{:?}", r.summary.failure);
     let tracking: Vec<_> = r.log.iter().filter(|l| l.contact).collect();
     let solves = tracking.iter().filter(|l| l.iterations > 0).count();
     let ratio = tracking.len() as f64 / solves as f64;
@@ -687,9 +699,9 @@ fn on_the_lockstep_plant_every_failed_step_starts_from_a_state_the_model_cannot_
         unholdable: 0,
     };
     let r = run(&sc, &cfg, &mut planner, &mut robot(&sc, 0.0, 2)).unwrap();
-    assert!(r.success, "{:?}", r.failure);
-    assert!(r.mpc_misses > 0, "no step missed");
-    assert_eq!(planner.unholdable, r.mpc_misses);
+    assert!(r.summary.success, "{:?}", r.summary.failure);
+    assert!(r.summary.mpc_misses > 0, "no step missed");
+    assert_eq!(planner.unholdable, r.summary.mpc_misses);
     let mut before = 0;
     for l in &r.log {
         let missed = l.misses > before;
@@ -750,11 +762,11 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
     let mut failing = Vec::new();
     for seed in [10, 5, 1, 2, 3, 4, 6, 7, 8, 9] {
         let (without, asked) = episode(seed, false);
-        if !without.success {
+        if !without.summary.success {
             assert!(
                 asked > 0,
                 "seed {seed} failed without an unholdable x̂: {:?}",
-                without.failure
+                without.summary.failure
             );
             failing.push(seed);
             if failing.len() == 2 {
@@ -768,7 +780,11 @@ fn at_twice_the_knot_rate_iteration_limited_steps_start_from_a_state_the_model_h
     );
     for seed in failing {
         let (with, asked) = episode(seed, true);
-        assert!(with.success, "seed {seed}: {:?}", with.failure);
+        assert!(
+            with.summary.success,
+            "seed {seed}: {:?}",
+            with.summary.failure
+        );
         assert_eq!(asked, 0, "seed {seed}: steps asked from an unholdable x̂");
         assert!(with.log.iter().all(|l| l.iterations <= 8));
     }

@@ -11,12 +11,12 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 use tactool::model::mpc::{solve_step, MpcStep};
-use tactool::model::{Scenario, SolveOptions};
+use tactool::model::{Scenario, SolveOptions, State};
 use tactool::service::{client, pb};
 use tonic::Code;
 
 const HORIZON: u32 = 30;
-const X_HAT: [f64; 3] = [0.05, 2.356, 2.356];
+const X_HAT: State = State::new(0.05, 2.356, 2.356);
 const SET_POINT: f64 = 0.1;
 
 fn valid() -> pb::MpcRequest {
@@ -37,7 +37,11 @@ fn valid() -> pb::MpcRequest {
 fn invalid(i: usize) -> pb::MpcRequest {
     let mut r = valid();
     match i % 4 {
-        0 => r.x_hat = Some(tactool::wire::planner::state_msg([1e308, 2.356, 2.356])),
+        0 => {
+            r.x_hat = Some(tactool::wire::planner::state_msg(
+                [1e308, 2.356, 2.356].into(),
+            ))
+        }
         1 => {
             r.reference_source = Some(pb::mpc_request::ReferenceSource::Reference(pb::Reference {
                 theta_o: vec![f64::NAN],

@@ -3,7 +3,7 @@
 //! The server is this binary's `serve`, started for the run.
 use crate::model::mpc::{run_cases, M1_KNOT, M1_SLIP_DEG};
 use crate::model::plan::plan;
-use crate::model::{Scenario, SolveOptions};
+use crate::model::{Scenario, SolveOptions, State};
 use crate::service::client;
 use crate::stats::{median, percentile as pct};
 use crate::tools::{start_listening, which};
@@ -74,7 +74,7 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
                 .into_inner();
             let theta: Vec<f64> = gplan.knots.iter().map(|k| k.theta_o).collect();
             let k = &gplan.knots[M1_KNOT];
-            let mut x_hat = [k.theta_o, k.theta_t + M1_SLIP_DEG.to_radians(), k.theta_g];
+            let mut x_hat = State::new(k.theta_o, k.theta_t + M1_SLIP_DEG.to_radians(), k.theta_g);
             let mut warm = gplan.solution.map(|s| pb::Solution {
                 z_l: vec![],
                 z_u: vec![],
@@ -104,7 +104,7 @@ fn bench(a: &GrpcBench, addr: &str) -> anyhow::Result<i32> {
                     remote_it.push(f64::from(s.iterations));
                 }
                 let x1 = r.command.and_then(|c| c.x_1).unwrap_or_default();
-                x_hat = [x1.theta_o, x1.theta_t, x1.theta_g];
+                x_hat = State::new(x1.theta_o, x1.theta_t, x1.theta_g);
                 warm = r.solution;
                 shift = 1;
             }

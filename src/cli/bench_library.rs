@@ -134,20 +134,20 @@ fn write_scenes(dir: &Path, results: &[ComboResult]) -> anyhow::Result<()> {
                     "{}-{}-{}",
                     r.combo.object, r.combo.tool, r.combo.surface
                 ))
-                .join(e.controller.name());
+                .join(e.summary.controller.name());
             std::fs::create_dir_all(&d)?;
             scene::write(&d, sc, &scene::truth_poses(sc, &e.truth))?;
             if let (Some(first), Some(last)) = (e.truth.first(), e.truth.last()) {
                 if poses.is_empty() {
                     poses.push((START, scene::truth_pose(sc, first, "start".into())));
                 }
-                let verdict = if e.success { "ok" } else { "FAIL" };
+                let verdict = if e.summary.success { "ok" } else { "FAIL" };
                 let label = format!(
                     "{} {verdict} {:.1}°",
-                    e.controller.name(),
+                    e.summary.controller.name(),
                     last.theta_o.to_degrees()
                 );
-                let colour = match e.controller {
+                let colour = match e.summary.controller {
                     ControllerKind::Open => OPEN,
                     ControllerKind::Closed => CLOSED,
                 };

@@ -5,7 +5,6 @@ use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
 use crate::sim::{Push, SlipAt, Start};
-use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// The simulated robot: the plant's disturbances, the pads' rate and noise.
@@ -350,58 +349,22 @@ pub struct OutputArgs {
     pub out: Option<PathBuf>,
 }
 
-#[derive(Serialize)]
-struct Summary<'a> {
-    controller: ControllerKind,
-    success: bool,
-    failure: &'a Option<String>,
-    cause: &'a Option<crate::daemon::Cause>,
-    final_theta_o: f64,
-    max_estimator_error_deg: f64,
-    mpc_median_ms: f64,
-    mpc_rate_hz: f64,
-    mpc_latency_p50_ms: f64,
-    mpc_latency_p95_ms: f64,
-    mpc_misses: usize,
-    mpc_late: usize,
-    max_age_knots: f64,
-    steps: usize,
-    stopped: &'a Option<String>,
-}
-
 /// Prints the summary, writes the files; the exit code (0: success).
 pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Result<i32> {
     if o.json {
-        let s = Summary {
-            controller: r.controller,
-            success: r.success,
-            failure: &r.failure,
-            cause: &r.cause,
-            final_theta_o: r.final_theta_o,
-            max_estimator_error_deg: r.max_estimator_error_deg,
-            mpc_median_ms: r.mpc_median_ms,
-            mpc_rate_hz: r.mpc_rate_hz,
-            mpc_latency_p50_ms: r.mpc_latency_p50_ms,
-            mpc_latency_p95_ms: r.mpc_latency_p95_ms,
-            mpc_misses: r.mpc_misses,
-            mpc_late: r.mpc_late,
-            max_age_knots: r.max_age_knots,
-            steps: r.steps,
-            stopped: &r.stopped,
-        };
-        println!("{}", serde_json::to_string(&s)?);
+        println!("{}", serde_json::to_string(&r.summary)?);
     } else {
         println!(
             "{:?} loop: {} — θ_O {:.2}° (goal {:.2}°), estimator error ≤ {:.2}°, MPC median {:.1} ms at {:.1} Hz, {} steps{}",
-            r.controller,
-            if r.success { "success" } else { "FAILED" },
-            r.final_theta_o.to_degrees(),
-            r.goal.to_degrees(),
-            r.max_estimator_error_deg,
-            r.mpc_median_ms,
-            r.mpc_rate_hz,
-            r.steps,
-            r.failure.as_ref().map(|f| format!(": {f}")).unwrap_or_default()
+            r.summary.controller,
+            if r.summary.success { "success" } else { "FAILED" },
+            r.summary.final_theta_o.to_degrees(),
+            r.summary.goal.to_degrees(),
+            r.summary.max_estimator_error_deg,
+            r.summary.mpc_median_ms,
+            r.summary.mpc_rate_hz,
+            r.summary.steps,
+            r.summary.failure.as_ref().map(|f| format!(": {f}")).unwrap_or_default()
         );
     }
     if let Some(dir) = &o.out {
@@ -410,7 +373,7 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
             println!("wrote {}", dir.display());
         }
     }
-    Ok(if r.success { 0 } else { 1 })
+    Ok(if r.summary.success { 0 } else { 1 })
 }
 
 /// The step log as CSV and JSON, and the plots.
@@ -424,35 +387,11 @@ pub fn write(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()>
 pub fn write_log(dir: &Path, r: &EpisodeResult) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)
         .map_err(|e| anyhow::anyhow!("cannot create {}: {e}", dir.display()))?;
-    let mut csv = String::from("t,knot,theta_o_true,theta_o_est,theta_o_ref,theta_s_true,theta_s_est,theta_g_cmd,w_g_x,w_g_y,estimator_valid,estimator_rms_mm,contact,solve_ms,iterations,latency_ms,age_knots,misses,late,holding,asked_margin_n,asked_binding\n");
+    let mut csv = csv::Writer::from_path(dir.join("steps.csv"))?;
     for l in &r.log {
-        csv += &format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            l.t,
-            l.knot,
-            l.theta_o_true,
-            l.theta_o_est,
-            l.theta_o_ref,
-            l.theta_s_true,
-            l.theta_s_est,
-            l.theta_g_cmd,
-            l.w_g[0],
-            l.w_g[1],
-            l.estimator_valid,
-            l.estimator_rms_mm,
-            l.contact,
-            l.solve_ms,
-            l.iterations,
-            l.latency_ms,
-            l.age_knots,
-            l.misses,
-            l.late,
-            l.holding,
-            l.asked_margin_n,
-            l.asked_binding.unwrap_or("")
-        );
+        csv.serialize(l)?;
     }
-    std::fs::write(dir.join("steps.csv"), csv)?;
+    csv.flush()?;
     std::fs::write(dir.join("episode.json"), serde_json::to_string(r)?)?;
     Ok(())
 }
@@ -499,11 +438,11 @@ fn plots(dir: &Path, sc: &Scenario, r: &EpisodeResult) -> anyhow::Result<()> {
         &[
             Series {
                 name: "w_G x",
-                points: r.log.iter().map(|l| (l.t, l.w_g[0])).collect(),
+                points: r.log.iter().map(|l| (l.t, l.w_g_x)).collect(),
             },
             Series {
                 name: "w_G y",
-                points: r.log.iter().map(|l| (l.t, l.w_g[1])).collect(),
+                points: r.log.iter().map(|l| (l.t, l.w_g_y)).collect(),
             },
         ],
     )?;

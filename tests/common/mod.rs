@@ -84,9 +84,10 @@ pub fn cones(
 pub fn residuals(
     sc: &Scenario,
     t: &Trajectory,
-    x0: [f64; 3],
+    x0: impl Into<[f64; 3]>,
     theta_o_final: Option<f64>,
 ) -> Residuals {
+    let x0: [f64; 3] = x0.into();
     let n = t.theta_o.len();
     let mut max_eq: f64 = 0.0;
     let mut min_ineq = f64::INFINITY;
@@ -116,7 +117,7 @@ pub fn residuals(
         }
     }
     for i in 0..3 {
-        max_eq = max_eq.max((t.state(0)[i] - x0[i]).abs());
+        max_eq = max_eq.max((t.state(0).to_array()[i] - x0[i]).abs());
     }
     if let Some(g) = theta_o_final {
         max_eq = max_eq.max((t.theta_o[n - 1] - g).abs());
@@ -127,10 +128,10 @@ pub fn residuals(
 /// PlanTrajectory's objective, from MODEL.md.
 pub fn plan_objective(sc: &Scenario, t: &Trajectory) -> f64 {
     let n = t.theta_o.len() - 1;
-    let goal = [sc.goal, sc.start[1], sc.start[2]];
+    let goal = [sc.goal, sc.start.theta_t, sc.start.theta_g];
     let mut j = 0.0;
     for k in 1..=n {
-        let s = t.state(k);
+        let s = t.state(k).to_array();
         for i in 0..3 {
             j += sc.q[i] * (s[i] - goal[i]).powi(2);
         }

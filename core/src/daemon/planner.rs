@@ -133,11 +133,12 @@ mod tests {
     use super::*;
     use crate::model::holding::holding;
     use crate::model::mpc::reference_from_plan;
+    use crate::model::State;
 
     /// Records the x̂ of every step it is asked and answers with the model,
     /// or as failed when `fail_first`.
     struct Recording {
-        asked: Vec<[f64; 3]>,
+        asked: Vec<State>,
         fail_first: bool,
     }
 
@@ -165,7 +166,10 @@ mod tests {
             grasp_weight: 0.0,
         };
         // 15° of slip at R1's start: the model cannot hold it.
-        let slipped = [sc.start[0], sc.start[1] + 15f64.to_radians(), sc.start[2]];
+        let slipped = State {
+            theta_t: sc.start.theta_t + 15f64.to_radians(),
+            ..sc.start
+        };
         let mut p = Recording {
             asked: Vec::new(),
             fail_first: false,

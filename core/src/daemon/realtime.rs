@@ -21,13 +21,13 @@
 //!   sent, the grasp turned back towards the plan's angle) and says so.
 use super::planner::{Planner, Step};
 use crate::model::mpc::MpcStep;
-use crate::model::{Scenario, Trajectory};
+use crate::model::{Scenario, State, Trajectory};
 use std::sync::mpsc::{Receiver, Sender, TryRecvError};
 use std::time::{Duration, Instant};
 
 /// A step posted to the solver thread (owned: it crosses threads).
 pub struct Job {
-    pub x_hat: [f64; 3],
+    pub x_hat: State,
     pub reference: Vec<f64>,
     pub warm: Option<crate::model::mpc::WarmStart>,
     /// The knot the step's knot 0 stands for, counted on past the plan's
@@ -95,16 +95,16 @@ pub fn arrived(answers: &Receiver<Answer>) -> (Vec<Answer>, bool) {
 /// `knot_now`) plus the motion `trajectory` makes between the two knots,
 /// its knot 0 standing for knot `knot0` (held at its ends).
 pub fn predict(
-    x_hat: [f64; 3],
+    x_hat: State,
     trajectory: &Trajectory,
     knot0: usize,
     knot_now: usize,
     knot_then: usize,
-) -> [f64; 3] {
+) -> State {
     let last = trajectory.knots().saturating_sub(1);
     let at = |k: usize| trajectory.state(k.saturating_sub(knot0).min(last));
     let (a, b) = (at(knot_now), at(knot_then));
-    std::array::from_fn(|i| x_hat[i] + b[i] - a[i])
+    x_hat + (b - a)
 }
 
 /// Where in an answer whose knot 0 stands for knot `knot0` the loop is
@@ -120,13 +120,13 @@ pub fn index_in(knot0: usize, knot_now: f64, lead: usize, max_age: usize) -> Opt
 
 /// The trajectory's state at fractional knot `j` (linear between knots,
 /// held at the last).
-pub fn interpolate(t: &Trajectory, j: f64) -> ([f64; 3], [f64; 2]) {
+pub fn interpolate(t: &Trajectory, j: f64) -> (State, [f64; 2]) {
     let last = t.knots().saturating_sub(1);
     let j = j.clamp(0.0, last as f64);
     let (k0, f) = (j.floor() as usize, j.fract());
     let k1 = (k0 + 1).min(last);
     let (a, b) = (t.state(k0), t.state(k1));
-    let x = std::array::from_fn(|i| a[i] + f * (b[i] - a[i]));
+    let x = a + (b - a) * f;
     // The force of the interval the state lies in (u_k is constant on it).
     (x, t.w_g[k0])
 }
@@ -152,15 +152,15 @@ mod tests {
     fn the_start_state_is_the_estimate_moved_as_the_solution_moves_over_the_latency() {
         // A solution made for plan knot 30; now at knot 32, the answer is
         // expected at knot 35: 3 knots of its motion (θ_O +3, θ_T +6).
-        let x = predict([10.0, 20.0, 30.0], &line(161), 30, 32, 35);
+        let x = predict([10.0, 20.0, 30.0].into(), &line(161), 30, 32, 35).to_array();
         assert_eq!(x, [13.0, 26.0, 30.0]);
         // No latency, no change; past the solution's end it holds still.
         assert_eq!(
-            predict([1.0, 2.0, 3.0], &line(161), 30, 32, 32),
+            predict([1.0, 2.0, 3.0].into(), &line(161), 30, 32, 32).to_array(),
             [1.0, 2.0, 3.0]
         );
         assert_eq!(
-            predict([1.0, 2.0, 3.0], &line(11), 0, 10, 14),
+            predict([1.0, 2.0, 3.0].into(), &line(11), 0, 10, 14).to_array(),
             [1.0, 2.0, 3.0]
         );
     }
@@ -181,9 +181,9 @@ mod tests {
     fn interpolation_is_linear_between_knots_and_holds_at_the_end() {
         let t = line(11);
         let (x, w) = interpolate(&t, 2.25);
-        assert_eq!(x, [2.25, 104.5, 50.0]);
+        assert_eq!(x.to_array(), [2.25, 104.5, 50.0]);
         assert_eq!(w, [2.0, 0.0]);
-        assert_eq!(interpolate(&t, 99.0).0, [10.0, 120.0, 50.0]);
-        assert_eq!(interpolate(&t, -1.0).0, [0.0, 100.0, 50.0]);
+        assert_eq!(interpolate(&t, 99.0).0.to_array(), [10.0, 120.0, 50.0]);
+        assert_eq!(interpolate(&t, -1.0).0.to_array(), [0.0, 100.0, 50.0]);
     }
 }

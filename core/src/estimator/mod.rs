@@ -58,11 +58,11 @@ impl EstimatorConfig {
     pub fn for_scenario(sc: &Scenario) -> Self {
         Self {
             tool_tip: sc.tool.tip,
-            delta: sc.start[1] - sc.start[2],
+            delta: sc.start.theta_t - sc.start.theta_g,
             beta: sc.r_b_o()[1].atan2(sc.r_b_o()[0]),
             p_a: sc.object.p_a,
             r_o: sc.r_b_o()[0].hypot(sc.r_b_o()[1]),
-            theta_o0: sc.start[0],
+            theta_o0: sc.start.theta_o,
             prior_weight: 1.0,
             max_residual: 1.5e-3,
             max_pivot_shift: 5e-3,

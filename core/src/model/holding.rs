@@ -6,6 +6,7 @@
 use super::blocks::{KnotStatics, N_CONE, N_EQ};
 use super::scenario::Scenario;
 use super::transcription::{knot_vector, statics_forces};
+use crate::model::State;
 use crate::nlp::Block;
 
 /// One of knot 0's inequalities, by MODEL.md's names.
@@ -63,8 +64,9 @@ impl Holding {
 
 /// [`Holding`] of the angles `x` on `sc` (for an object with several pivots,
 /// the segment's scenario).
-pub fn holding(sc: &Scenario, x: [f64; 3]) -> Holding {
-    let within_bounds = (0..3).all(|i| (sc.bounds[i].lo..=sc.bounds[i].hi).contains(&x[i]));
+pub fn holding(sc: &Scenario, x: State) -> Holding {
+    let angles = x.to_array();
+    let within_bounds = (0..3).all(|i| (sc.bounds[i].lo..=sc.bounds[i].hi).contains(&angles[i]));
     let (margin, binding) = match statics_forces(sc, x) {
         Some(forces) => least_slack(sc, x, forces),
         None => (f64::NEG_INFINITY, Inequality::Statics),
@@ -81,7 +83,7 @@ pub fn holding(sc: &Scenario, x: [f64; 3]) -> Holding {
 }
 
 /// The least slack of the cones and F_max at `forces`, and its inequality.
-fn least_slack(sc: &Scenario, x: [f64; 3], forces: [[f64; 2]; 3]) -> (f64, Inequality) {
+fn least_slack(sc: &Scenario, x: State, forces: [[f64; 2]; 3]) -> (f64, Inequality) {
     let z = knot_vector(x, forces);
     let mut out = [0.0; N_EQ + N_CONE];
     KnotStatics::new(sc).eval(&z, &mut out);

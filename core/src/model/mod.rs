@@ -9,9 +9,11 @@ pub mod pivots;
 pub mod plan;
 pub mod scenario;
 pub mod solve;
+pub mod state;
 pub mod trajectory;
 pub mod transcription;
 
 pub use scenario::{Scenario, ScenarioError};
 pub use solve::{ModelError, Outcome, Report, SolveOptions};
+pub use state::State;
 pub use trajectory::Trajectory;

@@ -5,6 +5,7 @@ use super::scenario::Scenario;
 use super::solve::{solve, ModelError, Report, SolveOptions};
 use super::trajectory::Trajectory;
 use super::transcription::{build, knot_guess, Ends, Layout};
+use crate::model::State;
 use ipopt_ffi::{Multipliers, StartingPoint};
 
 /// MODEL.md's M1: the step at this knot of the plan ...
@@ -55,7 +56,7 @@ impl WarmStart {
 /// One MPC step's problem: from x̂ track θ̄_{O,k}, k = 1..=N.
 pub struct MpcStep<'a> {
     pub scenario: &'a Scenario,
-    pub x_hat: [f64; 3],
+    pub x_hat: State,
     /// θ̄_{O,1..=N} (length N).
     pub reference: &'a [f64],
     /// A previous solution moved to this step.
@@ -79,7 +80,7 @@ fn mpc_costs(step: &MpcStep) -> Vec<KnotCost> {
             grasp: if k == 0 {
                 [0.0; 2]
             } else {
-                [step.grasp_weight, x_hat[1] - x_hat[2]]
+                [step.grasp_weight, x_hat.theta_t - x_hat.theta_g]
             },
         })
         .collect()
@@ -105,7 +106,7 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
         ));
     }
     limits::ANGLE.check_all("reference", step.reference)?;
-    limits::ANGLE.check_all("x_hat", &step.x_hat)?;
+    limits::ANGLE.check_all("x_hat", &step.x_hat.to_array())?;
     limits::GRASP_WEIGHT.check("grasp_weight", step.grasp_weight)?;
     if let Some(WarmStart(w)) = &step.warm {
         limits::WARM.check_all("warm_start.x", &w.x)?;
@@ -148,25 +149,26 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
 /// F_max at A) then gets no command at all.
 pub fn nearest_holdable(
     sc: &Scenario,
-    x_hat: [f64; 3],
+    x_hat: State,
     opts: &SolveOptions,
-) -> Result<Option<[f64; 3]>, ModelError> {
+) -> Result<Option<State>, ModelError> {
     let started = std::time::Instant::now();
-    limits::ANGLE.check_all("x_hat", &x_hat)?;
+    limits::ANGLE.check_all("x_hat", &x_hat.to_array())?;
     let ends = Ends {
         x0: None,
         theta_o_final: None,
     };
     let cost = KnotCost {
         q: [1.0; 3],
-        target: x_hat,
+        target: x_hat.to_array(),
         r: [0.0; 2],
         grasp: [0.0; 2],
     };
     let nlp = build(sc, Layout::new(0), ends, &[cost], None);
+    let angles = x_hat.to_array();
     let inside: [f64; 3] =
-        std::array::from_fn(|i| x_hat[i].clamp(sc.bounds[i].lo, sc.bounds[i].hi));
-    let start = StartingPoint::primal(knot_guess(sc, inside).to_vec());
+        std::array::from_fn(|i| angles[i].clamp(sc.bounds[i].lo, sc.bounds[i].hi));
+    let start = StartingPoint::primal(knot_guess(sc, inside.into()).to_vec());
     let r = solve(started, &nlp, &start, opts, false)?;
     Ok((r.outcome == super::Outcome::Solved).then(|| r.trajectory.state(0)))
 }
@@ -195,8 +197,11 @@ pub fn run_cases(
         )));
     }
     let layout = Layout::new(n);
-    let [o, tt, g] = plan.state(t);
-    let x_hat = [o, tt + slip, g];
+    let on_plan = plan.state(t);
+    let x_hat = State {
+        theta_t: on_plan.theta_t + slip,
+        ..on_plan
+    };
     let reference = reference_from_plan(&plan.theta_o, t, n);
     let m1 = solve_step(
         &MpcStep {

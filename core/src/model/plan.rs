@@ -6,13 +6,14 @@ use super::scenario::Scenario;
 use super::solve::{solve, ModelError, Outcome, Report, SolveOptions};
 use super::trajectory::Trajectory;
 use super::transcription::{build, knot_guess, stitch, strip_handover, Ends, Layout};
+use crate::model::State;
 use ipopt_ffi::StartingPoint;
 
 /// The per-knot costs of the plan: Q on knots 1..=N toward
 /// x_g = (θ_{O,g}, θ_{T,s}, θ_{G,s}), R on inputs 0..N-1.
 fn plan_costs(sc: &Scenario) -> Vec<KnotCost> {
     let n = sc.horizon;
-    let target = [sc.goal, sc.start[1], sc.start[2]];
+    let target = [sc.goal, sc.start.theta_t, sc.start.theta_g];
     (0..=n)
         .map(|k| KnotCost {
             q: if k == 0 { [0.0; 3] } else { sc.q },
@@ -29,15 +30,15 @@ pub fn initial_guess(sc: &Scenario) -> Vec<f64> {
     let n = sc.horizon as f64;
     (0..=sc.horizon)
         .flat_map(|k| {
-            let th_o = sc.start[0] + (sc.goal - sc.start[0]) * k as f64 / n;
-            knot_guess(sc, [th_o, sc.start[1], sc.start[2]])
+            let th_o = sc.start.theta_o + (sc.goal - sc.start.theta_o) * k as f64 / n;
+            knot_guess(sc, sc.start.with_theta_o(th_o))
         })
         .collect()
 }
 
 /// Knots θ_O needs at its rate limit to go from start to goal.
 pub fn knots_needed(sc: &Scenario) -> usize {
-    ((sc.goal - sc.start[0]).abs() / sc.rate[0] - 1e-9)
+    ((sc.goal - sc.start.theta_o).abs() / sc.rate[0] - 1e-9)
         .ceil()
         .max(0.0) as usize
 }
@@ -77,7 +78,7 @@ fn plan_one(
     let nlp = build(sc, layout, ends, &plan_costs(sc), next);
     let mut guess = initial_guess(sc);
     if let Some(next) = next {
-        guess.extend(knot_guess(next, [sc.goal, sc.start[1], sc.start[2]]));
+        guess.extend(knot_guess(next, sc.start.with_theta_o(sc.goal)));
     }
     let mut report = solve(started, &nlp, &StartingPoint::primal(guess), opts, false)?;
     if next.is_some() {
@@ -214,8 +215,8 @@ pub fn plan_segments(sc: &Scenario, opts: &SolveOptions) -> Result<Plan, ModelEr
 /// How well the statics at angles `x` sit inside the cones and F_max
 /// ([`holding`]'s margin, newtons) on the pivot of the segment x's θ_O is on.
 /// Negative: nothing holds the bodies at `x` (no plan can start or end there).
-pub fn hold_margin(sc: &Scenario, x: [f64; 3]) -> f64 {
-    sc.segment_at(x[0])
+pub fn hold_margin(sc: &Scenario, x: State) -> f64 {
+    sc.segment_at(x.theta_o)
         .map_or(f64::NEG_INFINITY, |seg| holding(&seg, x).margin)
 }
 
@@ -230,7 +231,7 @@ pub fn holding_tool_angle(sc: &Scenario) -> Option<f64> {
     (0..)
         .map(|i| lo + step * i as f64)
         .take_while(|&a| a <= hi)
-        .map(|a| (hold_margin(sc, [sc.start[0], a, a]), a))
+        .map(|a| (hold_margin(sc, State::new(sc.start.theta_o, a, a)), a))
         .filter(|(m, _)| *m > 0.0)
         .max_by(|x, y| x.0.total_cmp(&y.0))
         .map(|(_, a)| a)

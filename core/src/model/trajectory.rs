@@ -1,5 +1,6 @@
 //! A solved horizon, knot by knot.
 use super::blocks::{z, NZ};
+use crate::model::State;
 use serde::Serialize;
 
 /// Angles (radians) and forces (newtons, frames of MODEL.md) at knots 0..=N.
@@ -53,8 +54,8 @@ impl Trajectory {
     }
 
     /// x_k = (θ_O, θ_T, θ_G).
-    pub fn state(&self, k: usize) -> [f64; 3] {
-        [self.theta_o[k], self.theta_t[k], self.theta_g[k]]
+    pub fn state(&self, k: usize) -> State {
+        State::new(self.theta_o[k], self.theta_t[k], self.theta_g[k])
     }
 }
 
@@ -67,7 +68,7 @@ mod tests {
         let x: Vec<f64> = (0..3 * NZ).map(|i| i as f64).collect();
         let t = Trajectory::from_x(&x);
         assert_eq!(t.knots(), 3);
-        assert_eq!(t.state(1), [9.0, 10.0, 11.0]);
+        assert_eq!(t.state(1), State::new(9.0, 10.0, 11.0));
         assert_eq!(t.w_g[1], [12.0, 13.0]);
         assert_eq!(t.w_e[2], [23.0, 24.0]);
         assert_eq!(t.w_to[0], [7.0, 8.0]);

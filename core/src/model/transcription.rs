@@ -6,6 +6,7 @@ use super::blocks::{KnotCost, KnotStatics, RateLimit, NZ, N_CONE, N_EQ};
 use super::geometry::{add, rot_c, sub};
 use super::pivots;
 use super::scenario::Scenario;
+use crate::model::State;
 use crate::nlp::{Nlp, NlpBuilder};
 use ipopt_ffi::Multipliers;
 
@@ -113,8 +114,8 @@ pub fn stitch(parts: &[(Layout, &[f64], &Multipliers)]) -> (Vec<f64>, Multiplier
 /// The forces (w_G, w_E, w_TO) that hold the bodies in equilibrium at the
 /// angles `x`: E3 and E6 are linear in w_TO (a 2x2 system), then E1,E2 give
 /// w_E and E4,E5 give w_G. `None` when the 2x2 system is singular.
-pub fn statics_forces(sc: &Scenario, x: [f64; 3]) -> Option<[[f64; 2]; 3]> {
-    let [th_o, th_t, th_g] = x;
+pub fn statics_forces(sc: &Scenario, x: State) -> Option<[[f64; 2]; 3]> {
+    let [th_o, th_t, th_g] = x.to_array();
     let (m_o_g, m_t_g) = (sc.object.mass * sc.g, sc.tool.mass * sc.g);
     // E3: (R(θ_O) r_B) × (R(θ_T) t) = (R(θ_O - θ_T) r_B) × t = m_O g (R(θ_O) r_O)_x
     let a = rot_c(th_o - th_t, sc.r_b_o());
@@ -137,15 +138,15 @@ pub fn statics_forces(sc: &Scenario, x: [f64; 3]) -> Option<[[f64; 2]; 3]> {
 
 /// A knot's full variable vector: angles and their statics forces (zero
 /// forces when the statics are singular).
-pub fn knot_guess(sc: &Scenario, x: [f64; 3]) -> [f64; NZ] {
+pub fn knot_guess(sc: &Scenario, x: State) -> [f64; NZ] {
     knot_vector(x, statics_forces(sc, x).unwrap_or([[0.0; 2]; 3]))
 }
 
 /// A knot's variables in [`super::blocks::z`] order: angles, then
 /// (w_G, w_E, w_TO).
-pub fn knot_vector(x: [f64; 3], [w_g, w_e, w_to]: [[f64; 2]; 3]) -> [f64; NZ] {
+pub fn knot_vector(x: State, [w_g, w_e, w_to]: [[f64; 2]; 3]) -> [f64; NZ] {
     [
-        x[0], x[1], x[2], w_g[0], w_g[1], w_e[0], w_e[1], w_to[0], w_to[1],
+        x.theta_o, x.theta_t, x.theta_g, w_g[0], w_g[1], w_e[0], w_e[1], w_to[0], w_to[1],
     ]
 }
 
@@ -154,7 +155,7 @@ pub fn knot_vector(x: [f64; 3], [w_g, w_e, w_to]: [[f64; 2]; 3]) -> [f64; NZ] {
 pub struct Ends {
     /// x_0 when fixed (x_s for a plan, x̂ for an MPC step); `None`: within
     /// the bounds ([`super::mpc::nearest_holdable`]).
-    pub x0: Option<[f64; 3]>,
+    pub x0: Option<State>,
     /// θ_{O,N}, when fixed (the plan's goal).
     pub theta_o_final: Option<f64>,
 }
@@ -180,7 +181,7 @@ pub fn build(
     for k in 0..layout.knots {
         for i in 0..3 {
             let (l, h) = match (k, ends.x0, ends.theta_o_final) {
-                (0, Some(x0), _) => (x0[i], x0[i]),
+                (0, Some(x0), _) => (x0.to_array()[i], x0.to_array()[i]),
                 (k, _, Some(g)) if k == n && i == 0 => (g, g),
                 _ => (sc.bounds[i].lo, sc.bounds[i].hi),
             };
@@ -264,14 +265,14 @@ pub struct Positions {
 /// MODEL.md kinematics for the angles `x`, about the pivot of the segment
 /// θ_O is on ([`Scenario::pivots`]: the scenario's own A unless the object
 /// hands its pivot over).
-pub fn kinematics(sc: &Scenario, x: [f64; 3]) -> Positions {
+pub fn kinematics(sc: &Scenario, x: State) -> Positions {
     let o = &sc.object;
-    let p = &sc.pivots()[pivots::segment_at(sc.pivots(), x[0])];
+    let p = &sc.pivots()[pivots::segment_at(sc.pivots(), x.theta_o)];
     let a = o.polygon[p.vertex];
-    let p_b = add(p.p_a, rot_c(x[0], sub(o.polygon[o.contact], a)));
-    let p_o = add(p.p_a, rot_c(x[0], sub(o.com, a)));
-    let p_s = sub(p_b, rot_c(x[1], sc.tool.tip));
-    let p_t = add(p_s, rot_c(x[1], sc.tool.com));
+    let p_b = add(p.p_a, rot_c(x.theta_o, sub(o.polygon[o.contact], a)));
+    let p_o = add(p.p_a, rot_c(x.theta_o, sub(o.com, a)));
+    let p_s = sub(p_b, rot_c(x.theta_t, sc.tool.tip));
+    let p_t = add(p_s, rot_c(x.theta_t, sc.tool.com));
     Positions { p_b, p_o, p_s, p_t }
 }
 

@@ -366,8 +366,8 @@ mod tests {
         let s = crate::sim::Truth {
             t: 1.0,
             theta_o: 0.1,
-            theta_t: sc.start[1],
-            theta_g: sc.start[2],
+            theta_t: sc.start.theta_t,
+            theta_g: sc.start.theta_g,
             p_g: [0.1, 0.1],
             p_s: [0.1, 0.1],
             contact_b: true,

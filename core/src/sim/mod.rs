@@ -265,11 +265,11 @@ fn add_tool(
     (p_a, tilt): ([f64; 2], f64),
     mu_b: f64,
 ) -> (RigidBodyHandle, ColliderHandle, [f64; 2]) {
-    let theta_t = sc.start[1] + start.slip;
+    let theta_t = sc.start.theta_t + start.slip;
     let p_b = add(p_a, rot_c(tilt, sc.r_b_o()));
     let touching = match start.slip_at {
         SlipAt::Contact => theta_t,
-        SlipAt::Before => sc.start[1],
+        SlipAt::Before => sc.start.theta_t,
     };
     let p_s = sub(
         sub(p_b, rot_c(touching, sc.tool.tip)),
@@ -325,7 +325,7 @@ impl Sim {
         let mass = cfg.object_mass.unwrap_or(sc.object.mass);
         let (object, object_collider) =
             add_object(&mut bodies, &mut colliders, sc, mass, (p_a, tilt));
-        let theta_t = sc.start[1] + start.slip;
+        let theta_t = sc.start.theta_t + start.slip;
         let (tool, tool_collider, p_s) = add_tool(
             &mut bodies,
             &mut colliders,
@@ -373,10 +373,10 @@ impl Sim {
                 .collect(),
             p_a_model: sc.object.p_a,
             p_g: p_s,
-            theta_g: sc.start[2],
+            theta_g: sc.start.theta_g,
             grip: Grip::Firm,
-            grasp_rest: theta_t - sc.start[2],
-            delta0: sc.start[1] - sc.start[2],
+            grasp_rest: theta_t - sc.start.theta_g,
+            delta0: sc.start.theta_t - sc.start.theta_g,
             pushes: Vec::new(),
             r_b_o: sc.r_b_o(),
             tool_tip: sc.tool.tip,

@@ -58,9 +58,12 @@ pub struct Run {
 
 impl Run {
     fn of(r: &EpisodeResult) -> Self {
-        let case = (!r.success).then(|| {
-            let early = r.cause.and_then(|c| c.t).is_some_and(|t| t < 1.0);
-            let never = r.cause.is_some_and(|c| c.kind == CauseKind::BNeverMade);
+        let case = (!r.summary.success).then(|| {
+            let early = r.summary.cause.and_then(|c| c.t).is_some_and(|t| t < 1.0);
+            let never = r
+                .summary
+                .cause
+                .is_some_and(|c| c.kind == CauseKind::BNeverMade);
             if early || never {
                 FailureCase::AtTheStart
             } else {
@@ -68,10 +71,10 @@ impl Run {
             }
         });
         Self {
-            success: r.success,
-            failure: r.failure.clone(),
+            success: r.summary.success,
+            failure: r.summary.failure.clone(),
             case,
-            final_theta_o_deg: r.final_theta_o.to_degrees(),
+            final_theta_o_deg: r.summary.final_theta_o.to_degrees(),
         }
     }
 
@@ -186,7 +189,7 @@ pub fn scenario(c: &Combo) -> anyhow::Result<(Scenario, Option<f64>)> {
         Some(&c.surface),
     )?;
     if hold_margin(&sc, sc.start) > 0.0 {
-        let a = sc.start[1];
+        let a = sc.start.theta_t;
         return Ok((sc, Some(a)));
     }
     Ok(match holding_tool_angle(&sc) {

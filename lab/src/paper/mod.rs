@@ -110,19 +110,19 @@ pub fn run_trial(
     };
     match trial::run(cell, &d, controller, r1, p, planner) {
         Ok(r) => {
-            let deg = r.final_theta_o.to_degrees();
-            let failure = (!r.success).then(|| {
-                let c = r.cause;
+            let deg = r.summary.final_theta_o.to_degrees();
+            let failure = (!r.summary.success).then(|| {
+                let c = r.summary.cause;
                 fail(
                     c.map_or(UNKNOWN, |c| c.kind.name()),
                     c.and_then(|c| c.contact),
                     c.and_then(|c| c.t),
                     deg,
-                    r.failure.clone().unwrap_or_default(),
+                    r.summary.failure.clone().unwrap_or_default(),
                 )
             });
             Outcome {
-                success: r.success,
+                success: r.summary.success,
                 failure,
                 final_theta_o_deg: deg,
                 episode: Some(r),

@@ -3,7 +3,7 @@
 pub use super::balance::Replicas;
 use crate::daemon::{Planner, Step, Unreachable};
 use crate::model::mpc::MpcStep;
-use crate::model::{Scenario, Trajectory};
+use crate::model::{Scenario, State, Trajectory};
 use crate::wire::{pb, planner};
 use std::time::Duration;
 use tonic::transport::Channel;
@@ -36,7 +36,7 @@ pub fn plan_request(scenario: pb::ScenarioRef) -> pb::PlanRequest {
 /// `prev_solution` shifted by `shift` knots.
 pub fn mpc_request(
     scenario: pb::ScenarioRef,
-    x_hat: [f64; 3],
+    x_hat: State,
     plan_theta_o: Vec<f64>,
     knot: u32,
     prev_solution: Option<pb::Solution>,

@@ -11,7 +11,7 @@ use crate::model::plan;
 use crate::model::scenario::{Friction, ObjectSpec, Range, ScenarioSpec, ToolSpec, MAX_HORIZON};
 use crate::model::solve::{ModelError, Outcome, Report, SolveOptions};
 use crate::model::transcription::{kinematics, Layout};
-use crate::model::{Scenario, Trajectory};
+use crate::model::{Scenario, State, Trajectory};
 use ipopt_ffi::{LinearSolver, Multipliers, StartingPoint, StopReason};
 use tonic::{Code, Status};
 
@@ -31,9 +31,9 @@ fn vec2(v: &Option<pb::Vec2>, field: &str) -> Result<[f64; 2], Status> {
     Ok([v.x, v.y])
 }
 
-fn state(v: &Option<pb::State>, field: &str) -> Result<[f64; 3], Status> {
+fn state(v: &Option<pb::State>, field: &str) -> Result<State, Status> {
     let v = need(v, field)?;
-    Ok([v.theta_o, v.theta_t, v.theta_g])
+    Ok(State::new(v.theta_o, v.theta_t, v.theta_g))
 }
 
 fn range(v: &Option<pb::Range>, field: &str) -> Result<Range, Status> {
@@ -155,7 +155,7 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
         start: state(&task.start, "scenario.spec.task.start")?,
         goal: task.goal,
         horizon: task.horizon as usize,
-        rate: state(&task.rate, "scenario.spec.task.rate")?,
+        rate: state(&task.rate, "scenario.spec.task.rate")?.to_array(),
         dt: if task.dt == 0.0 {
             ScenarioSpec::DEFAULT_DT
         } else {
@@ -167,18 +167,18 @@ fn spec(s: &pb::ScenarioSpec) -> Result<Scenario, Status> {
             range(&b.theta_g, "scenario.spec.bounds.theta_g")?,
         ],
         f_max: b.f_max,
-        q: state(&w.q, "scenario.spec.weights.q")?,
+        q: state(&w.q, "scenario.spec.weights.q")?.to_array(),
         r: vec2(&w.r, "scenario.spec.weights.r")?,
     };
     Scenario::try_from(spec).map_err(|e| scenario_error("scenario.spec", e))
 }
 
 /// x = (θ_O, θ_T, θ_G) as a message.
-pub fn state_msg(x: [f64; 3]) -> pb::State {
+pub fn state_msg(x: State) -> pb::State {
     pb::State {
-        theta_o: x[0],
-        theta_t: x[1],
-        theta_g: x[2],
+        theta_o: x.theta_o,
+        theta_t: x.theta_t,
+        theta_g: x.theta_g,
     }
 }
 
@@ -186,7 +186,7 @@ pub fn state_msg(x: [f64; 3]) -> pb::State {
 /// its own scenario).
 pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
     let v = |a: [f64; 2]| Some(pb::Vec2 { x: a[0], y: a[1] });
-    let st = |a: [f64; 3]| Some(state_msg(a));
+    let st = |a: State| Some(state_msg(a));
     let rg = |r: Range| Some(pb::Range { lo: r.lo, hi: r.hi });
     let o = &sc.object;
     pb::ScenarioSpec {
@@ -220,7 +220,7 @@ pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
             start: st(sc.start),
             goal: sc.goal,
             horizon: sc.horizon as u32,
-            rate: st(sc.rate),
+            rate: st(sc.rate.into()),
             dt: sc.dt,
         }),
         bounds: Some(pb::Bounds {
@@ -230,7 +230,7 @@ pub fn spec_of(sc: &Scenario) -> pb::ScenarioSpec {
             f_max: sc.f_max,
         }),
         weights: Some(pb::Weights {
-            q: st(sc.q),
+            q: st(sc.q.into()),
             r: v(sc.r),
         }),
     }
@@ -289,7 +289,7 @@ fn out_of_range(e: limits::OutOfRange) -> Status {
 /// A checked MPC request: everything `model::mpc::solve_step` needs.
 pub struct MpcInput {
     pub scenario: Scenario,
-    pub x_hat: [f64; 3],
+    pub x_hat: State,
     pub reference: Vec<f64>,
     pub warm: Option<WarmStart>,
     pub options: SolveOptions,
@@ -313,7 +313,7 @@ impl MpcInput {
 pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Status> {
     let scenario = scenario(&r.scenario)?;
     let x_hat = state(&r.x_hat, "x_hat")?;
-    in_range(&limits::ANGLE, &x_hat, "x_hat")?;
+    in_range(&limits::ANGLE, &x_hat.to_array(), "x_hat")?;
     let reference = reference(r, scenario.horizon)?;
     let layout = Layout::new(reference.len());
     let warm = match &r.warm_start {
@@ -536,7 +536,7 @@ pub fn mpc_response(sc: &Scenario, rep: &Report) -> pb::MpcResponse {
             let p = kinematics(sc, x1).p_s;
             pb::Vec2 { x: p[0], y: p[1] }
         }),
-        theta_g: x1[2],
+        theta_g: x1.theta_g,
         w_g: Some(pb::Vec2 {
             x: t.w_g[0][0],
             y: t.w_g[0][1],

@@ -1,12 +1,12 @@
 //! The asynchronous loop's tracking: MPC steps posted to a solver thread
 //! while the loop goes on from the newest answer (a real-time robot).
-use super::tracker::{expected, x_hat, Tracker};
+use super::tracker::{expected, x_hat, Taken, Tracker};
 use super::{Action, RealTimeLog, Setup, Tick};
-use crate::daemon::planner::{from_nearest, Unreachable};
+use crate::daemon::planner::from_nearest;
 use crate::daemon::realtime::{arrived, index_in, interpolate, predict, Answer, Job};
 use crate::daemon::ControllerConfig;
 use crate::model::holding::{holding, Holding};
-use crate::model::mpc::{reference_from_plan, WarmStart};
+use crate::model::mpc::reference_from_plan;
 use crate::model::Trajectory;
 use std::time::Instant;
 
@@ -41,23 +41,18 @@ impl AsyncMpc {
     }
 }
 
-impl Tracker {
+impl AsyncMpc {
     /// The real-time step: take what arrived, post the next step if none is
     /// being solved, command from the newest answer at the present knot.
-    pub(super) fn track_async(
-        &mut self,
-        s: &Setup,
-        tick: &Tick,
-        since: f64,
-        link: &mut AsyncMpc,
-    ) -> Action {
+    pub(super) fn track(&mut self, t: &mut Tracker, s: &Setup, tick: &Tick, since: f64) -> Action {
+        let link = self;
         let mut rt = RealTimeLog::default();
-        let gone = self.take_answers(s, link, &mut rt);
+        let gone = link.take_answers(t, s, &mut rt);
         let elapsed = tick.t - since;
         let k_now = s.knot(elapsed);
         let due = link.posted_at.is_none_or(|t0| s.mpc_due(elapsed - t0));
         let asked = if !link.in_flight && !gone && due {
-            Some(self.post(s, tick, elapsed, link))
+            Some(link.post(t, s, tick, elapsed))
         } else {
             None
         };
@@ -78,53 +73,44 @@ impl Tracker {
         let command = match applied {
             Some((x, w, age)) => {
                 rt.age_knots = age;
-                self.held_force = w;
-                self.toward(s, x, w, k_now)
+                t.held_force = w;
+                Action::toward(s, x, w, k_now)
             }
             // Nothing young enough yet (the first answer is on its way):
             // keep the gripper where it is commanded.
-            None if link.newest.is_none() && self.stats.misses == 0 => {
+            None if link.newest.is_none() && t.stats.misses == 0 => {
                 Action::pivot(tick.command.0, tick.command.1, [0.0; 2], k_now)
             }
             None => {
                 rt.holding = true;
-                self.hold(s, tick, k_now)
+                t.hold(s, tick, k_now)
             }
         };
         Action {
             asked,
-            rt: self.stats.counted(rt),
+            rt: t.stats.counted(rt),
             ..command
         }
     }
 
-    /// Takes the answers that arrived: a usable one becomes the newest and
-    /// the warm start, a late or failed one a miss. Whether the solver
+    /// Takes the answers that arrived: an applied one becomes the newest
+    /// ([`Tracker::take`]), a miss is counted in a row. Whether the solver
     /// thread is gone.
-    fn take_answers(&mut self, s: &Setup, link: &mut AsyncMpc, rt: &mut RealTimeLog) -> bool {
-        let (answers, gone) = arrived(&link.answers);
+    fn take_answers(&mut self, t: &mut Tracker, s: &Setup, rt: &mut RealTimeLog) -> bool {
+        let (answers, gone) = arrived(&self.answers);
         for a in answers {
-            link.in_flight = false;
+            self.in_flight = false;
             let ms = a.latency.as_secs_f64() * 1e3;
-            self.stats.latency_ms.push(ms);
+            t.stats.latency_ms.push(ms);
             rt.latency_ms = ms;
-            let late = s.late(a.latency);
-            match a.result {
-                Ok(step) if !late && s.usable(&step) => {
-                    self.stats.solve_ms.push(step.solve_ms);
-                    self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
-                    self.warm_knot = a.knot;
-                    link.newest = Some((a.knot, step.trajectory));
-                    link.consecutive_misses = 0;
+            match t.take(s, a.result, a.latency, a.knot) {
+                Taken::Applied { trajectory, .. } => {
+                    self.newest = Some((a.knot, trajectory));
+                    self.consecutive_misses = 0;
                 }
-                other => {
-                    if let Err(e) = &other {
-                        tracing::warn!("the planner failed: {e:#}");
-                        rt.planner_failed |= e.is::<Unreachable>();
-                    }
-                    self.stats.miss(late);
-                    link.consecutive_misses += 1;
-                    self.restart_from_plan(s, a.knot);
+                Taken::Missed { unreachable, .. } => {
+                    rt.planner_failed |= unreachable;
+                    self.consecutive_misses += 1;
                 }
             }
         }
@@ -133,31 +119,31 @@ impl Tracker {
 
     /// Posts a step for the knot its answer is expected at, from the state
     /// predicted for then; how that state sits against what the model holds.
-    fn post(&mut self, s: &Setup, tick: &Tick, elapsed: f64, link: &mut AsyncMpc) -> Holding {
+    fn post(&mut self, t: &mut Tracker, s: &Setup, tick: &Tick, elapsed: f64) -> Holding {
+        let link = self;
         link.posted_at = Some(elapsed);
-        let latency = expected(&self.stats.latency_ms)
-            .map_or(link.config.mpc.assumed_latency_ms, |ms| ms)
-            / 1e3;
+        let latency =
+            expected(&t.stats.latency_ms).map_or(link.config.mpc.assumed_latency_ms, |ms| ms) / 1e3;
         let (k_at, k_then) = (s.knot_at(elapsed), s.knot_at(elapsed + latency));
         let x0 = x_hat(tick);
         let x_pred = match &link.newest {
             Some((k0, traj)) => predict(x0, traj, *k0, k_at, k_then),
             None => predict(x0, s.plan, 0, k_at, k_then),
         };
-        self.move_warm_to(s, k_then);
-        let segment = s.segment(tick.segment, x_pred[0]);
+        t.move_warm_to(s, k_then);
+        let segment = s.segment(tick.segment, x_pred.theta_o);
         let from = holding(segment.as_ref().unwrap_or(s.sc), x_pred);
         let job = Job {
             x_hat: x_pred,
             reference: reference_from_plan(&s.plan.theta_o, k_then, s.last()),
-            warm: self.warm.clone(),
+            warm: t.warm.clone(),
             knot: k_then,
             budget: s.budget,
             segment,
             grasp_weight: s.control.mpc.grasp_weight,
             nearest: from_nearest(&from, s.control.mpc.nearest),
         };
-        self.stats.since.get_or_insert_with(Instant::now);
+        t.stats.since.get_or_insert_with(Instant::now);
         link.in_flight = link.jobs.send((job, Instant::now())).is_ok();
         from
     }

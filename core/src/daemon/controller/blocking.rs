@@ -1,27 +1,40 @@
 //! The blocking loop's tracking: one MPC step at a time, waited for, and
 //! what the gripper does between and during them.
-use super::tracker::{expected, x_hat, Tracker};
-use super::{Action, RealTimeLog, Setup, Tick};
-use crate::daemon::planner::{from_nearest, mpc_step, Planner, Unreachable};
+use super::tracker::{expected, x_hat, Taken, Tracker};
+use super::{Action, MpcStats, RealTimeLog, Setup, Tick};
+use crate::daemon::planner::{from_nearest, mpc_step, Planner};
 use crate::daemon::realtime::interpolate;
 use crate::model::geometry::{add, sub};
 use crate::model::holding::holding;
-use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
+use crate::model::mpc::{reference_from_plan, MpcStep};
 use crate::model::transcription::kinematics;
-use crate::model::{Scenario, Trajectory};
+use crate::model::{Scenario, State, Trajectory};
 use std::time::Instant;
 
+/// What the blocking loop carries from step to step (beside the
+/// [`Tracker`] both loops share).
+#[derive(Default)]
+pub(super) struct Blocking {
+    /// The last solved step.
+    solved: Option<Solved>,
+    /// The integral action's offset of the commands (W, m;
+    /// `command.integral`).
+    offset: [f64; 2],
+    /// How long the steps took, asked to answered (s).
+    waits: Vec<f64>,
+}
+
 /// One solved step of the blocking loop.
-pub(super) struct Solved {
+struct Solved {
     /// When it was asked (s since tracking began): its knot 0's time.
-    pub(super) at: f64,
+    at: f64,
     /// The last command's target as a fractional knot of it: its lead, or
-    /// [`Tracker::between`]'s.
-    pub(super) target: f64,
-    pub(super) trajectory: Trajectory,
+    /// [`Blocking::between`]'s.
+    target: f64,
+    trajectory: Trajectory,
     /// It stepped from x̂, not from the nearest holdable state
     /// (`mpc.nearest`).
-    pub(super) from_x_hat: bool,
+    from_x_hat: bool,
 }
 
 impl Solved {
@@ -31,7 +44,9 @@ impl Solved {
     /// a loop whose ticks fell half a knot off the knots misread each step's
     /// shortfall by half a knot's motion, the same way for seconds.
     fn theta_o_at(&self, elapsed: f64, dt: f64) -> f64 {
-        interpolate(&self.trajectory, self.knots_at(elapsed, dt)).0[0]
+        interpolate(&self.trajectory, self.knots_at(elapsed, dt))
+            .0
+            .theta_o
     }
 
     /// Knots of this answer from when it was asked to `elapsed` s into
@@ -41,7 +56,16 @@ impl Solved {
     }
 }
 
-impl Tracker {
+impl Blocking {
+    /// [`Action::toward`], the gripper moved by the integral action's offset.
+    fn toward(&self, s: &Setup, x: State, w_g: [f64; 2], ref_knot: usize) -> Action {
+        let a = Action::toward(s, x, w_g, ref_knot);
+        Action {
+            p_g: add(a.p_g, self.offset),
+            ..a
+        }
+    }
+
     /// Between the blocking loop's steps (a loop faster than
     /// `mpc.every_knots`): the last answer at the present time plus
     /// the lead, interpolated, counted from when it was asked as
@@ -49,7 +73,7 @@ impl Tracker {
     /// to a knot, an answer asked off the knots was followed up to half a
     /// knot off); `None` when a step is due. No age bound: the next step is
     /// due long before.
-    pub(super) fn between(&mut self, s: &Setup, elapsed: f64) -> Option<Action> {
+    pub(super) fn between(&mut self, s: &Setup, stats: &MpcStats, elapsed: f64) -> Option<Action> {
         let last = self.solved.as_mut()?;
         if s.mpc_due(elapsed - last.at) {
             return None;
@@ -58,7 +82,7 @@ impl Tracker {
         last.target = j;
         let (x, w) = interpolate(&last.trajectory, j);
         Some(Action {
-            rt: self.stats.counted(RealTimeLog::default()),
+            rt: stats.counted(RealTimeLog::default()),
             ..self.toward(s, x, w, s.knot(elapsed))
         })
     }
@@ -97,7 +121,7 @@ impl Tracker {
     /// answer from x̂: one from the nearest holdable state starts off x̂ by that
     /// state's gap, which is no shortfall of the plant (counted, it walked the
     /// gripper back after a 20° slip and lost B).
-    pub(super) fn integrate(&mut self, s: &Setup, tick: &Tick, x_hat: [f64; 3], elapsed: f64) {
+    fn integrate(&mut self, s: &Setup, tick: &Tick, x_hat: State, elapsed: f64) {
         let l = s.control.command.integral;
         let Some(last) = self.solved.as_ref() else {
             return;
@@ -114,6 +138,7 @@ impl Tracker {
     /// waiting for it.
     pub(super) fn track(
         &mut self,
+        t: &mut Tracker,
         s: &Setup,
         tick: &Tick,
         elapsed: f64,
@@ -122,17 +147,17 @@ impl Tracker {
         let (k, stamp) = (s.knot(elapsed), s.knot_at(elapsed));
         let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
-        self.move_warm_to(s, stamp);
+        t.move_warm_to(s, stamp);
         self.integrate(s, tick, x_hat, elapsed);
-        self.stats.since.get_or_insert_with(Instant::now);
-        let segment = s.segment(tick.segment, x_hat[0]);
+        t.stats.since.get_or_insert_with(Instant::now);
+        let segment = s.segment(tick.segment, x_hat.theta_o);
         let scenario = segment.as_ref().unwrap_or(s.sc);
         let from = holding(scenario, x_hat);
         let step = MpcStep {
             scenario,
             x_hat,
             reference: &reference,
-            warm: self.warm.clone(),
+            warm: t.warm.clone(),
             grasp_weight: s.control.mpc.grasp_weight,
         };
         let nearest = from_nearest(&from, s.control.mpc.nearest);
@@ -140,47 +165,43 @@ impl Tracker {
         let answer = mpc_step(planner, step, s.budget, nearest);
         let waited = asked.elapsed();
         self.waits.push(waited.as_secs_f64());
-        let late = s.late(waited);
-        let mut unreachable = false;
-        let (command, solve_ms, iterations, held) = match answer {
-            Ok(step) if !late && s.usable(&step) => {
-                self.stats.solve_ms.push(step.solve_ms);
-                self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
-                let lead = s.lead_knots().clamp(1, step.trajectory.knots() - 1);
-                let x1 = step.trajectory.state(lead);
-                let w = step.trajectory.w_g[s.force_knot(0, lead)];
-                self.held_force = w;
+        let (command, solve_ms, iterations, rt) = match t.take(s, answer, waited, stamp) {
+            Taken::Applied {
+                trajectory,
+                solve_ms,
+                iterations,
+            } => {
+                let lead = s.lead_knots().clamp(1, trajectory.knots() - 1);
+                let w = trajectory.w_g[s.force_knot(0, lead)];
+                t.held_force = w;
+                let command = self.toward(s, trajectory.state(lead), w, k);
                 self.solved = Some(Solved {
                     at: elapsed,
                     target: lead as f64,
-                    trajectory: step.trajectory,
+                    trajectory,
                     from_x_hat: !nearest,
                 });
-                let command = self.toward(s, x1, w, k);
-                (command, step.solve_ms, step.iterations, false)
+                (command, solve_ms, iterations, RealTimeLog::default())
             }
-            // No answer within the step's budget, or a failed one.
-            other => {
-                self.stats.miss(late);
+            Taken::Missed {
+                solve_ms,
+                iterations,
+                unreachable,
+            } => {
                 self.solved = None;
-                self.restart_from_plan(s, stamp);
-                if let Err(e) = &other {
-                    tracing::warn!("the planner failed: {e:#}");
-                }
-                unreachable = other.as_ref().is_err_and(|e| e.is::<Unreachable>());
-                let (ms, its) = other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
-                (self.hold(s, tick, k), ms, its, true)
+                let rt = RealTimeLog {
+                    holding: true,
+                    planner_failed: unreachable,
+                    ..RealTimeLog::default()
+                };
+                (t.hold(s, tick, k), solve_ms, iterations, rt)
             }
         };
         Action {
             solve_ms,
             iterations,
             asked: Some(from),
-            rt: self.stats.counted(RealTimeLog {
-                holding: held,
-                planner_failed: unreachable,
-                ..RealTimeLog::default()
-            }),
+            rt: t.stats.counted(rt),
             ..command
         }
     }
@@ -188,15 +209,14 @@ impl Tracker {
 
 /// How far B falls short (W, m) at x̂ of where it is with θ_O = `expected`:
 /// the model's p_S at the two, the angles of the tool and the gripper x̂'s.
-fn shortfall(sc: &Scenario, expected: f64, x_hat: [f64; 3]) -> [f64; 2] {
-    let at = |theta_o| kinematics(sc, [theta_o, x_hat[1], x_hat[2]]).p_s;
-    sub(at(expected), at(x_hat[0]))
+fn shortfall(sc: &Scenario, expected: f64, x_hat: State) -> [f64; 2] {
+    let at = |theta_o| kinematics(sc, x_hat.with_theta_o(theta_o)).p_s;
+    sub(at(expected), at(x_hat.theta_o))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::daemon::controller::MpcStats;
     use crate::daemon::ControllerConfig;
     use crate::model::transcription::Layout;
     use std::f64::consts::FRAC_PI_2;
@@ -211,7 +231,7 @@ mod tests {
         let sc = Scenario::r1().unwrap();
         let (r, beta) = (0.06f64.hypot(0.12), 0.12f64.atan2(0.06));
         let (from, by) = (5f64.to_radians(), 1f64.to_radians());
-        let x_hat = [from, 140f64.to_radians(), 120f64.to_radians()];
+        let x_hat = State::new(from, 140f64.to_radians(), 120f64.to_radians());
         let short = shortfall(&sc, from + by, x_hat);
         let (len, at) = (
             2.0 * r * (by / 2.0).sin(),
@@ -275,13 +295,10 @@ mod tests {
         }
     }
 
-    /// A tracker whose last answer, [`ramp`], was asked `at` s into tracking
-    /// and sent the gripper to its knot 4, the lead.
-    fn answered_at(at: f64) -> Tracker {
-        Tracker {
-            warm: None,
-            warm_knot: 0,
-            held_force: [0.0; 2],
+    /// A blocking loop whose last answer, [`ramp`], was asked `at` s into
+    /// tracking and sent the gripper to its knot 4, the lead.
+    fn answered_at(at: f64) -> Blocking {
+        Blocking {
             solved: Some(Solved {
                 at,
                 target: 4.0,
@@ -290,7 +307,6 @@ mod tests {
             }),
             offset: [0.0; 2],
             waits: vec![0.03, 0.05, 0.04],
-            stats: MpcStats::default(),
         }
     }
 
@@ -355,11 +371,16 @@ mod tests {
         let (sc, plan) = (Scenario::r1().unwrap(), ramp());
         let s = setup(&sc, &plan, 0.05);
         let mut tracker = answered_at(0.15);
-        let a = tracker.between(&s, 0.2).expect("no step is due at 0.2 s");
+        let a = tracker
+            .between(&s, &MpcStats::default(), 0.2)
+            .expect("no step is due at 0.2 s");
         assert_theta_g(&a, 4.5);
         // The bridge at the next step goes on from that command's target.
         let target = tracker.solved.as_ref().map_or(f64::NAN, |a| a.target);
         assert!((target - 4.5).abs() < 1e-9, "{target}");
-        assert!(tracker.between(&s, 0.25).is_none(), "a step is due");
+        assert!(
+            tracker.between(&s, &MpcStats::default(), 0.25).is_none(),
+            "a step is due"
+        );
     }
 }

@@ -1,7 +1,11 @@
 //! The tactile closed loop's phases: the approach to B, then tracking.
+use super::blocking::Blocking;
 use super::tracker::Tracker;
-use super::{Action, Controller, ControllerKind, MpcLink, MpcStats, RealTimeLog, Setup, Tick};
+use super::{
+    Action, AsyncMpc, Controller, ControllerKind, MpcLink, MpcStats, RealTimeLog, Setup, Tick,
+};
 use crate::daemon::approach::Approach;
+use crate::daemon::planner::Planner;
 use crate::sim::Grip;
 
 /// Where the closed loop is.
@@ -15,15 +19,53 @@ pub enum Phase {
     Tracking { since: f64 },
 }
 
+/// The tracking phase's MPC loop: the blocking or the asynchronous, each
+/// with its own state, both applying answers by one rule
+/// ([`Tracker::take`]).
+enum MpcLoop<'p> {
+    Blocking(&'p mut dyn Planner, Box<Blocking>),
+    Async(Box<AsyncMpc>),
+}
+
+impl MpcLoop<'_> {
+    /// The tracking phase's action `since` s after B was touched (the
+    /// closed loop's clock starts then).
+    fn act(&mut self, t: &mut Tracker, s: &Setup, tick: &Tick, since: f64) -> Action {
+        match self {
+            Self::Blocking(planner, b) => {
+                let elapsed = tick.t - since;
+                match b.between(s, &t.stats, elapsed) {
+                    Some(a) => a,
+                    None => b.track(t, s, tick, elapsed, &mut **planner),
+                }
+            }
+            Self::Async(link) => link.track(t, s, tick, since),
+        }
+    }
+
+    /// [`Controller::bridge`] while tracking (the blocking loop only: the
+    /// asynchronous never waits).
+    fn bridge(&self, s: &Setup, tick: &Tick, since: f64) -> Option<(Action, f64)> {
+        match self {
+            Self::Blocking(_, b) => b.bridge(s, tick.t - since, tick.command_until - since),
+            Self::Async(_) => None,
+        }
+    }
+}
+
 /// The tactile closed loop: estimator → MPC → command.
 pub struct ClosedLoop<'p> {
-    mpc: MpcLink<'p>,
+    mpc: MpcLoop<'p>,
     phase: Phase,
     tracker: Tracker,
 }
 
 impl<'p> ClosedLoop<'p> {
     pub fn new(s: &Setup, mpc: MpcLink<'p>) -> Self {
+        let mpc = match mpc {
+            MpcLink::Blocking(planner) => MpcLoop::Blocking(planner, Box::default()),
+            MpcLink::Async(link) => MpcLoop::Async(link),
+        };
         Self {
             mpc,
             phase: Phase::Approaching(Approach::default()),
@@ -56,27 +98,14 @@ impl Controller for ClosedLoop<'_> {
                 asked: None,
                 rt: RealTimeLog::default(),
             },
-            // The closed loop's clock starts when B is touched.
-            Phase::Tracking { since } => match &mut self.mpc {
-                MpcLink::Blocking(planner) => {
-                    let elapsed = tick.t - since;
-                    match self.tracker.between(s, elapsed) {
-                        Some(a) => a,
-                        None => self.tracker.track(s, tick, elapsed, &mut **planner),
-                    }
-                }
-                MpcLink::Async(link) => self.tracker.track_async(s, tick, since, link),
-            },
+            Phase::Tracking { since } => self.mpc.act(&mut self.tracker, s, tick, since),
         }
     }
 
     fn bridge(&self, s: &Setup, tick: &Tick) -> Option<(Action, f64)> {
-        match (&self.mpc, &self.phase) {
-            (MpcLink::Blocking(_), Phase::Tracking { since }) => {
-                self.tracker
-                    .bridge(s, tick.t - since, tick.command_until - since)
-            }
-            _ => None,
+        match self.phase {
+            Phase::Tracking { since } => self.mpc.bridge(s, tick, since),
+            Phase::Approaching(_) => None,
         }
     }
 

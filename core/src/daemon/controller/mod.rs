@@ -21,7 +21,7 @@ use crate::model::geometry::{add, rot_c};
 use crate::model::holding::Holding;
 use crate::model::pivots;
 use crate::model::transcription::{kinematics, Layout};
-use crate::model::{Scenario, Trajectory};
+use crate::model::{Scenario, State, Trajectory};
 use crate::robot::Reading;
 use crate::sim::Grip;
 use std::time::{Duration, Instant};
@@ -129,8 +129,8 @@ impl Setup<'_> {
 
     /// The gripper position for a knot: p_S from the kinematics plus the
     /// planned force over the grasp stiffness (the paper's stiffness control).
-    fn gripper_position(&self, x: [f64; 3], w_g: [f64; 2]) -> [f64; 2] {
-        let f = rot_c(x[2], w_g);
+    fn gripper_position(&self, x: State, w_g: [f64; 2]) -> [f64; 2] {
+        let f = rot_c(x.theta_g, w_g);
         add(
             kinematics(self.sc, x).p_s,
             [f[0] / self.k_grasp, f[1] / self.k_grasp],
@@ -199,8 +199,8 @@ impl Action {
     }
 
     /// [`Action::pivot`] towards the state `x` carrying `w_g`.
-    fn toward(s: &Setup, x: [f64; 3], w_g: [f64; 2], ref_knot: usize) -> Self {
-        Self::pivot(s.gripper_position(x, w_g), x[2], w_g, ref_knot)
+    fn toward(s: &Setup, x: State, w_g: [f64; 2], ref_knot: usize) -> Self {
+        Self::pivot(s.gripper_position(x, w_g), x.theta_g, w_g, ref_knot)
     }
 }
 

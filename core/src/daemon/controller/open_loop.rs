@@ -29,7 +29,7 @@ impl Controller for OpenLoop {
         let w = s.plan.w_g[s.force_knot(knot, next)];
         Action {
             solve_ms: 0.0,
-            ..Action::pivot(add(s.gripper_position(x, w), anchor), x[2], w, knot)
+            ..Action::pivot(add(s.gripper_position(x, w), anchor), x.theta_g, w, knot)
         }
     }
 }

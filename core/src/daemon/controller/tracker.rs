@@ -1,10 +1,12 @@
 //! What the tracking phase carries from step to step, and what both of its
-//! loops, the blocking and the asynchronous, do alike.
-use super::blocking::Solved;
+//! loops, the blocking and the asynchronous, do alike: the warm start, the
+//! held force, the statistics, and the one rule by which an answer is
+//! applied or counted a miss ([`Tracker::take`]).
 use super::{Action, MpcStats, Setup, Tick};
-use crate::daemon::planner::Warm;
-use crate::model::geometry::add;
+use crate::daemon::planner::{Step, Unreachable, Warm};
 use crate::model::mpc::WarmStart;
+use crate::model::{State, Trajectory};
+use std::time::Duration;
 
 /// What the tracking phase carries from step to step.
 pub(super) struct Tracker {
@@ -14,14 +16,24 @@ pub(super) struct Tracker {
     pub(super) warm_knot: usize,
     /// The force of the last MPC command, which [`Tracker::hold`] keeps.
     pub(super) held_force: [f64; 2],
-    /// The blocking loop's last solved step.
-    pub(super) solved: Option<Solved>,
-    /// The integral action's offset of the blocking loop's commands (W, m;
-    /// `command.integral`).
-    pub(super) offset: [f64; 2],
-    /// How long the blocking loop's steps took, asked to answered (s).
-    pub(super) waits: Vec<f64>,
     pub(super) stats: MpcStats,
+}
+
+/// What became of an MPC answer ([`Tracker::take`]).
+pub(super) enum Taken {
+    /// Applied: its trajectory is the one to follow.
+    Applied {
+        trajectory: Trajectory,
+        solve_ms: f64,
+        iterations: u32,
+    },
+    /// Dropped (late, failed or unusable) and counted; the next step starts
+    /// from the plan. `unreachable`: the planner could not be reached.
+    Missed {
+        solve_ms: f64,
+        iterations: u32,
+        unreachable: bool,
+    },
 }
 
 impl Tracker {
@@ -32,10 +44,48 @@ impl Tracker {
             warm: Some(WarmStart::at(s.plan_x.to_vec(), None)),
             warm_knot: 0,
             held_force: s.plan.w_g[0],
-            solved: None,
-            offset: [0.0; 2],
-            waits: Vec::new(),
             stats: MpcStats::default(),
+        }
+    }
+
+    /// Both loops' rule for an answer to the step asked for knot `knot`,
+    /// `latency` after it was asked: solved, in time and of this layout's
+    /// sizes, it is applied (the next warm start, its time counted);
+    /// otherwise it is a miss (counted, the next step from the plan).
+    pub(super) fn take(
+        &mut self,
+        s: &Setup,
+        answer: anyhow::Result<Step>,
+        latency: Duration,
+        knot: usize,
+    ) -> Taken {
+        let late = s.late(latency);
+        match answer {
+            Ok(step) if !late && s.usable(&step) => {
+                self.stats.solve_ms.push(step.solve_ms);
+                self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
+                self.warm_knot = knot;
+                Taken::Applied {
+                    trajectory: step.trajectory,
+                    solve_ms: step.solve_ms,
+                    iterations: step.iterations,
+                }
+            }
+            other => {
+                self.stats.miss(late);
+                self.restart_from_plan(s, knot);
+                if let Err(e) = &other {
+                    tracing::warn!("the planner failed: {e:#}");
+                }
+                let unreachable = other.as_ref().is_err_and(|e| e.is::<Unreachable>());
+                let (solve_ms, iterations) =
+                    other.map_or((f64::NAN, 0), |s| (s.solve_ms, s.iterations));
+                Taken::Missed {
+                    solve_ms,
+                    iterations,
+                    unreachable,
+                }
+            }
         }
     }
 
@@ -56,15 +106,6 @@ impl Tracker {
         self.warm_knot = k;
     }
 
-    /// [`Action::toward`], the gripper moved by the integral action's offset.
-    pub(super) fn toward(&self, s: &Setup, x: [f64; 3], w_g: [f64; 2], ref_knot: usize) -> Action {
-        let a = Action::toward(s, x, w_g, ref_knot);
-        Action {
-            p_g: add(a.p_g, self.offset),
-            ..a
-        }
-    }
-
     /// What either loop commands with no answer to apply: the gripper kept
     /// where it was sent, with the force last applied, and turned so that the
     /// grasp's angle θ_T − θ_G goes back towards the plan's at knot `k`, at
@@ -74,7 +115,7 @@ impl Tracker {
     /// loop held a stale force until the end (measured on R1 with a 0.5 N
     /// contact for 1.5 s).
     pub(super) fn hold(&self, s: &Setup, tick: &Tick, k: usize) -> Action {
-        let target = x_hat(tick)[1] - (s.plan.theta_t[k] - s.plan.theta_g[k]);
+        let target = x_hat(tick).theta_t - (s.plan.theta_t[k] - s.plan.theta_g[k]);
         let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
         let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
         Action::pivot(tick.command.0, tick.command.1 + turn, self.held_force, k)
@@ -82,13 +123,13 @@ impl Tracker {
 }
 
 /// x̂ = (θ_O estimated, θ_T = θ_G + θ_S + δ, θ_G) from a tick.
-pub(super) fn x_hat(tick: &Tick) -> [f64; 3] {
+pub(super) fn x_hat(tick: &Tick) -> State {
     let r = tick.reading;
-    [
+    State::new(
         tick.theta_o,
         r.theta_g + tick.obs.theta_s + tick.estimator.delta,
         r.theta_g,
-    ]
+    )
 }
 
 /// What the next MPC step is expected to take, in `times`' unit: the

@@ -62,7 +62,9 @@ impl EpisodeConfig {
     }
 }
 
-/// One control step, as logged (ground truth NaN without one).
+/// One control step, as logged (ground truth NaN without one): a row of
+/// `steps.csv` and an element of `episode.json`'s `log`, both written from
+/// this type by serde (so its fields are scalars).
 #[derive(Debug, Clone, Serialize)]
 pub struct StepLog {
     pub t: f64,
@@ -73,7 +75,9 @@ pub struct StepLog {
     pub theta_s_true: f64,
     pub theta_s_est: f64,
     pub theta_g_cmd: f64,
-    pub w_g: [f64; 2],
+    /// The commanded force w_G (frame G, N).
+    pub w_g_x: f64,
+    pub w_g_y: f64,
     pub estimator_valid: bool,
     /// The estimator's RMS residual (mm; NaN when it failed).
     pub estimator_rms_mm: f64,
@@ -100,9 +104,19 @@ pub struct StepLog {
     pub asked_binding: Option<&'static str>,
 }
 
-/// The outcome, with the judge's verdict.
+/// The outcome: the summary, the step log and the ground truth
+/// (`episode.json`, the summary's fields at its top level).
 #[derive(Debug, Clone, Serialize)]
 pub struct EpisodeResult {
+    #[serde(flatten)]
+    pub summary: Summary,
+    pub log: Vec<StepLog>,
+    pub truth: Vec<Truth>,
+}
+
+/// What an episode came to, with the judge's verdict (`--json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
     pub controller: ControllerKind,
     pub success: bool,
     /// Which contact failed and when, or the final angle's miss.
@@ -129,8 +143,6 @@ pub struct EpisodeResult {
     /// every call; `cause` names which), having commanded a firm hold;
     /// `None`: it ran to the end.
     pub stopped: Option<String>,
-    pub log: Vec<StepLog>,
-    pub truth: Vec<Truth>,
 }
 
 /// The θ_S regression of an episode.
@@ -209,7 +221,7 @@ pub fn run_episode_with(
         estimator: SlidingEstimator::new(
             EstimatorConfig::for_scenario(sc),
             control.estimator.history,
-            sc.start[0],
+            sc.start.theta_o,
         ),
         regression: &regression,
         reference_frame: &reference_frame,
@@ -252,7 +264,7 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
         kind,
         stopped,
     } = run;
-    EpisodeResult {
+    let summary = Summary {
         controller: kind,
         // An episode the loop abandoned is no success, whatever the truth.
         success: verdict.success && stopped.is_none(),
@@ -285,6 +297,9 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
             .fold(f64::NAN, f64::max),
         steps: log.len(),
         stopped: stopped.map(|(_, why)| why),
+    };
+    EpisodeResult {
+        summary,
         log,
         truth,
     }

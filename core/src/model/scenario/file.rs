@@ -92,7 +92,7 @@ impl ScenarioFile {
             object: resolve(self.object, "object", &lib.objects)?,
             tool: resolve(self.tool, "tool", &lib.tools)?,
             friction: resolve(self.friction, "friction (surface)", &lib.surfaces)?,
-            start: task.start_deg.map(rad),
+            start: task.start_deg.map(rad).into(),
             goal: rad(task.goal_deg),
             horizon: task.horizon,
             rate: task.rate_deg.map(rad),

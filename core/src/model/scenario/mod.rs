@@ -5,6 +5,7 @@
 //! as in the gRPC API) and give angles in both units.
 //! `object`, `tool` and `friction` may be inline tables or the name of an
 //! entry of the embedded library (`scenarios/library.toml`).
+use crate::model::State;
 mod file;
 mod polygon;
 
@@ -157,7 +158,7 @@ pub struct ScenarioSpec {
     pub tool: ToolSpec,
     pub friction: Friction,
     /// x_s = (θ_O, θ_T, θ_G) at the start.
-    pub start: [f64; 3],
+    pub start: State,
     /// θ_{O,g}.
     pub goal: f64,
     /// N: knots after the start (1..=[`MAX_HORIZON`]).
@@ -215,11 +216,11 @@ impl TryFrom<ScenarioSpec> for Scenario {
         let a = o.polygon[o.pivot];
         let b = o.polygon[o.contact];
         let (phi, rho) = vertex_cone(&o.polygon, o.contact);
-        let pivots = pivots::sequence(o, spec.start[0], spec.goal).unwrap_or_else(|_| {
+        let pivots = pivots::sequence(o, spec.start.theta_o, spec.goal).unwrap_or_else(|_| {
             vec![Pivot {
                 vertex: o.pivot,
                 p_a: o.p_a,
-                from: spec.start[0],
+                from: spec.start.theta_o,
                 to: spec.goal,
             }]
         });
@@ -295,12 +296,7 @@ impl Scenario {
     /// about that segment's vertex from `start` to the segment's end, over
     /// `horizon` knots, θ_O bounded to the segment (beyond it another
     /// vertex would be in the table). Its own sequence is that one segment.
-    pub fn segment(
-        &self,
-        i: usize,
-        start: [f64; 3],
-        horizon: usize,
-    ) -> Result<Self, ScenarioError> {
+    pub fn segment(&self, i: usize, start: State, horizon: usize) -> Result<Self, ScenarioError> {
         let p = self.pivots.get(i).ok_or_else(|| {
             invalid(
                 "segment",
@@ -313,9 +309,10 @@ impl Scenario {
         let b = &mut spec.bounds[0];
         (b.lo, b.hi) = (b.lo.max(p.from.min(p.to)), b.hi.min(p.from.max(p.to)));
         // A start from a solve may sit a rounding error outside its bounds.
-        for (s, (v, r)) in spec.start.iter_mut().zip(start.iter().zip(spec.bounds)) {
-            *s = v.clamp(r.lo, r.hi);
-        }
+        let [o, t, g] = std::array::from_fn(|i| {
+            start.to_array()[i].clamp(spec.bounds[i].lo, spec.bounds[i].hi)
+        });
+        spec.start = State::new(o, t, g);
         (spec.goal, spec.horizon) = (p.to, horizon);
         let mut sc = Self::try_from(spec)?;
         sc.pivots = vec![*p];
@@ -336,13 +333,13 @@ impl Scenario {
         if self.pivots.len() == 1 {
             return Ok(self.clone());
         }
-        let mut sc = self.segment(i, [theta_o, self.start[1], self.start[2]], self.horizon)?;
+        let mut sc = self.segment(i, self.start.with_theta_o(theta_o), self.horizon)?;
         let (b, all) = (&mut sc.spec.bounds[0], self.spec.bounds[0]);
         (b.lo, b.hi) = (
             (b.lo - pivots::SLACK).max(all.lo),
             (b.hi + pivots::SLACK).min(all.hi),
         );
-        sc.spec.start[0] = theta_o.clamp(b.lo, b.hi);
+        sc.spec.start.theta_o = theta_o.clamp(b.lo, b.hi);
         Ok(sc)
     }
 
@@ -420,7 +417,7 @@ impl Scenario {
                     "lower bound must be below upper",
                 ));
             }
-            let s = limits::ANGLE.check(&format!("task.start.{name}"), self.start[i])?;
+            let s = limits::ANGLE.check(&format!("task.start.{name}"), self.start.to_array()[i])?;
             if s < r.lo || s > r.hi {
                 return Err(invalid(
                     &format!("task.start.{name}"),
@@ -467,9 +464,9 @@ impl Scenario {
     /// The same scenario starting with the tool and the gripper at angle
     /// `theta` (radians: θ_{T,s} = θ_{G,s}, no grasp offset), checked.
     pub fn with_start_tool(self, theta: f64) -> Result<Self, ScenarioError> {
-        let [o, _, _] = self.spec.start;
+        let o = self.spec.start.theta_o;
         Self::try_from(ScenarioSpec {
-            start: [o, theta, theta],
+            start: State::new(o, theta, theta),
             ..self.spec
         })
     }
