@@ -9,5 +9,5 @@
 pub mod cli;
 
 pub use tactool_core::{daemon, estimator, model, nlp, report, robot, sim, stats, tactile};
-pub use tactool_lab::{grpc_bench, paper, tools};
+pub use tactool_lab::{children, grpc_bench, paper, progress, realtime_bench, solver_bench, tools};
 pub use tactool_service::{service, wire};

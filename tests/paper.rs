@@ -629,7 +629,10 @@ fn bench_paper_refuses_an_unknown_cell_and_out_of_range_flags_naming_them() {
     );
     for (args, says) in [
         (&["--mpc-grasp-weight=-1"][..], "must be in [0, 1000]"),
-        (&["--mpc-integral", "1.5"], "must be a number from 0 to 1"),
+        (
+            &["--mpc-integral", "1.5"],
+            "--mpc-integral = 1.5: must be in [0, 1]",
+        ),
         (
             &["--knot-seconds", "0"],
             "--knot-seconds = 0: must be in [0.001, 10] s",

@@ -1,12 +1,12 @@
 //! `tactool bench paper`: the paper's Tables I and II (and harder cells)
 //! from seeded, randomized trials on the rapier2d plant, the paper's numbers
 //! beside ours, and its estimator figure and Fig. mpc_result.
-use super::bench::Progress;
-use crate::daemon::{ControllerConfig, ControllerKind, InProcess, Preset};
+use crate::daemon::{ControllerConfig, ControllerKind, InProcess};
 use crate::model::Scenario;
-use crate::paper::{cells, figures, run_cells, CellResult, Group, Protocol};
+use crate::paper::{cells, figures, report, run_cells, CellResult, Protocol};
+use crate::progress::Progress;
 use ipopt_ffi::LinearSolver;
-use serde_json::{json, Map, Value};
+use serde_json::Value;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -120,10 +120,10 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         Some(dir) => figures::write(dir, trials, &r1, &protocol, &mut planner, &mut tick)?,
         None => Vec::new(),
     };
-    let out = output(&results, &figures, a, &control, &r1);
+    let out = report::output(&results, &figures, trials, &protocol, &r1);
     super::emit_results(a.out.as_deref(), a.json, &out)?;
     if !a.json {
-        print_tables(&results, a, &control, &r1);
+        report::print_tables(&results, trials, &control, &r1);
         for f in &figures {
             println!("wrote {}", f.display());
         }
@@ -174,7 +174,7 @@ fn in_children(
             cmd
         })
         .collect();
-    let answers = super::children::run(jobs, commands, progress);
+    let answers = crate::children::run(jobs, commands, progress);
     cells
         .iter()
         .zip(answers)
@@ -199,145 +199,4 @@ fn in_children(
 /// `--knot-seconds`, within the knot time's range.
 fn knot_seconds(v: &str) -> Result<f64, String> {
     super::episode::within(&crate::model::limits::DT, "--knot-seconds", v)
-}
-
-/// `{"disturbance1": {"5": cell, …}, "disturbance2": …, "mass": …,
-/// "harder": …, "figures": [paths], "protocol": …}`.
-fn output(
-    results: &[CellResult],
-    figures: &[PathBuf],
-    a: &PaperBenchArgs,
-    control: &ControllerConfig,
-    r1: &Scenario,
-) -> Value {
-    let (plant_kg, knot_s) = (r1.object.mass, r1.dt);
-    let mut top = Map::new();
-    for r in results {
-        let group = top
-            .entry(r.cell.group.json_key())
-            .or_insert_with(|| Value::Object(Map::new()));
-        if let Value::Object(g) = group {
-            g.insert(r.cell.key.to_owned(), json!(r));
-        }
-    }
-    top.insert("figures".into(), json!(figures));
-    top.insert(
-        "protocol".into(),
-        json!({
-            "trials": a.trials,
-            "seed": a.seed,
-            "knot_s": knot_s,
-            "preset": preset_name(control),
-            "mpc_grasp_weight": control.mpc.grasp_weight,
-            "mpc_nearest": control.mpc.nearest,
-            "lead_force": control.command.lead_force,
-            "mpc_integral": control.command.integral,
-            "lead_knots": control.command.lead_knots,
-            "contact": {
-                "force_n": a.contact_force,
-                "point_object_frame_m": crate::paper::trial::CONTACT_POINT,
-                "direction": "+x (towards the tool)",
-                "duration_s": crate::paper::trial::CONTACT_DURATION,
-            },
-            "table2_planner": {
-                "f_max_n": crate::paper::trial::MASS_F_MAX,
-                "mu_c": crate::paper::trial::MASS_MU_C,
-                "plant_mass_kg": plant_kg,
-            },
-            "randomized": crate::paper::trial::RANDOMIZED,
-        }),
-    );
-    Value::Object(top)
-}
-
-/// One "k/n" or "N/A".
-fn frac(k: Option<u32>, n: usize) -> String {
-    k.map_or("N/A".into(), |k| format!("{k}/{n}"))
-}
-
-/// The preset `control` equals, or "custom".
-fn preset_name(control: &ControllerConfig) -> &'static str {
-    Preset::of(control).map_or("custom", Preset::name)
-}
-
-fn print_tables(results: &[CellResult], a: &PaperBenchArgs, c: &ControllerConfig, r1: &Scenario) {
-    let plant_kg = r1.object.mass;
-    let mass_title = format!(
-        "Table II: believed mass (plant {:.0} g; planner F_max {:.0} N, μ_C {:.1})",
-        plant_kg * 1e3,
-        crate::paper::trial::MASS_F_MAX,
-        crate::paper::trial::MASS_MU_C
-    );
-    println!(
-        "Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). A failure is the paper's, a broken contact (B lost, A sliding or lifted off the table), or, besides the paper's, θ_O ending more than 2° from the goal.",
-        a.trials, r1.dt
-    );
-    let on = |b: bool| if b { "on" } else { "off" };
-    println!(
-        "Controller: preset {}; MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, integral gain {}, a lead of {} knots{}.",
-        preset_name(c),
-        c.mpc.grasp_weight,
-        on(c.mpc.nearest),
-        on(c.command.lead_force),
-        c.command.integral,
-        c.command.lead_knots,
-        if *c == ControllerConfig::paper() { " (the paper's MPC)" } else { "" }
-    );
-    for (title, groups) in [
-        (
-            "Table I: disturbances",
-            &[Group::Disturbance1, Group::Disturbance2][..],
-        ),
-        (mass_title.as_str(), &[Group::Mass][..]),
-        ("Harder cells (not in the paper)", &[Group::Harder][..]),
-    ] {
-        let row: Vec<&CellResult> = results
-            .iter()
-            .filter(|r| groups.contains(&r.cell.group))
-            .collect();
-        if row.is_empty() {
-            continue;
-        }
-        println!("\n{title}");
-        print!("{:<12}", "");
-        for r in &row {
-            print!(" {:>22}", r.cell.label);
-        }
-        println!();
-        for c in [ControllerKind::Open, ControllerKind::Closed] {
-            let name = match c {
-                ControllerKind::Open => "open loop",
-                ControllerKind::Closed => "closed loop",
-            };
-            print!("{name:<12}");
-            for r in &row {
-                let p = r
-                    .cell
-                    .paper
-                    .map_or(String::new(), |p| format!(" [{}]", frac(p.wins(c), 5)));
-                print!(" {:>22}", format!("{}/{}{p}", r.wins(c), r.trials));
-            }
-            println!();
-        }
-    }
-    let failures: Vec<_> = results
-        .iter()
-        .flat_map(|r| r.failures.iter().map(move |f| (r, f)))
-        .collect();
-    if !failures.is_empty() {
-        println!("\nFailures:");
-        for (r, f) in failures {
-            print!(
-                "  {} trial {} {:?}: {}",
-                r.cell.id(),
-                f.trial,
-                f.controller,
-                f.why
-            );
-            match f.kind {
-                "goal" => println!(),
-                _ => println!(" (θ_O ended at {:.2}°)", f.final_theta_o_deg),
-            }
-        }
-    }
 }

@@ -1,6 +1,8 @@
 //! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
 //! settings, and an episode's summary, logs and plots.
+use crate::daemon::config::ranges;
 use crate::daemon::{ControllerConfig, ControllerKind, EpisodeResult, MpcMode, Preset, StepLog};
+use crate::model::limits::Limit;
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::{Disturbances, SimRobot};
@@ -194,8 +196,7 @@ pub struct ControllerArgs {
     pub mpc_async: Option<MpcAsync>,
     /// mpc.max_iter: bound each MPC step's Ipopt iterations (warm-started,
     /// the last iterate is used).
-    #[arg(long, value_name = "K", help_heading = "Controller",
-          value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    #[arg(long, value_name = "K", value_parser = max_iter, help_heading = "Controller")]
     pub mpc_max_iter: Option<u32>,
     /// mpc.rate_hz: control steps per second (default: one per knot, 1/dt).
     #[arg(long, value_name = "HZ", value_parser = rate_hz, help_heading = "Controller")]
@@ -215,8 +216,7 @@ pub struct ControllerArgs {
     pub mpc_nearest: Option<bool>,
     /// command.lead_knots: both loops command the state this many knots
     /// ahead (MODEL.md commands x_1, i.e. 1).
-    #[arg(long, value_name = "N", help_heading = "Controller",
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=40))]
+    #[arg(long, value_name = "N", value_parser = lead_knots, help_heading = "Controller")]
     pub lead_knots: Option<usize>,
     /// command.lead_force: command the lead knot's force, not the present
     /// knot's (`--lead-force false`: the paper's).
@@ -228,17 +228,14 @@ pub struct ControllerArgs {
     #[arg(long, value_name = "L", value_parser = integral_gain, help_heading = "Controller")]
     pub mpc_integral: Option<f64>,
     /// estimator.history: samples in the estimator's sliding history.
-    #[arg(long, value_name = "N", help_heading = "Controller",
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(2..=100_000))]
+    #[arg(long, value_name = "N", value_parser = history, help_heading = "Controller")]
     pub estimator_history: Option<usize>,
     /// safety.max_age_knots: an MPC answer older than this is not applied.
-    #[arg(long, value_name = "N", help_heading = "Controller",
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1000))]
+    #[arg(long, value_name = "N", value_parser = max_age_knots, help_heading = "Controller")]
     pub max_age_knots: Option<usize>,
     /// safety.max_misses: dropped answers in a row after which the
     /// asynchronous loop holds a safe command.
-    #[arg(long, value_name = "N", help_heading = "Controller",
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
+    #[arg(long, value_name = "N", value_parser = max_misses, help_heading = "Controller")]
     pub max_misses: Option<usize>,
 }
 
@@ -302,38 +299,47 @@ fn preset(v: &str) -> Result<Preset, String> {
     })
 }
 
-/// A control rate (Hz) in [0.5, 1000].
+// The controller's flags, each within its setting's range
+// (`daemon::config::ranges`, which `ControllerConfig::validate` checks).
 fn rate_hz(v: &str) -> Result<f64, String> {
-    match v.parse::<f64>() {
-        Ok(r) if r.is_finite() && (0.5..=1000.0).contains(&r) => Ok(r),
-        _ => Err(format!("{v:?}: must be within [0.5, 1000] Hz")),
-    }
+    within(&ranges::RATE_HZ, "--rate", v)
 }
-
-/// A number of knots: finite and at least 0.
 fn knots(v: &str) -> Result<f64, String> {
-    match v.parse::<f64>() {
-        Ok(k) if k.is_finite() && k >= 0.0 => Ok(k),
-        _ => Err(format!("{v:?}: must be a number of knots, at least 0")),
-    }
+    within(&ranges::EVERY_KNOTS, "--mpc-every-knots", v)
 }
-
-/// The MPC's grasp weight, within [`crate::model::limits::GRASP_WEIGHT`].
 fn grasp_weight(v: &str) -> Result<f64, String> {
     within(&crate::model::limits::GRASP_WEIGHT, "--mpc-grasp-weight", v)
 }
-
-/// The integral action's gain: a fraction of each step's shortfall, in
-/// [0, 1] (above 1 a step would add more than the shortfall).
 fn integral_gain(v: &str) -> Result<f64, String> {
-    match v.parse::<f64>() {
-        Ok(l) if (0.0..=1.0).contains(&l) => Ok(l),
-        _ => Err(format!("{v:?}: must be a number from 0 to 1")),
-    }
+    within(&ranges::INTEGRAL, "--mpc-integral", v)
+}
+fn max_iter(v: &str) -> Result<u32, String> {
+    count(&ranges::MAX_ITER, "--mpc-max-iter", v)
+}
+fn lead_knots(v: &str) -> Result<usize, String> {
+    count(&ranges::LEAD_KNOTS, "--lead-knots", v)
+}
+fn history(v: &str) -> Result<usize, String> {
+    count(&ranges::HISTORY, "--estimator-history", v)
+}
+fn max_age_knots(v: &str) -> Result<usize, String> {
+    count(&ranges::MAX_AGE_KNOTS, "--max-age-knots", v)
+}
+fn max_misses(v: &str) -> Result<usize, String> {
+    count(&ranges::MAX_MISSES, "--max-misses", v)
+}
+
+/// A flag's whole number, within its range (the error names the flag).
+pub fn count<T: TryFrom<u64>>(limit: &Limit, flag: &str, v: &str) -> Result<T, String> {
+    let n = v
+        .parse::<u64>()
+        .map_err(|e| format!("{v:?}: {e} (a whole number)"))?;
+    limit.check(flag, n as f64).map_err(|e| e.to_string())?;
+    T::try_from(n).map_err(|_| format!("{flag} = {n}: too large"))
 }
 
 /// A flag's number, within its physical range (the error names the flag).
-pub fn within(limit: &crate::model::limits::Limit, flag: &str, v: &str) -> Result<f64, String> {
+pub fn within(limit: &Limit, flag: &str, v: &str) -> Result<f64, String> {
     let x = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
     limit.check(flag, x).map_err(|e| e.to_string())
 }

@@ -5,7 +5,6 @@ pub mod bench_library;
 pub mod bench_paper;
 mod bench_realtime;
 pub mod calibrate;
-mod children;
 pub mod config;
 pub mod daemon;
 pub mod episode;

@@ -4,7 +4,7 @@
 //! ([`ControllerConfig::validate`]: the error names the field); two named
 //! presets ([`Preset`]). `docs/CONTROLLER.md` says what each setting does
 //! and what it measured.
-use crate::model::limits::{Limit, OutOfRange, GRASP_WEIGHT};
+use crate::model::limits::{OutOfRange, GRASP_WEIGHT};
 use serde::{Deserialize, Serialize};
 use std::time::Duration;
 
@@ -233,54 +233,30 @@ impl ControllerConfig {
     /// Every value within its range (the error names the field as the
     /// TOML file spells it), and the sections consistent.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let (m, c, s) = (&self.mpc, &self.command, &self.safety);
+        use ranges::*;
+        let (m, c, e, s) = (&self.mpc, &self.command, &self.estimator, &self.safety);
         GRASP_WEIGHT.check("mpc.grasp_weight", m.grasp_weight)?;
         if let Some(k) = m.max_iter {
-            range("mpc.max_iter", k as f64, 1.0, 10_000.0)?;
+            MAX_ITER.check("mpc.max_iter", k as f64)?;
         }
         if let Some(r) = m.rate_hz {
-            range("mpc.rate_hz", r, 0.5, 1000.0)?;
+            RATE_HZ.check("mpc.rate_hz", r)?;
         }
-        range("mpc.every_knots", m.every_knots, 0.0, 100.0)?;
-        range(
-            "mpc.assumed_latency_ms",
-            m.assumed_latency_ms,
-            0.0,
-            10_000.0,
-        )?;
-        range("command.lead_knots", c.lead_knots as f64, 1.0, 40.0)?;
-        range("command.integral", c.integral, 0.0, 1.0)?;
-        range(
-            "estimator.history",
-            self.estimator.history as f64,
-            2.0,
-            100_000.0,
-        )?;
-        range("safety.step_budget_ms", s.step_budget_ms, 1.0, 60_000.0)?;
-        range("safety.max_age_knots", s.max_age_knots as f64, 0.0, 1000.0)?;
-        range("safety.max_misses", s.max_misses as f64, 1.0, 1000.0)?;
-        range(
-            "safety.robot_timeout_ms",
-            s.robot_timeout_ms,
-            10.0,
-            60_000.0,
-        )?;
-        range(
-            "safety.planner_timeout_ms",
-            s.planner_timeout_ms,
-            10.0,
-            60_000.0,
-        )?;
-        range(
-            "safety.plan_timeout_ms",
-            s.plan_timeout_ms,
-            100.0,
-            600_000.0,
-        )?;
-        range("safety.planner_lost_ms", s.planner_lost_ms, 0.0, 60_000.0)?;
+        EVERY_KNOTS.check("mpc.every_knots", m.every_knots)?;
+        LATENCY_MS.check("mpc.assumed_latency_ms", m.assumed_latency_ms)?;
+        LEAD_KNOTS.check("command.lead_knots", c.lead_knots as f64)?;
+        INTEGRAL.check("command.integral", c.integral)?;
+        HISTORY.check("estimator.history", e.history as f64)?;
+        BUDGET_MS.check("safety.step_budget_ms", s.step_budget_ms)?;
+        MAX_AGE_KNOTS.check("safety.max_age_knots", s.max_age_knots as f64)?;
+        MAX_MISSES.check("safety.max_misses", s.max_misses as f64)?;
+        TIMEOUT_MS.check("safety.robot_timeout_ms", s.robot_timeout_ms)?;
+        TIMEOUT_MS.check("safety.planner_timeout_ms", s.planner_timeout_ms)?;
+        PLAN_TIMEOUT_MS.check("safety.plan_timeout_ms", s.plan_timeout_ms)?;
+        LOST_MS.check("safety.planner_lost_ms", s.planner_lost_ms)?;
         // inf turns a clock check off (a plant that only claims real time).
-        at_least("safety.clock_max_jump_s", s.clock_max_jump_s, 0.001)?;
-        at_least("safety.clock_max_stall_s", s.clock_max_stall_s, 0.001)?;
+        clock_limit("safety.clock_max_jump_s", s.clock_max_jump_s)?;
+        clock_limit("safety.clock_max_stall_s", s.clock_max_stall_s)?;
         if m.mode == MpcMode::Asynchronous && c.integral > 0.0 {
             return Err(ConfigError::File(
                 "command.integral > 0 needs mpc.mode = \"blocking\" (--mpc-async off): the asynchronous loop refuses integral action".into(),
@@ -330,23 +306,54 @@ impl ControllerConfig {
 }
 
 /// `field = v` at least `lo` (infinity allowed).
-fn at_least(field: &str, v: f64, lo: f64) -> Result<(), OutOfRange> {
+/// A clock limit: within [`ranges::CLOCK_S`], or inf (off).
+fn clock_limit(field: &str, v: f64) -> Result<(), OutOfRange> {
     if v == f64::INFINITY {
         return Ok(());
     }
-    range(field, v, lo, f64::MAX)
+    ranges::CLOCK_S.check(field, v).map(|_| ())
 }
 
-/// `field = v` within [lo, hi] ([`Limit::check`], as every numeric input).
-fn range(field: &str, v: f64, lo: f64, hi: f64) -> Result<(), OutOfRange> {
-    let limit = Limit {
-        what: "",
-        fields: "",
-        lo,
-        hi,
-        unit: "",
-    };
-    limit.check(field, v).map(|_| ())
+/// The settings' ranges: what [`ControllerConfig::validate`] checks and
+/// the command line's flags parse with (one table for both).
+pub mod ranges {
+    use crate::model::limits::Limit;
+
+    const fn setting(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
+        Limit {
+            what: "controller setting",
+            fields,
+            lo,
+            hi,
+            unit,
+        }
+    }
+
+    pub const MAX_ITER: Limit = setting("mpc.max_iter", 1.0, 10_000.0, "");
+    pub const RATE_HZ: Limit = setting("mpc.rate_hz", 0.5, 1000.0, "Hz");
+    pub const EVERY_KNOTS: Limit = setting("mpc.every_knots", 0.0, 100.0, "knots");
+    pub const LATENCY_MS: Limit = setting("mpc.assumed_latency_ms", 0.0, 10_000.0, "ms");
+    pub const LEAD_KNOTS: Limit = setting("command.lead_knots", 1.0, 40.0, "knots");
+    pub const INTEGRAL: Limit = setting("command.integral", 0.0, 1.0, "");
+    pub const HISTORY: Limit = setting("estimator.history", 2.0, 100_000.0, "samples");
+    pub const BUDGET_MS: Limit = setting("safety.step_budget_ms", 1.0, 60_000.0, "ms");
+    pub const MAX_AGE_KNOTS: Limit = setting("safety.max_age_knots", 0.0, 1000.0, "knots");
+    pub const MAX_MISSES: Limit = setting("safety.max_misses", 1.0, 1000.0, "");
+    pub const TIMEOUT_MS: Limit = setting(
+        "safety.robot_timeout_ms, safety.planner_timeout_ms",
+        10.0,
+        60_000.0,
+        "ms",
+    );
+    pub const PLAN_TIMEOUT_MS: Limit = setting("safety.plan_timeout_ms", 100.0, 600_000.0, "ms");
+    pub const LOST_MS: Limit = setting("safety.planner_lost_ms", 0.0, 60_000.0, "ms");
+    /// The clocks' limits (s; inf turns a check off).
+    pub const CLOCK_S: Limit = setting(
+        "safety.clock_max_jump_s, safety.clock_max_stall_s",
+        0.001,
+        f64::MAX,
+        "s",
+    );
 }
 
 #[cfg(test)]

@@ -2,14 +2,14 @@
 //! control laws ([`controller`]) and their settings ([`config`]) with contact re-acquisition
 //! ([`approach`]), the robot's clock against ours ([`clock`]), the episode loop ([`episode`]) over any
 //! [`crate::robot::Robot`], and its judge ([`verdict`]).
-pub mod approach;
-pub mod clock;
+mod approach;
+mod clock;
 pub mod config;
-pub mod controller;
-pub mod episode;
-pub mod planner;
-pub mod realtime;
-pub mod verdict;
+mod controller;
+mod episode;
+mod planner;
+mod realtime;
+mod verdict;
 
 pub use config::{ControllerConfig, MpcMode, Preset};
 pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};

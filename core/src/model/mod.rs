@@ -5,15 +5,15 @@ pub mod geometry;
 pub mod holding;
 pub mod limits;
 pub mod mpc;
-pub mod pivots;
+
 pub mod plan;
 pub mod scenario;
 pub mod solve;
-pub mod state;
-pub mod trajectory;
+mod state;
+mod trajectory;
 pub mod transcription;
 
-pub use scenario::{Scenario, ScenarioError};
+pub use scenario::{pivots, Scenario, ScenarioError};
 pub use solve::{ModelError, Outcome, Report, SolveOptions};
 pub use state::State;
 pub use trajectory::Trajectory;

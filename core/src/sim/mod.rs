@@ -154,6 +154,29 @@ struct World {
 }
 
 impl World {
+    /// A world of these bodies, nothing in contact yet.
+    fn new(
+        gravity: Vector,
+        params: IntegrationParameters,
+        bodies: RigidBodySet,
+        colliders: ColliderSet,
+    ) -> Self {
+        Self {
+            gravity,
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad: BroadPhaseBvh::new(),
+            narrow: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+        }
+    }
+
     /// One step of `params.dt`.
     fn step(&mut self) {
         self.pipeline.step(
@@ -346,20 +369,7 @@ impl Sim {
         };
         Self {
             cfg,
-            world: World {
-                gravity: Vector::new(0.0, -sc.g),
-                params,
-                pipeline: PhysicsPipeline::new(),
-                islands: IslandManager::new(),
-                broad: BroadPhaseBvh::new(),
-                narrow: NarrowPhase::new(),
-                bodies,
-                colliders,
-                impulse_joints: ImpulseJointSet::new(),
-                multibody_joints: MultibodyJointSet::new(),
-                soft: SoftBodySet::new(),
-                ccd: CCDSolver::new(),
-            },
+            world: World::new(Vector::new(0.0, -sc.g), params, bodies, colliders),
             object,
             tool,
             object_collider,

@@ -1,7 +1,7 @@
 //! Tactile sensing: GelSlim-like marker frames and the stiffness regression
 //! from the pads' marker flow to the tool's rotation in the grasp θ_S.
-pub mod gel;
-pub mod regression;
+mod gel;
+mod regression;
 
 pub use gel::{calibration_run, Calibration, GelModel, Noise, TactileFrame};
 pub use regression::{FitReport, SlipRegression};

@@ -6,7 +6,9 @@
 pub mod cells;
 pub mod figures;
 pub mod library;
+pub mod library_report;
 mod readback;
+pub mod report;
 pub mod trial;
 
 use crate::daemon::{ControllerKind, EpisodeResult, Planner};

@@ -7,13 +7,14 @@
 //! entry of the embedded library (`scenarios/library.toml`).
 use crate::model::State;
 mod file;
+pub mod pivots;
 mod polygon;
 
 pub use file::Library;
 pub use polygon::{validate_object, vertex_cone};
 
 use super::limits;
-use super::pivots::{self, Pivot};
+use pivots::Pivot;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

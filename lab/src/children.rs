@@ -3,7 +3,7 @@
 //! independent items run in parallel as processes. Each child's progress
 //! lines (its [`Progress`] on a pipe writes one per item) drive the
 //! parent's bar.
-use super::bench::Progress;
+use crate::progress::Progress;
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read};
 use std::process::{Command, ExitStatus, Stdio};

@@ -11,8 +11,8 @@
 //! landed edge's far end), and it stays where it landed:
 //! p_P' = p_P + R(θ_h) (v_P' - v_P). On that segment the object's frame has
 //! its origin at P' and the same angle θ_O.
-use super::geometry::{add, rot_c, sub};
-use super::scenario::ObjectSpec;
+use super::ObjectSpec;
+use crate::model::geometry::{add, rot_c, sub};
 use std::f64::consts::{PI, TAU};
 
 /// Below this a vertex counts as on the table (rad of θ_O + φ).

@@ -1,0 +1,411 @@
+//! `bench solver`: R1, M1, M2 and R1 at other horizons, with MUMPS and
+//! with our LDLᵀ, beside the CasADi peers (`bench/peers/`), in one run.
+//! Build with `--release`; timings belong here, not in tests.
+use crate::model::mpc::run_cases;
+use crate::model::plan::plan;
+use crate::model::{Outcome, Report, Scenario, SolveOptions};
+use crate::progress::Progress;
+use crate::stats::median;
+use ipopt_ffi::{LinearSolver, OptionValue};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// What `bench solver` measures.
+#[derive(Debug, Clone)]
+pub struct SolverBench {
+    /// Repetitions of each case (medians are reported).
+    pub runs: usize,
+    /// M2's receding-horizon steps.
+    pub steps: usize,
+    /// Horizons N at which R1 is also planned.
+    pub horizons: Vec<usize>,
+    /// Whether to run the CasADi peers.
+    pub peers: bool,
+}
+
+/// One case of one solver: medians over its solves.
+#[derive(Debug, Clone, Serialize)]
+pub struct Timing {
+    solves: usize,
+    median_ms: f64,
+    median_iterations: f64,
+    /// Share of solve time in our callbacks (f, ∇f, g, J, H); peers: none.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    callback_share: Option<f64>,
+    all_solved: bool,
+    /// The objective of each solve of the first run, in order.
+    objectives: Vec<f64>,
+}
+
+impl Timing {
+    fn of(reports: &[Report], first_run: usize) -> Self {
+        // What a caller waits (NLP built + solved), as the peers are timed.
+        let ms: Vec<f64> = reports.iter().map(|r| r.wall_ms).collect();
+        let total: f64 = reports.iter().map(|r| r.solve_ms).sum();
+        let cb: f64 = reports.iter().map(|r| r.callback_ms).sum();
+        Self {
+            solves: reports.len(),
+            median_ms: median(&ms),
+            median_iterations: median(
+                &reports
+                    .iter()
+                    .map(|r| f64::from(r.iterations))
+                    .collect::<Vec<_>>(),
+            ),
+            callback_share: Some(cb / total),
+            all_solved: reports.iter().all(|r| r.outcome == Outcome::Solved),
+            objectives: reports[..first_run].iter().map(|r| r.objective).collect(),
+        }
+    }
+}
+
+/// Objectives agree when every pair is within 1e-5 relative (else the time
+/// comparison is void: the solvers did not solve the same problem).
+const AGREEMENT: f64 = 1e-5;
+
+fn max_rel_diff(a: &[f64], b: &[f64]) -> Option<f64> {
+    (a.len() == b.len() && !a.is_empty()).then(|| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs() / x.abs().max(1e-12))
+            .fold(0.0, f64::max)
+    })
+}
+
+#[derive(Debug, Serialize)]
+pub struct Comparison {
+    peer: String,
+    /// Our (default linear solver) median over the peer's.
+    ratio: Option<f64>,
+    objective_rel_diff: Option<f64>,
+    valid: bool,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Case {
+    name: String,
+    ours: BTreeMap<String, Timing>,
+    peers: BTreeMap<String, Timing>,
+    comparisons: Vec<Comparison>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Output {
+    linear_solver: String,
+    cases: Vec<Case>,
+    /// time(R1, N = 640) / time(R1, N = 160) with our linear solver.
+    scaling_640_over_160: Option<f64>,
+    peers_skipped: Vec<String>,
+    targets: Vec<Target>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Target {
+    what: &'static str,
+    limit: f64,
+    value: Option<f64>,
+    met: Option<bool>,
+}
+
+/// Our solves of every case with one linear solver: (name, reports, runs'
+/// first-run count).
+fn ours(
+    sc: &Scenario,
+    a: &SolverBench,
+    opts: &SolveOptions,
+    progress: &mut Progress,
+) -> anyhow::Result<Vec<(String, Vec<Report>, usize)>> {
+    let ls = opts.linear_solver;
+    let (mut r1, mut m1, mut m2) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..a.runs {
+        let p = plan(sc, opts)?.report;
+        anyhow::ensure!(
+            p.outcome == Outcome::Solved,
+            "R1 plan not solved with {ls}: {}",
+            p.ipopt_status
+        );
+        let cases = run_cases(
+            sc,
+            &p.trajectory,
+            &p.x,
+            crate::model::mpc::M1_KNOT,
+            crate::model::mpc::M1_SLIP_DEG.to_radians(),
+            a.steps,
+            opts,
+        )?;
+        r1.push(p);
+        m1.push(cases.m1);
+        m2.extend(cases.m2);
+        progress.step(&format!("R1, M1, M2 with {ls}"));
+    }
+    let mut out = vec![
+        ("R1".to_owned(), r1, 1),
+        ("M1".to_owned(), m1, 1),
+        ("M2".to_owned(), m2, a.steps),
+    ];
+    for &n in &a.horizons {
+        let sc_n = sc.clone().with_horizon(n)?;
+        let mut reps = Vec::new();
+        for _ in 0..a.runs {
+            reps.push(plan(&sc_n, opts)?.report);
+        }
+        progress.step(&format!("R1 N={n} with {ls}"));
+        out.push((format!("R1 N={n}"), reps, 1));
+    }
+    Ok(out)
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct PeerCase {
+    median_ms: f64,
+    median_iterations: f64,
+    objectives: Vec<f64>,
+    solved: bool,
+    solves: usize,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct PeerOutput {
+    cases: BTreeMap<String, PeerCase>,
+}
+
+/// `bench/peers/casadi_peers.py` of this source tree, or of the working
+/// directory.
+fn peer_script() -> Option<PathBuf> {
+    let rel = "bench/peers/casadi_peers.py";
+    [
+        PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(rel),
+        PathBuf::from(rel),
+    ]
+    .into_iter()
+    .find(|p| p.exists())
+}
+
+fn peer(solver: &str, a: &SolverBench) -> Result<BTreeMap<String, Timing>, String> {
+    let script = peer_script().ok_or("bench/peers/casadi_peers.py not found")?;
+    let horizons: Vec<String> = a.horizons.iter().map(|n| n.to_string()).collect();
+    let out = std::process::Command::new("python3")
+        .arg(&script)
+        .args(["--solver", solver, "--runs", &a.runs.to_string()])
+        .args(["--steps", &a.steps.to_string()])
+        .args(["--horizons", &horizons.join(",")])
+        .output()
+        .map_err(|e| format!("python3: {e}"))?;
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        let last = err.lines().last().unwrap_or("").trim();
+        return Err(format!(
+            "{} failed ({last}; `pip install casadi`?)",
+            script.display()
+        ));
+    }
+    let parsed: PeerOutput =
+        serde_json::from_slice(&out.stdout).map_err(|e| format!("peer output: {e}"))?;
+    Ok(parsed
+        .cases
+        .into_iter()
+        .map(|(k, c)| {
+            (
+                k,
+                Timing {
+                    solves: c.solves,
+                    median_ms: c.median_ms,
+                    median_iterations: c.median_iterations,
+                    callback_share: None,
+                    all_solved: c.solved,
+                    objectives: c.objectives,
+                },
+            )
+        })
+        .collect())
+}
+
+/// `bench solver`'s cases (R1, M1, M2, R1 at other horizons) with every
+/// linear solver, beside the peers when asked.
+pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::Result<Output> {
+    let peers = ["ipopt", "fatrop"];
+    let n_peers = if !a.peers { 0 } else { peers.len() };
+    let mut progress =
+        Progress::new(LinearSolver::available().len() * (a.runs + a.horizons.len()) + n_peers);
+    let mut ours_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
+    let mut order = Vec::new();
+    // Our LDLᵀ needs LSL (Ipopt 3.11); with another Ipopt its column is empty.
+    for ls in LinearSolver::available() {
+        let opts = SolveOptions {
+            linear_solver: ls,
+            ..base.clone()
+        };
+        for (name, reps, first) in ours(sc, a, &opts, &mut progress)? {
+            if !order.contains(&name) {
+                order.push(name.clone());
+            }
+            ours_by
+                .entry(name)
+                .or_default()
+                .insert(ls.name().to_owned(), Timing::of(&reps, first));
+        }
+    }
+    let mut peer_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
+    let mut skipped = Vec::new();
+    if a.peers {
+        for p in peers {
+            let label = format!("casadi+{p}");
+            match peer(p, a) {
+                Ok(cases) => {
+                    for (name, t) in cases {
+                        peer_by.entry(name).or_default().insert(label.clone(), t);
+                    }
+                }
+                Err(e) => skipped.push(format!("{label}: {e}")),
+            }
+            progress.step(&label);
+        }
+    }
+    let mine = base.linear_solver.name().to_owned();
+    let cases: Vec<Case> = order
+        .iter()
+        .map(|name| {
+            let ours = ours_by.remove(name).unwrap_or_default();
+            let peers = peer_by.remove(name).unwrap_or_default();
+            let comparisons = peers
+                .iter()
+                .map(|(label, t)| {
+                    let me = ours.get(&mine);
+                    let diff = me.and_then(|m| max_rel_diff(&m.objectives, &t.objectives));
+                    let valid = diff.is_some_and(|d| d <= AGREEMENT)
+                        && t.all_solved
+                        && me.is_some_and(|m| m.all_solved);
+                    Comparison {
+                        peer: label.clone(),
+                        ratio: me.map(|m| m.median_ms / t.median_ms),
+                        objective_rel_diff: diff,
+                        valid,
+                    }
+                })
+                .collect();
+            Case {
+                name: name.clone(),
+                ours,
+                peers,
+                comparisons,
+            }
+        })
+        .collect();
+    let ms = |case: &str| {
+        cases
+            .iter()
+            .find(|c| c.name == case)
+            .and_then(|c| c.ours.get(&mine))
+            .map(|t| t.median_ms)
+    };
+    let scaling = ms("R1 N=640").zip(ms("R1 N=160")).map(|(a, b)| a / b);
+    let ratio = |case: &str, peer: &str| {
+        cases
+            .iter()
+            .find(|c| c.name == case)
+            .and_then(|c| c.comparisons.iter().find(|p| p.peer == peer))
+            .filter(|p| p.valid)
+            .and_then(|p| p.ratio)
+    };
+    let target = |what, limit: f64, value: Option<f64>| Target {
+        what,
+        limit,
+        value,
+        met: value.map(|v| v <= limit),
+    };
+    let targets = vec![
+        target("M2 / casadi+fatrop", 1.0, ratio("M2", "casadi+fatrop")),
+        target("M2 / casadi+ipopt", 0.5, ratio("M2", "casadi+ipopt")),
+        target("R1 / casadi+fatrop", 1.0, ratio("R1", "casadi+fatrop")),
+        target("time(N=640) / time(N=160)", 4.4, scaling),
+    ];
+    Ok(Output {
+        linear_solver: mine,
+        cases,
+        scaling_640_over_160: scaling,
+        peers_skipped: skipped,
+        targets,
+    })
+}
+
+/// Ipopt's own timing statistics for one R1 plan with each linear solver
+/// (printed by Ipopt).
+pub fn ipopt_timing(sc: &Scenario, base: &SolveOptions) -> anyhow::Result<()> {
+    for ls in LinearSolver::available() {
+        let mut o = base.clone();
+        o.linear_solver = ls;
+        o.print_level = o.print_level.max(3);
+        o.extra.push((
+            "print_timing_statistics".into(),
+            OptionValue::Str("yes".into()),
+        ));
+        println!("\nIpopt's timing statistics for one R1 plan with {ls}:");
+        plan(sc, &o)?;
+    }
+    Ok(())
+}
+
+/// The cases as a table, the comparisons and the targets.
+pub fn print_table(out: &Output) {
+    let cols = ["ldl", "mumps", "casadi+ipopt", "casadi+fatrop"];
+    print!("{:<10}", "case");
+    for c in cols {
+        print!(" {c:>20}");
+    }
+    println!(" {:>9}", "callbacks");
+    for case in &out.cases {
+        print!("{:<10}", case.name);
+        for c in cols {
+            let t = case.ours.get(c).or_else(|| case.peers.get(c));
+            match t {
+                Some(t) => print!(
+                    " {:>20}",
+                    format!(
+                        "{:.2} ms {:>4} it{}",
+                        t.median_ms,
+                        t.median_iterations,
+                        if t.all_solved { "" } else { "!" }
+                    )
+                ),
+                None => print!(" {:>20}", "-"),
+            }
+        }
+        let cb = case
+            .ours
+            .get(&out.linear_solver)
+            .and_then(|t| t.callback_share);
+        println!(" {:>8.1}%", 100.0 * cb.unwrap_or(f64::NAN));
+        for p in &case.comparisons {
+            let verdict = match (p.valid, p.objective_rel_diff) {
+                (true, Some(d)) => format!("objectives agree ({d:.1e})"),
+                (false, Some(d)) => {
+                    format!("VOID: objectives differ by {d:.1e} (or a solve failed)")
+                }
+                _ => "VOID: objectives not comparable".into(),
+            };
+            println!(
+                "{:<10}   {} / {}: {:.2}×, {verdict}",
+                "",
+                out.linear_solver,
+                p.peer,
+                p.ratio.unwrap_or(f64::NAN)
+            );
+        }
+    }
+    for s in &out.peers_skipped {
+        println!("peer skipped: {s}");
+    }
+    println!("\ntargets ({} ≤ limit):", out.linear_solver);
+    for t in &out.targets {
+        let v = t.value.map_or("n/a".into(), |v| format!("{v:.2}"));
+        let met = match t.met {
+            Some(true) => "met",
+            Some(false) => "NOT met",
+            None => "not measured",
+        };
+        println!("  {:<28} {v:>6} (limit {:.2}): {met}", t.what, t.limit);
+    }
+}
