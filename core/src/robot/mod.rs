@@ -10,14 +10,19 @@ pub use sim_robot::{Disturbances, SimRobot};
 use crate::sim::{Grip, Truth};
 use crate::tactile::TactileFrame;
 
+/// What went wrong with a call to the robot, whatever carries it (the
+/// service maps its transport's errors to these).
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
-    #[error("cannot reach the robot")]
-    Transport(#[from] tonic::transport::Error),
+    /// No connection, or none any more.
+    #[error("cannot reach the robot: {0}")]
+    Unreachable(String),
+    /// The robot answered with an error (e.g. a command it refused).
     #[error("robot: {0}")]
-    Status(#[from] tonic::Status),
+    Refused(String),
     #[error("robot: {0}")]
     Io(#[from] std::io::Error),
+    /// An answer that breaks the interface, or none in time.
     #[error("robot: {0}")]
     Protocol(String),
 }

@@ -43,7 +43,8 @@ impl RemoteRobot {
             .connect_timeout(Duration::from_secs(5));
         // A truth log holds 100 samples a second of the episode.
         let mut client = rt
-            .block_on(RobotClient::connect(endpoint))?
+            .block_on(RobotClient::connect(endpoint))
+            .map_err(|e| RobotError::Unreachable(format!("{url}: {e}")))?
             .max_decoding_message_size(64 << 20);
         let within = |what: &str| {
             let what = what.to_owned();
@@ -53,7 +54,8 @@ impl RemoteRobot {
             .block_on(async {
                 tokio::time::timeout(TIMEOUT, client.get_info(rpb::InfoRequest {})).await
             })
-            .map_err(within("GetInfo"))??
+            .map_err(within("GetInfo"))?
+            .map_err(status)?
             .into_inner();
         let rest = info.marker_rest.iter().map(|v| [v.x, v.y]).collect();
         let newest: Newest = Arc::default();
@@ -61,7 +63,8 @@ impl RemoteRobot {
             .block_on(async {
                 tokio::time::timeout(TIMEOUT, client.stream_tactile(rpb::TactileRequest {})).await
             })
-            .map_err(within("StreamTactile"))??
+            .map_err(within("StreamTactile"))?
+            .map_err(status)?
             .into_inner();
         let sink = newest.clone();
         rt.spawn(async move {
@@ -91,7 +94,7 @@ impl RemoteRobot {
         let t = self.timeout;
         // The timer is made inside the runtime (it needs its clock).
         match self.rt.block_on(async { tokio::time::timeout(t, f).await }) {
-            Ok(r) => Ok(r?.into_inner()),
+            Ok(r) => Ok(r.map_err(status)?.into_inner()),
             Err(_) => Err(RobotError::Protocol(format!(
                 "{what}: no answer from the robot within {t:?}"
             ))),
@@ -196,5 +199,17 @@ impl Robot for RemoteRobot {
                 return Ok(out);
             }
         }
+    }
+}
+
+/// A gRPC status as the robot interface's error: no connection (or a
+/// broken one) is [`RobotError::Unreachable`], any other a refusal.
+fn status(s: tonic::Status) -> RobotError {
+    use tonic::Code;
+    match s.code() {
+        Code::Unavailable | Code::Cancelled | Code::DeadlineExceeded => {
+            RobotError::Unreachable(format!("{:?}: {}", s.code(), s.message()))
+        }
+        _ => RobotError::Refused(format!("{:?}: {}", s.code(), s.message())),
     }
 }
