@@ -50,17 +50,35 @@ build() {
 }
 fail() { echo "deploy/test.sh: FAILED: $*" >&2; exit 1; }
 
+# host_mirror PATTERN: the first URI of the host's apt configuration
+# (deb822 .sources or one-line .list) that ends in PATTERN, e.g. /debian or
+# /debian-security; empty when there is none.
+host_mirror() {
+  local pat=$1
+  cat /etc/apt/sources.list.d/*.sources 2>/dev/null | awk -v p="$pat" \
+    '$1 == "URIs:" { for (i = 2; i <= NF; i++) if ($i ~ p "/?$") { print $i; exit } }'
+  grep -hs '^deb ' /etc/apt/sources.list /etc/apt/sources.list.d/*.list \
+    | awk -v p="$pat" '{ for (i = 2; i <= NF; i++) if ($i ~ "^http" && $i ~ p "/?$") { print $i; exit } }'
+}
+# The mirrors the images are built from: the host's (a machine behind a
+# local mirror or a proxy uses it), else Debian's; DEBIAN_MIRROR and
+# DEBIAN_SECURITY_MIRROR override both.
+MIRROR=${DEBIAN_MIRROR:-$(host_mirror /debian | head -1)}
+MIRROR=${MIRROR:-http://deb.debian.org/debian}
+SECURITY=${DEBIAN_SECURITY_MIRROR:-$(host_mirror /debian-security | head -1)}
+SECURITY=${SECURITY:-http://deb.debian.org/debian-security}
+
 base() {
   local suite=$1 image=localhost/debian:$1-slim
   if podman image exists "$image"; then log "$image exists"; return; fi
   local dir
   dir=$(mktemp -d /tmp/tactool-rootfs-XXXXXX)
-  log "debootstrap $suite (minbase) into $dir"
-  debootstrap --variant=minbase "$suite" "$dir" http://deb.debian.org/debian >/dev/null
+  log "debootstrap $suite (minbase) into $dir from $MIRROR"
+  debootstrap --variant=minbase "$suite" "$dir" "$MIRROR" >/dev/null
   cat >"$dir/etc/apt/sources.list" <<EOF
-deb http://deb.debian.org/debian $suite main
-deb http://deb.debian.org/debian $suite-updates main
-deb http://deb.debian.org/debian-security $suite-security main
+deb $MIRROR $suite main
+deb $MIRROR $suite-updates main
+deb $SECURITY $suite-security main
 EOF
   # Trimmed like the official slim images.
   rm -rf "$dir"/usr/share/{doc,man,info,locale}/* "$dir"/var/lib/apt/lists/* \

@@ -230,3 +230,87 @@ fn a_server_stopped_as_a_supervisor_would_leaves_no_socket_directory() {
     drop(server);
     assert!(dirs().is_empty(), "left behind: {:?}", dirs());
 }
+
+/// The paths under `dir` (recursively) whose name holds `part`.
+fn find(dir: &std::path::Path, part: &str) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if e.file_name().to_string_lossy().contains(part) {
+            out.push(p.clone());
+        }
+        if e.file_type().is_ok_and(|t| t.is_dir() && !t.is_symlink()) {
+            out.extend(find(&p, part));
+        }
+    }
+    out
+}
+
+/// The pool's own directory (socket and the workers' TMPDIRs).
+fn pool_dir(s: &Server) -> std::path::PathBuf {
+    let prefix = format!("tactool-{}-", s.pid());
+    std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .map(|e| e.path())
+        .find(|p| p.join("workers.sock").exists())
+        .expect("the pool's directory")
+}
+
+#[test]
+fn a_worker_killed_mid_solve_leaves_no_solver_directory_and_the_pools_is_private() {
+    use std::os::unix::fs::PermissionsExt;
+    let s = Server::start(&["--workers", "1"]);
+    let url = s.url();
+    let dir = pool_dir(&s);
+    let mode = std::fs::metadata(&dir).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o700, "{}: {mode:o}", dir.display());
+    let victim = s.workers()[0];
+    let r = rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        let call = tokio::spawn(async move { c.plan_trajectory(slow_plan()).await });
+        // Mid-solve: Ipopt's error file is open in its private directory.
+        tokio::time::sleep(Duration::from_millis(400)).await;
+        signal(victim, Signal::KILL);
+        call.await.unwrap()
+    });
+    assert_eq!(r.expect_err("its worker died").code(), Code::Unavailable);
+    assert!(plan_ok(&url).is_ok());
+    let mine = format!("ipopt-ffi-{victim}-");
+    let left = [find(&std::env::temp_dir(), &mine), find(&dir, &mine)].concat();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn a_worker_frozen_or_killed_while_idle_is_skipped_not_given_the_request() {
+    // A budget long enough that a request given to a frozen worker would
+    // wait it out (5 s + the 2 s grace).
+    let s = Server::start(&["--workers", "2", "--max-solve-ms", "5000"]);
+    let url = s.url();
+    let before = s.workers();
+    signal(before[0], Signal::STOP);
+    for i in 0..4 {
+        let t0 = Instant::now();
+        let r = plan_ok(&url);
+        assert!(r.is_ok(), "call {i}: {r:?}");
+        assert!(t0.elapsed() < Duration::from_secs(3), "call {i}: {:?}", t0.elapsed());
+    }
+    // Killed and at once asked (no time for the reaper): served all the same.
+    for _ in 0..3 {
+        let w = s.workers();
+        signal(w[0], Signal::KILL);
+        let r = plan_ok(&url);
+        assert!(r.is_ok(), "{r:?}");
+    }
+    assert!(eventually(Duration::from_secs(5), || s.workers().len() == 2));
+}
+
+#[test]
+fn sighup_drains_like_sigterm_and_leaves_nothing_behind() {
+    let mut s = Server::start(&["--workers", "1"]);
+    let dir = pool_dir(&s);
+    s.signal(Signal::HUP);
+    assert_eq!(s.wait(Duration::from_secs(10)), Some(0), "exit status");
+    assert!(!dir.exists(), "{} left behind", dir.display());
+}

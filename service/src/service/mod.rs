@@ -159,12 +159,16 @@ fn oversized_is_resource_exhausted(
     r
 }
 
-/// SIGTERM and SIGINT, caught from when this is made: a server makes it
-/// first, since one that announced its address before listening for them
-/// was killed outright (no drain) by a SIGTERM sent right after start-up.
+/// SIGTERM, SIGINT and SIGHUP, caught from when this is made: a server
+/// makes it first, since one that announced its address before listening
+/// for them was killed outright (no drain) by a SIGTERM sent right after
+/// start-up. SIGHUP (a closed terminal, a supervisor's reload) drains like
+/// SIGTERM: the server has nothing to reload, and left to its default it
+/// died with its socket directory behind.
 pub(crate) struct ShutdownSignal {
     term: tokio::signal::unix::Signal,
     int: tokio::signal::unix::Signal,
+    hup: tokio::signal::unix::Signal,
 }
 
 impl ShutdownSignal {
@@ -173,6 +177,7 @@ impl ShutdownSignal {
         Ok(Self {
             term: signal(SignalKind::terminate())?,
             int: signal(SignalKind::interrupt())?,
+            hup: signal(SignalKind::hangup())?,
         })
     }
 
@@ -181,6 +186,7 @@ impl ShutdownSignal {
         tokio::select! {
             _ = self.term.recv() => "SIGTERM",
             _ = self.int.recv() => "SIGINT",
+            _ = self.hup.recv() => "SIGHUP",
         }
     }
 }

@@ -23,6 +23,9 @@ use tonic::Status;
 pub const GRACE: Duration = Duration::from_secs(2);
 /// How often idle workers are checked for having died.
 pub const REAP_EVERY: Duration = Duration::from_secs(1);
+/// The longest an idle worker may take to answer the liveness check before
+/// a job (a dead or frozen one is skipped, not given the job).
+pub const LIVENESS: Duration = Duration::from_millis(250);
 /// The longest a worker's start-up (connect and hello) may take.
 const HANDSHAKE: Duration = Duration::from_secs(20);
 /// Back-off between failed respawns: doubling from the first to the last.
@@ -46,6 +49,9 @@ struct Worker {
     child: Child,
     rx: OwnedReadHalf,
     tx: OwnedWriteHalf,
+    /// Its TMPDIR (inside the pool's directory): where its solver writes,
+    /// removed when the worker is lost, killed mid-solve or not.
+    tmp: PathBuf,
 }
 
 /// Worker processes behind a bounded queue.
@@ -56,7 +62,7 @@ pub struct Pool {
     idle_rx: Mutex<mpsc::UnboundedReceiver<Worker>>,
     listener: Mutex<UnixListener>,
     socket: PathBuf,
-    _dir: TempDir,
+    dir: TempDir,
     exe: PathBuf,
     next_job: AtomicU64,
     waiting: AtomicUsize,
@@ -81,7 +87,7 @@ impl Pool {
         anyhow::ensure!(config.workers >= 1, "--workers must be at least 1");
         let dir =
             std::env::temp_dir().join(format!("tactool-{}-{}", std::process::id(), rand_suffix()));
-        std::fs::create_dir_all(&dir)?;
+        private_dir(&dir)?;
         let socket = dir.join("workers.sock");
         let listener = UnixListener::bind(&socket)?;
         let (idle_tx, idle_rx) = mpsc::unbounded_channel();
@@ -92,7 +98,7 @@ impl Pool {
             idle_rx: Mutex::new(idle_rx),
             listener: Mutex::new(listener),
             socket,
-            _dir: TempDir(dir),
+            dir: TempDir(dir),
             exe: std::env::current_exe()?,
             next_job: AtomicU64::new(1),
             waiting: AtomicUsize::new(0),
@@ -175,6 +181,7 @@ impl Pool {
             .map(|s| s.to_string())
             .unwrap_or_else(|e| e.to_string());
         tracing::error!(worker = w.id, pid = w.pid, %status, "worker lost: {why}");
+        let _ = std::fs::remove_dir_all(&w.tmp);
         self.set_live(-1);
         self.replace(w.id);
         status
@@ -206,7 +213,13 @@ impl Pool {
 
     async fn spawn(&self, id: u32) -> anyhow::Result<Worker> {
         let listener = self.listener.lock().await;
+        let tmp = self.dir.0.join(format!(
+            "w{id}-{}",
+            self.next_job.fetch_add(1, Ordering::Relaxed)
+        ));
+        private_dir(&tmp)?;
         let mut child = Command::new(&self.exe)
+            .env("TMPDIR", &tmp)
             .arg("worker")
             .arg("--socket")
             .arg(&self.socket)
@@ -260,6 +273,7 @@ impl Pool {
             child,
             rx,
             tx,
+            tmp,
         })
     }
 
@@ -325,9 +339,10 @@ impl Pool {
         let Some(mut w) = worker else {
             return Ok(()); // the caller left while queued
         };
-        if !matches!(w.child.try_wait(), Ok(None)) {
-            // Died while idle: not this request's fault. Queue it again.
-            self.lose(w, "died while idle").await;
+        if let Err(why) = alive(&mut w, job.id).await {
+            // Dead or frozen while idle: not this request's fault. Queue
+            // it again (another worker, or this one's replacement).
+            self.lose(w, why).await;
             return Box::pin(self.run(job, budget, done)).await;
         }
         let id = job.id;
@@ -363,6 +378,36 @@ impl Pool {
         }
         Ok(())
     }
+}
+
+/// Whether idle worker `w` is alive and answering: not exited, and its
+/// answer to a ping (id `id`) within [`LIVENESS`]. A worker that died a
+/// moment before dispatch, or froze while idle, would cost the request
+/// (UNAVAILABLE, or its whole budget and grace) while another is idle.
+async fn alive(w: &mut Worker, id: u64) -> Result<(), &'static str> {
+    if !matches!(w.child.try_wait(), Ok(None)) {
+        return Err("died while idle");
+    }
+    let ping = wpb::ToWorker {
+        msg: Some(wpb::to_worker::Msg::Ping(wpb::Ping { id })),
+    };
+    let answer = tokio::time::timeout(LIVENESS, async {
+        frame::write(&mut w.tx, &ping).await.ok()?;
+        frame::read::<wpb::Reply>(&mut w.rx).await.ok()
+    })
+    .await;
+    match answer {
+        Ok(Some(r)) if r.id == id && r.result.is_none() => Ok(()),
+        Ok(Some(_)) => Err("answered a ping with something else"),
+        Ok(None) => Err("died while idle (its socket is closed)"),
+        Err(_) => Err("did not answer a liveness check while idle (frozen)"),
+    }
+}
+
+/// A directory only this user can enter (0700), made anew.
+fn private_dir(dir: &std::path::Path) -> std::io::Result<()> {
+    use std::os::unix::fs::DirBuilderExt;
+    std::fs::DirBuilder::new().mode(0o700).create(dir)
 }
 
 /// Sends `job` to worker `w` and waits for its reply: a cancel when the

@@ -28,7 +28,7 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
     )?;
     let cancel = Arc::new(AtomicBool::new(false));
     let current = Arc::new(AtomicU64::new(u64::MAX));
-    let (tx, rx) = mpsc::channel::<wpb::Job>();
+    let (tx, rx) = mpsc::channel::<Work>();
     {
         let (cancel, current) = (cancel.clone(), current.clone());
         std::thread::spawn(move || {
@@ -37,7 +37,12 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
                     Some(wpb::to_worker::Msg::Job(job)) => {
                         current.store(job.id, Ordering::SeqCst);
                         cancel.store(false, Ordering::SeqCst);
-                        if tx.send(job).is_err() {
+                        if tx.send(Work::Job(job)).is_err() {
+                            break;
+                        }
+                    }
+                    Some(wpb::to_worker::Msg::Ping(p)) => {
+                        if tx.send(Work::Ping(p.id)).is_err() {
                             break;
                         }
                     }
@@ -53,11 +58,22 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
             std::process::exit(0);
         });
     }
-    for job in rx {
-        let reply = execute(job, cancel.clone(), linear_solver);
+    for work in rx {
+        let reply = match work {
+            Work::Job(job) => execute(job, cancel.clone(), linear_solver),
+            Work::Ping(id) => wpb::Reply { id, result: None },
+        };
         write_sync(&mut writer, &reply)?;
     }
     Ok(())
+}
+
+/// What the reader thread hands the solving loop.
+enum Work {
+    Job(wpb::Job),
+    /// A liveness check: answered at once (the server sends it only to an
+    /// idle worker).
+    Ping(u64),
 }
 
 fn execute(job: wpb::Job, cancel: Arc<AtomicBool>, linear_solver: LinearSolver) -> wpb::Reply {
