@@ -80,3 +80,19 @@ fn the_proto_states_the_same_ranges() {
         assert!(proto.contains(&line), "planner.proto lacks {line:?}");
     }
 }
+
+/// The systemd unit gives the server the descriptors its default
+/// connection limit needs (512 connections and the 64 it keeps free):
+/// without `LimitNOFILE` a robot PC's default of 1024 soft is close, and
+/// some distributions' 256 would leave the limit at 192.
+#[test]
+fn the_systemd_unit_sets_a_descriptor_limit_above_the_connection_limit() {
+    let unit = std::fs::read_to_string("deploy/systemd/tactool-planner.service").unwrap();
+    let limit: u64 = unit
+        .lines()
+        .find_map(|l| l.strip_prefix("LimitNOFILE="))
+        .and_then(|v| v.trim().parse().ok())
+        .expect("LimitNOFILE=N in the unit");
+    let conns = tactool::service::ConnLimits::default().max as u64;
+    assert!(limit >= conns + 64, "LimitNOFILE={limit}");
+}

@@ -294,7 +294,11 @@ fn a_worker_frozen_or_killed_while_idle_is_skipped_not_given_the_request() {
         let t0 = Instant::now();
         let r = plan_ok(&url);
         assert!(r.is_ok(), "call {i}: {r:?}");
-        assert!(t0.elapsed() < Duration::from_secs(3), "call {i}: {:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() < Duration::from_secs(3),
+            "call {i}: {:?}",
+            t0.elapsed()
+        );
     }
     // Killed and at once asked (no time for the reaper): served all the same.
     for _ in 0..3 {

@@ -1,5 +1,6 @@
 //! `tactool serve` and its hidden `tactool worker`.
-use crate::service::{serve, worker, PoolConfig, ServeConfig};
+use super::episode::count;
+use crate::service::{ranges, serve, worker, ConnLimits, PoolConfig, ServeConfig};
 use ipopt_ffi::LinearSolver;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -11,23 +12,31 @@ pub struct ServeArgs {
     #[arg(long, default_value = "127.0.0.1:50051")]
     pub listen: SocketAddr,
     /// Worker processes (default: the number of cores).
-    #[arg(long)]
+    #[arg(long, value_parser = workers)]
     pub workers: Option<usize>,
     /// Requests that may wait for a worker; more get RESOURCE_EXHAUSTED.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 16, value_parser = queue)]
     pub queue: usize,
     /// Longest a solve may run, in milliseconds.
-    #[arg(long, default_value_t = 30_000)]
+    #[arg(long, default_value_t = 30_000,
+          value_parser = max_solve_ms)]
     pub max_solve_ms: u64,
     /// Serve Prometheus metrics on this address (http://ADDR/metrics).
     #[arg(long, value_name = "ADDR")]
     pub metrics: Option<SocketAddr>,
     /// At shutdown, wait at most this long (s) for running solves.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, value_parser = grace_secs)]
     pub grace_secs: u64,
     /// Largest request accepted, in bytes.
-    #[arg(long, default_value_t = 8 << 20)]
+    #[arg(long, default_value_t = 8 << 20,
+          value_parser = max_message_bytes)]
     pub max_message_bytes: usize,
+    /// Connections open at once (at most the descriptor limit less 64);
+    /// more wait. A connection silent for 5 s after it opens, or for 60 s
+    /// after, is closed (HTTP/2 pings every 20 s keep live ones busy).
+    #[arg(long, default_value_t = 512,
+          value_parser = max_connections)]
+    pub max_connections: usize,
     /// The workers' KKT solver when a request does not name one.
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
@@ -66,6 +75,10 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
         },
         grace: Duration::from_secs(a.grace_secs),
         max_message: a.max_message_bytes,
+        connections: ConnLimits {
+            max: a.max_connections,
+            ..ConnLimits::default()
+        },
     };
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -77,4 +90,24 @@ pub fn run(a: &ServeArgs) -> anyhow::Result<i32> {
 pub fn worker(a: &WorkerArgs) -> anyhow::Result<i32> {
     worker::serve_jobs(&a.socket, a.id, a.linear_solver)?;
     Ok(0)
+}
+
+// Each flag within its range (`service::ranges`).
+fn workers(v: &str) -> Result<usize, String> {
+    count(&ranges::WORKERS, "--workers", v)
+}
+fn queue(v: &str) -> Result<usize, String> {
+    count(&ranges::QUEUE, "--queue", v)
+}
+fn max_solve_ms(v: &str) -> Result<u64, String> {
+    count(&ranges::MAX_SOLVE_MS, "--max-solve-ms", v)
+}
+fn grace_secs(v: &str) -> Result<u64, String> {
+    count(&ranges::GRACE_S, "--grace-secs", v)
+}
+fn max_message_bytes(v: &str) -> Result<usize, String> {
+    count(&ranges::MAX_MESSAGE_BYTES, "--max-message-bytes", v)
+}
+fn max_connections(v: &str) -> Result<usize, String> {
+    count(&ranges::CONNECTIONS, "--max-connections", v)
 }

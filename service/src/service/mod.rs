@@ -5,10 +5,12 @@ pub mod balance;
 pub mod client;
 mod frame;
 mod handler;
+pub mod incoming;
 mod pool;
 pub mod robot;
 pub mod worker;
 
+pub use incoming::ConnLimits;
 pub use pool::{Pool, PoolConfig};
 
 pub use crate::wire::pb;
@@ -48,6 +50,31 @@ pub struct ServeConfig {
     pub grace: Duration,
     /// Largest request accepted (bytes).
     pub max_message: usize,
+    /// How many connections may be open, and how long one may stay silent.
+    pub connections: ConnLimits,
+}
+
+/// The ranges of `tactool serve`'s settings (its flags parse with them).
+pub mod ranges {
+    use crate::model::limits::Limit;
+
+    const fn setting(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
+        Limit {
+            what: "server setting",
+            fields,
+            lo,
+            hi,
+            unit,
+        }
+    }
+
+    pub const WORKERS: Limit = setting("--workers", 1.0, 256.0, "");
+    pub const QUEUE: Limit = setting("--queue", 0.0, 100_000.0, "");
+    pub const MAX_SOLVE_MS: Limit = setting("--max-solve-ms", 1.0, 3_600_000.0, "ms");
+    pub const GRACE_S: Limit = setting("--grace-secs", 0.0, 3600.0, "s");
+    pub const MAX_MESSAGE_BYTES: Limit =
+        setting("--max-message-bytes", 1024.0, 1_073_741_824.0, "bytes");
+    pub const CONNECTIONS: Limit = setting("--max-connections", 1.0, 65_536.0, "");
 }
 
 /// Prometheus metrics on `http://ADDR/metrics`, the solve times in buckets
@@ -103,13 +130,13 @@ pub async fn serve(cfg: ServeConfig) -> anyhow::Result<()> {
 
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let listener = tokio::net::TcpListener::bind(cfg.listen).await?;
-    // Without TCP_NODELAY a reply waits for the peer's delayed ACK (~40 ms).
-    let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
-    let local = incoming.local_addr()?;
-    tracing::info!(%local, workers = cfg.pool.workers, queue = cfg.pool.queue, "serving tactool.v1.Planner");
+    let local = listener.local_addr()?;
+    let limits = cfg.connections.within_fd_limit();
+    let incoming = incoming::bounded(listener, limits);
+    tracing::info!(%local, workers = cfg.pool.workers, queue = cfg.pool.queue, connections = limits.max, "serving tactool.v1.Planner");
     // Machine-readable for scripts and tests that ask for port 0.
     println!("listening on {local}");
-    let server = tonic::transport::Server::builder()
+    let server = incoming::server()
         .layer(tower::util::MapResponseLayer::new(
             oversized_is_resource_exhausted,
         ))

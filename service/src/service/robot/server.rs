@@ -217,11 +217,14 @@ pub async fn serve(robot: SimRobot, listen: SocketAddr, clock: ClockMode) -> any
         .register_encoded_file_descriptor_set(crate::wire::ROBOT_DESCRIPTOR_SET)
         .build_v1()?;
     let listener = tokio::net::TcpListener::bind(listen).await?;
-    let incoming = tonic::transport::server::TcpIncoming::from(listener).with_nodelay(Some(true));
-    let local = incoming.local_addr()?;
+    let local = listener.local_addr()?;
+    let incoming = crate::service::incoming::bounded(
+        listener,
+        crate::service::incoming::ConnLimits::default().within_fd_limit(),
+    );
     tracing::info!(%local, ?clock, "serving tactool.robot.v1.Robot (simulator)");
     println!("listening on {local}");
-    tonic::transport::Server::builder()
+    crate::service::incoming::server()
         .add_service(health)
         .add_service(reflection)
         .add_service(RobotServer::new(Service(shared)))
