@@ -37,7 +37,7 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
                     Some(wpb::to_worker::Msg::Job(job)) => {
                         current.store(job.id, Ordering::SeqCst);
                         cancel.store(false, Ordering::SeqCst);
-                        if tx.send(Work::Job(job)).is_err() {
+                        if tx.send(Work::Job(Box::new(job))).is_err() {
                             break;
                         }
                     }
@@ -60,7 +60,7 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
     }
     for work in rx {
         let reply = match work {
-            Work::Job(job) => execute(job, cancel.clone(), linear_solver),
+            Work::Job(job) => execute(*job, cancel.clone(), linear_solver),
             Work::Ping(id) => wpb::Reply { id, result: None },
         };
         write_sync(&mut writer, &reply)?;
@@ -70,7 +70,7 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
 
 /// What the reader thread hands the solving loop.
 enum Work {
-    Job(wpb::Job),
+    Job(Box<wpb::Job>),
     /// A liveness check: answered at once (the server sends it only to an
     /// idle worker).
     Ping(u64),
