@@ -255,3 +255,24 @@ fn a_huge_line_that_does_not_parse_is_not_echoed_whole() {
     assert_eq!(code, EXIT_INVALID, "{}", &stderr[..stderr.len().min(500)]);
     assert!(stderr.len() < 2000, "{} bytes of message", stderr.len());
 }
+
+/// A name with a newline or an ESC sequence is refused, and the message
+/// shows them escaped: raw, a newline forged a server log line and an ESC
+/// sequence reached the terminal.
+#[test]
+fn a_name_with_control_characters_is_refused_and_echoed_escaped() {
+    let line = R1
+        .lines()
+        .find(|l| l.starts_with("name"))
+        .expect("R1 has a name");
+    for (toml_name, raw) in [
+        (r#"name = "box\nINFO forged line""#, '\n'),
+        (r#"name = "box\u001b[2J""#, '\u{1b}'),
+    ] {
+        let (code, _, stderr) = plan_with(&R1.replace(line, toml_name), &[]);
+        assert_eq!(code, EXIT_INVALID, "{stderr}");
+        assert!(stderr.contains("control characters"), "{stderr:?}");
+        let message = stderr.trim_end_matches('\n');
+        assert!(!message.contains(raw), "raw {raw:?} in {stderr:?}");
+    }
+}

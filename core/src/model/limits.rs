@@ -247,9 +247,24 @@ pub fn show(v: f64) -> String {
 /// At most [`MAX_ECHO`] characters of `s`, marked when cut.
 pub fn echo(s: &str) -> String {
     match s.char_indices().nth(MAX_ECHO) {
-        None => s.to_owned(),
-        Some((i, _)) => format!("{}… ({} characters)", &s[..i], s.chars().count()),
+        None => printable(s),
+        Some((i, _)) => format!("{}… ({} characters)", printable(&s[..i]), s.chars().count()),
     }
+}
+
+/// `s` with its control characters escaped (`\n`, `\u{1b}`): what a log
+/// line or a terminal may be shown of a text a user sent (a raw newline
+/// forged a server log line, an ESC sequence reached the terminal).
+pub fn printable(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -283,6 +298,12 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("tool.tip[1] = -1.5"), "{e}");
+    }
+
+    #[test]
+    fn printable_escapes_control_characters_only() {
+        assert_eq!(printable("a\nb\u{1b}[2J θ"), "a\\nb\\u{1b}[2J θ");
+        assert_eq!(echo("x\ry"), "x\\ry");
     }
 
     #[test]

@@ -63,7 +63,10 @@ fn record(method: &'static str, started: Instant, o: &Logged, message: &str) {
         iterations = o.iterations,
         solve_ms = format_args!("{:.1}", o.solve_ms),
         total_ms = format_args!("{:.1}", started.elapsed().as_secs_f64() * 1e3),
-        "{message}"
+        // A status may echo what the client sent: one log line, whatever
+        // it holds.
+        "{}",
+        crate::model::limits::printable(message)
     );
 }
 

@@ -380,6 +380,13 @@ impl Scenario {
                 &format!("at most {} characters", limits::MAX_NAME),
             ));
         }
+        if self.name.chars().any(char::is_control) {
+            return Err(invalid(
+                "name",
+                limits::echo(&self.name),
+                "no control characters (newlines, escapes)",
+            ));
+        }
         limits::GRAVITY.check("g", self.g)?;
         limits::LENGTH.check_all("tool.tip", &self.tool.tip)?;
         limits::LENGTH.check_all("tool.com", &self.tool.com)?;
