@@ -318,3 +318,27 @@ fn sighup_drains_like_sigterm_and_leaves_nothing_behind() {
     assert_eq!(s.wait(Duration::from_secs(10)), Some(0), "exit status");
     assert!(!dir.exists(), "{} left behind", dir.display());
 }
+
+#[test]
+fn an_invalid_request_is_invalid_argument_even_when_every_worker_is_busy() {
+    let s = Server::start(&["--workers", "1", "--queue", "0"]);
+    let url = s.url();
+    let code = rt().block_on(async {
+        let mut busy = client::connect(&url).await.unwrap();
+        let slow = tokio::spawn(async move { busy.plan_trajectory(slow_plan()).await });
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let mut c = client::connect(&url).await.unwrap();
+        let bad = pb::ScenarioRef {
+            horizon: Some(0),
+            ..client::r1()
+        };
+        let e = c
+            .plan_trajectory(client::plan_request(bad))
+            .await
+            .expect_err("horizon 0 is refused");
+        slow.abort();
+        e.code()
+    });
+    // Checked before it queued: not RESOURCE_EXHAUSTED (the queue is full).
+    assert_eq!(code, Code::InvalidArgument);
+}

@@ -117,3 +117,31 @@ fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
     assert_eq!(page["offset"].as_str(), Some("40"), "{page}");
     assert_eq!(page["samples"].as_array().map(Vec::len), Some(11), "{page}");
 }
+
+/// A command faster than the robot's speed limit is refused, whatever its
+/// duration: the mock robot let the gripper jump 0.8 m in no time.
+#[test]
+fn a_command_faster_than_the_speed_limit_is_refused() {
+    use tactool::model::Scenario;
+    use tactool::robot::{Disturbances, GripperCommand, Robot, SimRobot};
+    use tactool::sim::Grip;
+    let sc = Scenario::r1().unwrap();
+    let mut robot = SimRobot::new(&sc, &Disturbances::default(), 1, 30.0);
+    let at = robot.read().unwrap();
+    let to = |dx: f64, dtheta: f64, duration: f64| GripperCommand {
+        p_g: [at.p_s[0] - dx, at.p_s[1]],
+        theta_g: at.theta_g + dtheta,
+        grip: Grip::Firm,
+        duration,
+    };
+    // 0.8 m (towards the origin, inside the workspace) in no time (a
+    // tick, 10 ms: 80 m/s), or in 0.5 s (1.6 m/s); 1 rad in 50 ms.
+    for c in [to(0.8, 0.0, 0.0), to(0.8, 0.0, 0.5), to(0.0, 1.0, 0.05)] {
+        let e = robot.command(&c).expect_err("faster than the limit");
+        assert!(e.to_string().contains("faster than"), "{e}");
+    }
+    // 5 mm and 1° in 0.1 s (5 cm/s), as the closed loop moves: accepted.
+    assert!(robot.command(&to(0.005, 1f64.to_radians(), 0.1)).is_ok());
+    // Holding where the last command was taking it, at once: accepted.
+    assert!(robot.command(&to(0.005, 1f64.to_radians(), 0.0)).is_ok());
+}

@@ -5,6 +5,7 @@ use crate::daemon::{ControllerConfig, ControllerKind, EpisodeResult, MpcMode, Pr
 use crate::model::limits::Limit;
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
+use crate::robot::ranges as robot_ranges;
 use crate::robot::{Disturbances, SimRobot};
 use crate::sim::{Push, SlipAt, Start};
 use std::path::{Path, PathBuf};
@@ -13,20 +14,20 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct SimRobotArgs {
     /// The tool's slip in the grasp at t = 0, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = slip_deg)]
     pub slip_deg: f64,
     /// When the slip happened: before contact (the tool's tip starts off B)
     /// or after it (the slipped tool's face touches B: the paper's Table I).
     #[arg(long, value_enum, default_value_t = SlipAtArg::Before)]
     pub slip_at: SlipAtArg,
     /// Push the object at these times (s), for --push-duration with --push-force.
-    #[arg(long = "push-at", value_name = "SECONDS")]
+    #[arg(long = "push-at", value_name = "SECONDS", value_parser = push_at)]
     pub push_at: Vec<f64>,
     /// How long each push lasts (s).
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = 0.2, value_parser = push_duration)]
     pub push_duration: f64,
-    /// Push force (N, world x).
-    #[arg(long, default_value_t = -0.5, allow_negative_numbers = true)]
+    /// Push force (N, world x; within ±20).
+    #[arg(long, default_value_t = -0.5, allow_negative_numbers = true, value_parser = push_force)]
     pub push_force: f64,
     /// Where the push acts, in the object's frame (m from the pivot A;
     /// default: the centre of mass).
@@ -41,7 +42,7 @@ pub struct SimRobotArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Tactile frames per second.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = tactile_hz)]
     pub tactile_hz: f64,
 }
 
@@ -49,35 +50,12 @@ impl SimRobotArgs {
     /// The simulated robot for scenario `sc`, with the plant's object mass
     /// when it differs from the scenario's.
     pub fn robot(&self, sc: &Scenario, plant_mass: Option<f64>) -> anyhow::Result<SimRobot> {
-        super::arg_ensure!(
-            self.tactile_hz.is_finite() && self.tactile_hz >= 1.0,
-            "--tactile-hz = {}: must be >= 1",
-            self.tactile_hz
-        );
         let d = self.disturbances(plant_mass)?;
         Ok(SimRobot::new(sc, &d, self.seed, self.tactile_hz))
     }
 
     /// The disturbances, with the plant's mass when it differs.
     pub fn disturbances(&self, plant_mass: Option<f64>) -> anyhow::Result<Disturbances> {
-        super::arg_ensure!(
-            self.slip_deg.is_finite() && self.slip_deg.abs() <= 30.0,
-            "--slip-deg = {}: must be within ±30",
-            self.slip_deg
-        );
-        for &t in &self.push_at {
-            super::arg_ensure!(t.is_finite() && t >= 0.0, "--push-at = {t}: must be >= 0");
-        }
-        super::arg_ensure!(
-            self.push_duration.is_finite() && self.push_duration > 0.0,
-            "--push-duration = {}: must be > 0",
-            self.push_duration
-        );
-        super::arg_ensure!(
-            self.push_force.is_finite(),
-            "--push-force = {}: must be finite",
-            self.push_force
-        );
         let point = match self.push_point.as_deref() {
             None => None,
             Some(&[x, y]) => {
@@ -95,7 +73,9 @@ impl SimRobotArgs {
             }
         };
         if let Some(m) = plant_mass {
-            super::arg_ensure!(m.is_finite() && m > 0.0, "object mass {m} kg: must be > 0");
+            crate::model::limits::OBJECT_MASS
+                .check("the plant's object mass", m)
+                .map_err(|e| super::InvalidArg(e.to_string()))?;
         }
         Ok(Disturbances {
             start: Start {
@@ -297,6 +277,23 @@ fn preset(v: &str) -> Result<Preset, String> {
         let names: Vec<_> = Preset::ALL.iter().map(|p| p.name()).collect();
         format!("{v:?}: not a preset (one of {})", names.join(", "))
     })
+}
+
+// The simulated robot's flags, each within its range (`robot::ranges`).
+fn slip_deg(v: &str) -> Result<f64, String> {
+    within(&robot_ranges::SLIP_DEG, "--slip-deg", v)
+}
+fn push_at(v: &str) -> Result<f64, String> {
+    within(&robot_ranges::PUSH_AT, "--push-at", v)
+}
+fn push_duration(v: &str) -> Result<f64, String> {
+    within(&robot_ranges::PUSH_DURATION, "--push-duration", v)
+}
+fn push_force(v: &str) -> Result<f64, String> {
+    within(&robot_ranges::PUSH_FORCE, "--push-force", v)
+}
+fn tactile_hz(v: &str) -> Result<f64, String> {
+    within(&robot_ranges::TACTILE_HZ, "--tactile-hz", v)
 }
 
 // The controller's flags, each within its setting's range

@@ -42,7 +42,7 @@ pub struct MockRobotArgs {
     #[command(flatten)]
     pub robot: SimRobotArgs,
     /// The object's mass in the plant, when it differs from the scenario's.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", value_parser = plant_mass)]
     pub plant_mass_kg: Option<f64>,
 }
 
@@ -51,4 +51,9 @@ pub fn run(a: &MockRobotArgs) -> anyhow::Result<i32> {
     let robot = a.robot.robot(&sc, a.plant_mass_kg)?;
     tokio::runtime::Runtime::new()?.block_on(serve(robot, a.listen, a.clock.into()))?;
     Ok(0)
+}
+
+/// `--plant-mass-kg`, within an object's mass range.
+fn plant_mass(v: &str) -> Result<f64, String> {
+    super::episode::within(&crate::model::limits::OBJECT_MASS, "--plant-mass-kg", v)
 }

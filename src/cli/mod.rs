@@ -236,6 +236,11 @@ fn parse_ipopt_option(s: &str) -> Result<(String, OptionValue), String> {
     let value = if let Ok(i) = v.parse::<i32>() {
         OptionValue::Int(i)
     } else if let Ok(x) = v.parse::<f64>() {
+        // Ipopt takes no NaN or infinity for a Number option ("inf" as a
+        // word is a string: some options take it).
+        if !x.is_finite() {
+            return Err(format!("{s:?}: {v} is not a finite number"));
+        }
         OptionValue::Num(x)
     } else {
         OptionValue::Str(v.to_owned())

@@ -27,6 +27,31 @@ pub enum RobotError {
     Protocol(String),
 }
 
+/// The simulated robot's settings, each within a range (the command line's
+/// flags parse with these).
+pub mod ranges {
+    use crate::model::limits::Limit;
+
+    const fn setting(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
+        Limit {
+            what: "simulated robot setting",
+            fields,
+            lo,
+            hi,
+            unit,
+        }
+    }
+
+    /// The grasp's slip at the start (the paper's Table I goes to 15°).
+    pub const SLIP_DEG: Limit = setting("--slip-deg", -30.0, 30.0, "°");
+    pub const PUSH_AT: Limit = setting("--push-at", 0.0, 3600.0, "s");
+    pub const PUSH_DURATION: Limit = setting("--push-duration", 0.001, 60.0, "s");
+    /// A contact on the object (the paper's Table I: 0.5 N; 20 N is forty
+    /// times that, far beyond what holds a 100 g object).
+    pub const PUSH_FORCE: Limit = setting("--push-force", -20.0, 20.0, "N");
+    pub const TACTILE_HZ: Limit = setting("--tactile-hz", 1.0, 1000.0, "Hz");
+}
+
 /// What the robot reports at one instant.
 #[derive(Debug, Clone)]
 pub struct Reading {

@@ -44,6 +44,12 @@ const TICK: f64 = 0.01;
 /// [`MAX_DURATION`]. The table scene spans about 0.3 m.
 pub const WORKSPACE: f64 = 1.0;
 pub const MAX_DURATION: f64 = 60.0;
+/// The fastest a command may move the gripper (m/s) and turn it (rad/s),
+/// from where the last command was taking it: ten times what the closed
+/// loop asks on the paper's scenarios, and a jump across the workspace in
+/// no time is refused.
+pub const MAX_SPEED: f64 = 1.0;
+pub const MAX_TURN: f64 = std::f64::consts::TAU;
 /// The truth log keeps the newest hour of samples (at 100 a second).
 pub const MAX_TRUTH: usize = 360_000;
 
@@ -201,8 +207,24 @@ impl Robot for SimRobot {
                 show(c.duration)
             ));
         }
-        self.sim.set_grip(c.grip);
         let from = self.sim.commanded();
+        // Over at least a tick: a move asked in no time is made in one.
+        let over = c.duration.max(TICK);
+        let speed = (c.p_g[0] - from.0[0]).hypot(c.p_g[1] - from.0[1]) / over;
+        let turn = (c.theta_g - from.1).abs() / over;
+        if speed > MAX_SPEED || turn > MAX_TURN {
+            return bad(format!(
+                "from p_g = [{}, {}], θ_G = {} to [{}, {}], {} in {} s: faster than {MAX_SPEED} m/s or {MAX_TURN} rad/s",
+                show(from.0[0]),
+                show(from.0[1]),
+                show(from.1),
+                show(c.p_g[0]),
+                show(c.p_g[1]),
+                show(c.theta_g),
+                show(c.duration)
+            ));
+        }
+        self.sim.set_grip(c.grip);
         self.segment = (from, (c.p_g, c.theta_g), self.now().t, c.duration);
         Ok(())
     }

@@ -2,6 +2,7 @@
 //! map the answer to a gRPC status, log one line, count it.
 use super::Pool;
 use crate::wire::pb::{self, planner_server};
+use crate::model::SolveOptions;
 use crate::wire::{planner, wpb};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -190,6 +191,12 @@ impl planner_server::Planner for PlannerService {
         req: Request<pb::PlanRequest>,
     ) -> Result<Response<pb::PlanResponse>, Status> {
         let call = Call::begin("PlanTrajectory", &req);
+        // Checked here too, before it queues: a bad request is
+        // INVALID_ARGUMENT under any load (the worker checks it again as it
+        // converts it).
+        if let Err(e) = planner::plan_input(req.get_ref(), SolveOptions::default()) {
+            return call.finish(Err(e), |p: &pb::PlanResponse| p.summary.as_ref());
+        }
         let job = wpb::job::Request::Plan(req.into_inner());
         let result = match self.run(job, call.deadline).await {
             Ok(wpb::reply::Result::Plan(p)) => Ok(p),
@@ -204,6 +211,9 @@ impl planner_server::Planner for PlannerService {
         req: Request<pb::MpcRequest>,
     ) -> Result<Response<pb::MpcResponse>, Status> {
         let call = Call::begin("SolveMpcStep", &req);
+        if let Err(e) = planner::mpc_input(req.get_ref(), SolveOptions::default()) {
+            return call.finish(Err(e), |m: &pb::MpcResponse| m.summary.as_ref());
+        }
         let job = wpb::job::Request::Mpc(req.into_inner());
         let result = match self.run(job, call.deadline).await {
             Ok(wpb::reply::Result::Mpc(m)) => Ok(m),
