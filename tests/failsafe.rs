@@ -207,3 +207,87 @@ fn a_closed_or_full_stdout_ends_with_a_message_not_a_panic() {
         "{err}"
     );
 }
+
+/// What the chaos test does to which process.
+#[derive(Debug, Clone, Copy)]
+enum Fault {
+    FreezePlanner,
+    KillPlanner,
+    FreezeRobot,
+    KillRobot,
+}
+
+/// Entries of the temporary directory that processes `pids` leave: the
+/// pool's directory (`tactool-PID-*`) and the solver's (`ipopt-ffi-PID-*`).
+fn leftovers(pids: &[u32]) -> Vec<String> {
+    std::fs::read_dir(std::env::temp_dir())
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| {
+            pids.iter().any(|p| {
+                n.starts_with(&format!("tactool-{p}-")) || n.starts_with(&format!("ipopt-ffi-{p}-"))
+            })
+        })
+        .collect()
+}
+
+/// Chaos: short episodes, each with the planner or the robot frozen or
+/// killed at a random instant of tracking (seeded: the instants are
+/// printed). Every one ends within the limit with its cause named, a
+/// planner fault with the robot holding, and the processes it started
+/// leave nothing in the temporary directory.
+#[test]
+fn chaos_every_fault_at_a_random_instant_ends_with_a_named_cause() {
+    let mut state: u64 = 0x5EED_CA05;
+    let mut uniform = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let faults = [
+        Fault::FreezePlanner,
+        Fault::KillRobot,
+        Fault::KillPlanner,
+        Fault::FreezeRobot,
+    ];
+    let mut pids = Vec::new();
+    for fault in faults {
+        // From after the plan (about 0.3 s here) into tracking.
+        let at = Duration::from_secs_f64(1.0 + 2.5 * uniform());
+        eprintln!("chaos: {fault:?} at {at:?}");
+        let planner = Server::start(&["--workers", "1"]);
+        let robot = Server::mock_robot(&["--clock", "lockstep"]);
+        pids.push(planner.pid());
+        pids.extend(planner.workers());
+        let mut d = daemon(&planner, &robot);
+        std::thread::sleep(at);
+        assert!(matches!(d.try_wait(), Ok(None)), "{fault:?}: ended before the fault");
+        match fault {
+            Fault::FreezePlanner => planner.signal(Signal::STOP),
+            Fault::KillPlanner => planner.signal(Signal::KILL),
+            Fault::FreezeRobot => robot.signal(Signal::STOP),
+            Fault::KillRobot => robot.signal(Signal::KILL),
+        }
+        let (code, v) = finished(&mut d, EXIT_WITHIN);
+        match fault {
+            Fault::FreezePlanner | Fault::KillPlanner => {
+                assert_stopped(code, &v, "planner_lost");
+                assert_holds(&robot);
+            }
+            Fault::FreezeRobot | Fault::KillRobot => assert_stopped(code, &v, "robot_lost"),
+        }
+        for s in [&planner, &robot] {
+            s.signal(Signal::CONT);
+        }
+        // The worker of a killed planner outlives it briefly, then cleans up.
+        let mut workers = planner.workers();
+        drop((planner, robot));
+        pids.append(&mut workers);
+    }
+    let t0 = Instant::now();
+    while !leftovers(&pids).is_empty() && t0.elapsed() < Duration::from_secs(3) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(leftovers(&pids).is_empty(), "left behind: {:?}", leftovers(&pids));
+}

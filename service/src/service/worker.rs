@@ -26,6 +26,8 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
             pid: std::process::id(),
         },
     )?;
+    let server = rustix::process::getppid();
+    let socket_dir = socket.parent().map(Path::to_path_buf);
     let cancel = Arc::new(AtomicBool::new(false));
     let current = Arc::new(AtomicU64::new(u64::MAX));
     let (tx, rx) = mpsc::channel::<Work>();
@@ -54,7 +56,20 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
                     Some(wpb::to_worker::Msg::Cancel(_)) | None => {}
                 }
             }
-            // The server is gone: nothing is left to answer.
+            // The server is gone: nothing is left to answer. Killed (its
+            // pool could not clean up), it left its directory: the socket
+            // and the workers' TMPDIRs; the first orphan out removes it.
+            // (The kernel hands a dead server's children on a moment after
+            // it closes their sockets.)
+            let orphaned = (0..50).any(|_| {
+                std::thread::sleep(Duration::from_millis(10));
+                rustix::process::getppid() != server
+            });
+            if orphaned {
+                if let Some(dir) = socket_dir.as_deref() {
+                    let _ = std::fs::remove_dir_all(dir);
+                }
+            }
             std::process::exit(0);
         });
     }
