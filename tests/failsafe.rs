@@ -242,7 +242,9 @@ fn leftovers(pids: &[u32]) -> Vec<String> {
 fn chaos_every_fault_at_a_random_instant_ends_with_a_named_cause() {
     let mut state: u64 = 0x5EED_CA05;
     let mut uniform = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     let faults = [
@@ -262,7 +264,10 @@ fn chaos_every_fault_at_a_random_instant_ends_with_a_named_cause() {
         pids.extend(planner.workers());
         let mut d = daemon(&planner, &robot);
         std::thread::sleep(at);
-        assert!(matches!(d.try_wait(), Ok(None)), "{fault:?}: ended before the fault");
+        assert!(
+            matches!(d.try_wait(), Ok(None)),
+            "{fault:?}: ended before the fault"
+        );
         match fault {
             Fault::FreezePlanner => planner.signal(Signal::STOP),
             Fault::KillPlanner => planner.signal(Signal::KILL),
@@ -289,5 +294,9 @@ fn chaos_every_fault_at_a_random_instant_ends_with_a_named_cause() {
     while !leftovers(&pids).is_empty() && t0.elapsed() < Duration::from_secs(3) {
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert!(leftovers(&pids).is_empty(), "left behind: {:?}", leftovers(&pids));
+    assert!(
+        leftovers(&pids).is_empty(),
+        "left behind: {:?}",
+        leftovers(&pids)
+    );
 }

@@ -285,16 +285,28 @@ fn a_name_with_control_characters_is_refused_and_echoed_escaped() {
 fn numeric_flags_out_of_their_ranges_are_invalid_input() {
     let r1 = "scenarios/box_stick.toml";
     let cases: &[(&[&str], &str)] = &[
-        (&["plan", "--scenario", r1, "--ipopt", "tol=nan"], "not a finite number"),
+        (
+            &["plan", "--scenario", r1, "--ipopt", "tol=nan"],
+            "not a finite number",
+        ),
         (&["mock-robot", "--push-force", "1e6"], "--push-force = 1e6"),
         (&["mock-robot", "--push-force", "1e308"], "--push-force"),
-        (&["mock-robot", "--plant-mass-kg", "1e308"], "--plant-mass-kg"),
+        (
+            &["mock-robot", "--plant-mass-kg", "1e308"],
+            "--plant-mass-kg",
+        ),
         (&["mock-robot", "--tactile-hz", "1e9"], "--tactile-hz"),
         (&["sim", "--push-duration", "0"], "--push-duration = 0"),
         (&["serve", "--max-solve-ms", "0"], "--max-solve-ms = 0"),
-        (&["serve", "--max-message-bytes", "0"], "--max-message-bytes = 0"),
+        (
+            &["serve", "--max-message-bytes", "0"],
+            "--max-message-bytes = 0",
+        ),
         (&["serve", "--workers", "0"], "--workers = 0"),
-        (&["serve", "--max-connections", "0"], "--max-connections = 0"),
+        (
+            &["serve", "--max-connections", "0"],
+            "--max-connections = 0",
+        ),
     ];
     for (args, says) in cases {
         let out = Command::new(env!("CARGO_BIN_EXE_tactool"))

@@ -1,8 +1,8 @@
 //! The Planner handler: queue the request (a worker checks and solves it),
 //! map the answer to a gRPC status, log one line, count it.
 use super::Pool;
-use crate::wire::pb::{self, planner_server};
 use crate::model::SolveOptions;
+use crate::wire::pb::{self, planner_server};
 use crate::wire::{planner, wpb};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
