@@ -26,10 +26,10 @@ pub struct SolverBenchArgs {
     #[command(flatten)]
     pub scenario: ScenarioArg,
     /// Repetitions of each case (medians are reported).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = super::ranges::runs)]
     pub runs: usize,
     /// M2's receding-horizon steps.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 40, value_parser = super::ranges::steps)]
     pub steps: usize,
     /// Horizons N at which R1 is also planned (comma-separated).
     #[arg(long, value_delimiter = ',', default_value = "80,160,320,640")]
@@ -62,8 +62,6 @@ fn solver(a: &SolverBenchArgs) -> anyhow::Result<i32> {
             "tactool bench: this is a debug build; build with --release for meaningful times"
         );
     }
-    super::arg_ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
-    super::arg_ensure!(a.steps >= 1, "--steps = {}: must be at least 1", a.steps);
     let sc = a.scenario.load()?;
     let base = a.solver.options();
     let bench = SolverBench {

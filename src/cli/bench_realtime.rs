@@ -8,10 +8,11 @@ use ipopt_ffi::LinearSolver;
 #[derive(Debug, clap::Args)]
 pub struct RealtimeBenchArgs {
     /// Episodes (a fresh mock robot each).
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, value_parser = super::ranges::runs)]
     pub runs: usize,
     /// The grasp slip at t = 0 (degrees; 0: no disturbance).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true,
+          value_parser = super::ranges::slip_deg)]
     pub slip_deg: f64,
     /// The daemon's controller, as `sim`'s.
     #[command(flatten)]
@@ -29,7 +30,6 @@ pub struct RealtimeBenchArgs {
 }
 
 pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
-    super::arg_ensure!(a.runs >= 1, "--runs = {}: must be at least 1", a.runs);
     super::check_out_dir(a.out.as_deref())?;
     if cfg!(debug_assertions) {
         eprintln!("tactool bench realtime: a debug build cannot keep a real-time robot's pace");

@@ -9,13 +9,13 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "tactile-model.json")]
     pub out: PathBuf,
     /// Calibration frames.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = 300, value_parser = super::ranges::samples)]
     pub samples: usize,
     /// Range of the tool rotation θ_S swept, ± degrees.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = 15.0, value_parser = super::ranges::range_deg)]
     pub range_deg: f64,
     /// Highest polynomial degree tried (cross-validation picks).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = super::ranges::max_degree)]
     pub max_degree: usize,
     /// Seed of the pads' noise (a second seed checks the fit).
     #[arg(long, default_value_t = 1)]
@@ -26,16 +26,6 @@ pub struct CalibrateArgs {
 }
 
 pub fn run(a: &CalibrateArgs) -> anyhow::Result<i32> {
-    super::arg_ensure!(
-        a.range_deg.is_finite() && a.range_deg > 0.0,
-        "--range-deg = {}: must be > 0",
-        a.range_deg
-    );
-    super::arg_ensure!(
-        (1..=8).contains(&a.max_degree),
-        "--max-degree = {}: must be 1..=8",
-        a.max_degree
-    );
     let gel = GelModel::default();
     let range = a.range_deg.to_radians();
     let data = calibration_run(&gel, a.seed, a.samples, range);

@@ -13,16 +13,11 @@ pub struct HealthArgs {
     #[arg(long, default_value = "tactool.v1.Planner")]
     pub service: String,
     /// Give up after this many seconds.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, value_parser = super::ranges::timeout_s)]
     pub timeout_secs: f64,
 }
 
 pub fn run(a: &HealthArgs) -> anyhow::Result<i32> {
-    super::arg_ensure!(
-        a.timeout_secs.is_finite() && a.timeout_secs > 0.0,
-        "--timeout-secs = {}: must be > 0",
-        a.timeout_secs
-    );
     let url = crate::service::url(&a.server);
     let timeout = std::time::Duration::from_secs_f64(a.timeout_secs);
     let rt = tokio::runtime::Builder::new_current_thread()

@@ -13,6 +13,7 @@ pub mod json;
 pub mod mock_robot;
 pub mod mpc_step;
 pub mod plan;
+mod ranges;
 pub mod serve;
 pub mod sim;
 
@@ -198,7 +199,7 @@ impl ScenarioArg {
 pub struct SolverArgs {
     /// Ipopt's print_level (0 silent .. 12); Ipopt's log goes to stderr, so
     /// that stdout keeps only tactool's own output (`--json`).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, value_parser = ranges::print_level)]
     pub print_level: i32,
     /// A raw Ipopt option NAME=VALUE (repeatable); integers are passed as
     /// Ipopt integers (write 0.0 for a Number option), other numbers as

@@ -15,10 +15,11 @@ pub struct MpcArgs {
     #[arg(long, default_value_t = 20)]
     pub knot: usize,
     /// The grasp slip θ_S added to θ_T at knot t, degrees.
-    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true,
+          value_parser = super::ranges::slip_deg)]
     pub slip_deg: f64,
     /// M2's receding-horizon steps after M1.
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 40, value_parser = super::ranges::steps)]
     pub steps: usize,
     /// Print one JSON object on stdout.
     #[arg(long)]

@@ -18,7 +18,7 @@ pub struct SimArgs {
     #[command(flatten)]
     pub robot: SimRobotArgs,
     /// The object mass the planner believes (the plant keeps the scenario's).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", value_parser = super::ranges::mass_kg)]
     pub planner_mass_kg: Option<f64>,
     #[command(flatten)]
     pub output: OutputArgs,

@@ -1,0 +1,65 @@
+//! The ranges of the command line's own numeric flags (the controller's,
+//! the simulated robot's and the server's are their crates': `config::ranges`,
+//! `robot::ranges`, `service::ranges`), each with its parser: a value out of
+//! range exits 3 naming the flag, before anything runs.
+use super::episode::{count, within};
+use crate::model::limits::Limit;
+
+const fn flag(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
+    Limit {
+        what: "command-line flag",
+        fields,
+        lo,
+        hi,
+        unit,
+    }
+}
+
+/// Repetitions of a bench's case, trials, episodes.
+pub const RUNS: Limit = flag("--runs", 1.0, 10_000.0, "");
+/// M2's receding-horizon steps.
+pub const STEPS: Limit = flag("--steps", 1.0, 10_000.0, "");
+pub const WORKERS: Limit = flag("--workers", 1.0, 256.0, "");
+pub const GHZ_REQUESTS: Limit = flag("--ghz-requests", 1.0, 1_000_000.0, "");
+pub const SAMPLES: Limit = flag("--samples", 10.0, 100_000.0, "");
+pub const RANGE_DEG: Limit = flag("--range-deg", 0.1, 45.0, "°");
+pub const MAX_DEGREE: Limit = flag("--max-degree", 1.0, 8.0, "");
+pub const TIMEOUT_S: Limit = flag("--timeout-secs", 0.01, 3600.0, "s");
+pub const PRINT_LEVEL: Limit = flag("--print-level", 0.0, 12.0, "");
+/// A slip in the grasp (the paper's Table I goes to 15°).
+pub const SLIP_DEG: Limit = flag("--slip-deg", -30.0, 30.0, "°");
+
+pub fn runs(v: &str) -> Result<usize, String> {
+    count(&RUNS, "--runs", v)
+}
+pub fn steps(v: &str) -> Result<usize, String> {
+    count(&STEPS, "--steps", v)
+}
+pub fn workers(v: &str) -> Result<usize, String> {
+    count(&WORKERS, "--workers", v)
+}
+pub fn ghz_requests(v: &str) -> Result<usize, String> {
+    count(&GHZ_REQUESTS, "--ghz-requests", v)
+}
+pub fn samples(v: &str) -> Result<usize, String> {
+    count(&SAMPLES, "--samples", v)
+}
+pub fn range_deg(v: &str) -> Result<f64, String> {
+    within(&RANGE_DEG, "--range-deg", v)
+}
+pub fn max_degree(v: &str) -> Result<usize, String> {
+    count(&MAX_DEGREE, "--max-degree", v)
+}
+pub fn timeout_s(v: &str) -> Result<f64, String> {
+    within(&TIMEOUT_S, "--timeout-secs", v)
+}
+pub fn print_level(v: &str) -> Result<i32, String> {
+    count(&PRINT_LEVEL, "--print-level", v)
+}
+pub fn slip_deg(v: &str) -> Result<f64, String> {
+    within(&SLIP_DEG, "--slip-deg", v)
+}
+/// A believed object mass, within an object's range.
+pub fn mass_kg(v: &str) -> Result<f64, String> {
+    within(&crate::model::limits::OBJECT_MASS, "--planner-mass-kg", v)
+}
