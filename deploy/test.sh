@@ -55,9 +55,10 @@ fail() { echo "deploy/test.sh: FAILED: $*" >&2; exit 1; }
 # /debian-security; empty when there is none.
 host_mirror() {
   local pat=$1
-  cat /etc/apt/sources.list.d/*.sources 2>/dev/null | awk -v p="$pat" \
+  # (Either kind of file may be missing: no match is no mirror, not a failure.)
+  { cat /etc/apt/sources.list.d/*.sources 2>/dev/null || true; } | awk -v p="$pat" \
     '$1 == "URIs:" { for (i = 2; i <= NF; i++) if ($i ~ p "/?$") { print $i; exit } }'
-  grep -hs '^deb ' /etc/apt/sources.list /etc/apt/sources.list.d/*.list \
+  { grep -hs '^deb ' /etc/apt/sources.list /etc/apt/sources.list.d/*.list || true; } \
     | awk -v p="$pat" '{ for (i = 2; i <= NF; i++) if ($i ~ "^http" && $i ~ p "/?$") { print $i; exit } }'
 }
 # The mirrors the images are built from: the host's (a machine behind a
