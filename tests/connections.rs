@@ -95,7 +95,7 @@ fn a_flood_of_silent_connections_under_256_descriptors_leaves_the_server_answeri
     // Silent ones are closed after 5 s: a real client gets its turn.
     let r = plan_within(&url, Duration::from_secs(20));
     drop(flood);
-    let _ = Command::new("kill").arg(child.id().to_string()).status();
+    common::server::signal(child.id(), common::server::Signal::TERM);
     let _ = child.wait();
     let text = std::fs::read_to_string(&log).unwrap_or_default();
     let _ = std::fs::remove_file(&log);
