@@ -198,5 +198,5 @@ fn in_children(
 
 /// `--knot-seconds`, within the knot time's range.
 fn knot_seconds(v: &str) -> Result<f64, String> {
-    super::episode::within(&crate::model::limits::DT, "--knot-seconds", v)
+    super::ranges::within(&crate::model::limits::DT, "--knot-seconds", v)
 }

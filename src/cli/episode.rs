@@ -1,8 +1,8 @@
 //! What `sim`, `daemon` and `mock-robot` share: the simulated robot's
 //! settings, and an episode's summary, logs and plots.
+use super::ranges::{count, within};
 use crate::daemon::config::ranges;
 use crate::daemon::{ControllerConfig, ControllerKind, EpisodeResult, MpcMode, Preset, StepLog};
-use crate::model::limits::Limit;
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::ranges as robot_ranges;
@@ -324,21 +324,6 @@ fn max_age_knots(v: &str) -> Result<usize, String> {
 }
 fn max_misses(v: &str) -> Result<usize, String> {
     count(&ranges::MAX_MISSES, "--max-misses", v)
-}
-
-/// A flag's whole number, within its range (the error names the flag).
-pub fn count<T: TryFrom<u64>>(limit: &Limit, flag: &str, v: &str) -> Result<T, String> {
-    let n = v
-        .parse::<u64>()
-        .map_err(|e| format!("{v:?}: {e} (a whole number)"))?;
-    limit.check(flag, n as f64).map_err(|e| e.to_string())?;
-    T::try_from(n).map_err(|_| format!("{flag} = {n}: too large"))
-}
-
-/// A flag's number, within its physical range (the error names the flag).
-pub fn within(limit: &Limit, flag: &str, v: &str) -> Result<f64, String> {
-    let x = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
-    limit.check(flag, x).map_err(|e| e.to_string())
 }
 
 /// How an episode's result is shown.

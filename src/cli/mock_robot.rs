@@ -55,5 +55,5 @@ pub fn run(a: &MockRobotArgs) -> anyhow::Result<i32> {
 
 /// `--plant-mass-kg`, within an object's mass range.
 fn plant_mass(v: &str) -> Result<f64, String> {
-    super::episode::within(&crate::model::limits::OBJECT_MASS, "--plant-mass-kg", v)
+    super::ranges::within(&crate::model::limits::OBJECT_MASS, "--plant-mass-kg", v)
 }

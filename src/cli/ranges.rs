@@ -1,18 +1,27 @@
-//! The ranges of the command line's own numeric flags (the controller's,
-//! the simulated robot's and the server's are their crates': `config::ranges`,
-//! `robot::ranges`, `service::ranges`), each with its parser: a value out of
-//! range exits 3 naming the flag, before anything runs.
-use super::episode::{count, within};
+//! Numeric flags parsed within a range ([`within`], [`count`]): a value out
+//! of range exits 3 naming the flag, before anything runs. Below, the
+//! ranges of the command line's own flags and their parsers (the
+//! controller's, the simulated robot's and the server's ranges are their
+//! crates': `config::ranges`, `robot::ranges`, `service::ranges`).
 use crate::model::limits::Limit;
 
+/// A flag's whole number, within its range (the error names the flag).
+pub fn count<T: TryFrom<u64>>(limit: &Limit, flag: &str, v: &str) -> Result<T, String> {
+    let n = v
+        .parse::<u64>()
+        .map_err(|e| format!("{v:?}: {e} (a whole number)"))?;
+    limit.check(flag, n as f64).map_err(|e| e.to_string())?;
+    T::try_from(n).map_err(|_| format!("{flag} = {n}: too large"))
+}
+
+/// A flag's number, within its physical range (the error names the flag).
+pub fn within(limit: &Limit, flag: &str, v: &str) -> Result<f64, String> {
+    let x = v.parse::<f64>().map_err(|e| format!("{v:?}: {e}"))?;
+    limit.check(flag, x).map_err(|e| e.to_string())
+}
+
 const fn flag(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
-    Limit {
-        what: "command-line flag",
-        fields,
-        lo,
-        hi,
-        unit,
-    }
+    Limit::new("command-line flag", fields, lo, hi, unit)
 }
 
 /// Repetitions of a bench's case, trials, episodes.

@@ -1,5 +1,5 @@
 //! `tactool serve` and its hidden `tactool worker`.
-use super::episode::count;
+use super::ranges::count;
 use crate::service::{ranges, serve, worker, ConnLimits, PoolConfig, ServeConfig};
 use ipopt_ffi::LinearSolver;
 use std::net::SocketAddr;

@@ -320,13 +320,7 @@ pub mod ranges {
     use crate::model::limits::Limit;
 
     const fn setting(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
-        Limit {
-            what: "controller setting",
-            fields,
-            lo,
-            hi,
-            unit,
-        }
+        Limit::new("controller setting", fields, lo, hi, unit)
     }
 
     pub const MAX_ITER: Limit = setting("mpc.max_iter", 1.0, 10_000.0, "");

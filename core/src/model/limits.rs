@@ -37,6 +37,26 @@ pub struct Limit {
     pub unit: &'static str,
 }
 
+impl Limit {
+    /// `what` in words, applying to `fields`, within [lo, hi] `unit` (what
+    /// every settings table below and beside this one builds its ranges with).
+    pub const fn new(
+        what: &'static str,
+        fields: &'static str,
+        lo: f64,
+        hi: f64,
+        unit: &'static str,
+    ) -> Self {
+        Self {
+            what,
+            fields,
+            lo,
+            hi,
+            unit,
+        }
+    }
+}
+
 /// Coordinates (of the object's vertices, its centre of mass, A's position,
 /// the tool's contact point and centre of mass): within a metre of the
 /// origin.

@@ -165,10 +165,7 @@ pub fn nearest_holdable(
         grasp: [0.0; 2],
     };
     let nlp = build(sc, Layout::new(0), ends, &[cost], None);
-    let angles = x_hat.to_array();
-    let inside: [f64; 3] =
-        std::array::from_fn(|i| angles[i].clamp(sc.bounds[i].lo, sc.bounds[i].hi));
-    let start = StartingPoint::primal(knot_guess(sc, inside.into()).to_vec());
+    let start = StartingPoint::primal(knot_guess(sc, x_hat.clamped(&sc.bounds)).to_vec());
     let r = solve(started, &nlp, &start, opts, false)?;
     Ok((r.outcome == super::Outcome::Solved).then(|| r.trajectory.state(0)))
 }

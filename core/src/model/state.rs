@@ -1,6 +1,7 @@
 //! The state x = (θ_O, θ_T, θ_G): the object's angle about its pivot A, the
 //! tool's and the gripper's, all in the world frame (rad). θ_S = θ_T − θ_G
 //! is the tool's turn in the grasp, what the pads read.
+use super::scenario::Range;
 use serde::{Deserialize, Serialize};
 
 /// x = (θ_O, θ_T, θ_G) (rad). Files and messages write it as the array
@@ -25,6 +26,14 @@ impl State {
     /// In MODEL.md's order, as the knot vector z holds it.
     pub const fn to_array(self) -> [f64; 3] {
         [self.theta_o, self.theta_t, self.theta_g]
+    }
+
+    /// Each angle clamped into its bound (θ_O, θ_T, θ_G alike).
+    pub fn clamped(self, bounds: &[Range; 3]) -> Self {
+        let x = self.to_array();
+        Self::from(std::array::from_fn(|i| {
+            x[i].clamp(bounds[i].lo, bounds[i].hi)
+        }))
     }
 
     /// The same state with θ_O replaced.

@@ -33,13 +33,7 @@ pub mod ranges {
     use crate::model::limits::Limit;
 
     const fn setting(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
-        Limit {
-            what: "simulated robot setting",
-            fields,
-            lo,
-            hi,
-            unit,
-        }
+        Limit::new("simulated robot setting", fields, lo, hi, unit)
     }
 
     /// The grasp's slip at the start (the paper's Table I goes to 15°).

@@ -59,13 +59,7 @@ pub mod ranges {
     use crate::model::limits::Limit;
 
     const fn setting(fields: &'static str, lo: f64, hi: f64, unit: &'static str) -> Limit {
-        Limit {
-            what: "server setting",
-            fields,
-            lo,
-            hi,
-            unit,
-        }
+        Limit::new("server setting", fields, lo, hi, unit)
     }
 
     pub const WORKERS: Limit = setting("--workers", 1.0, 256.0, "");

@@ -310,10 +310,7 @@ impl Scenario {
         let b = &mut spec.bounds[0];
         (b.lo, b.hi) = (b.lo.max(p.from.min(p.to)), b.hi.min(p.from.max(p.to)));
         // A start from a solve may sit a rounding error outside its bounds.
-        let [o, t, g] = std::array::from_fn(|i| {
-            start.to_array()[i].clamp(spec.bounds[i].lo, spec.bounds[i].hi)
-        });
-        spec.start = State::new(o, t, g);
+        spec.start = start.clamped(&spec.bounds);
         (spec.goal, spec.horizon) = (p.to, horizon);
         let mut sc = Self::try_from(spec)?;
         sc.pivots = vec![*p];
