@@ -298,13 +298,22 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     assert!(e.log.iter().all(|l| l.misses == 0 && l.estimator_valid));
     let most = e.truth.iter().map(|t| t.theta_o).fold(f64::MIN, f64::max);
     assert!(most < 0.5f64.to_radians(), "θ_O reached {most} rad");
-    // At rest but for the estimate's jitter: over the last 10 s the gripper
-    // stays within 1.5 mm of where it ends.
-    let end = e.truth.last().unwrap();
+    // At rest but for the estimate's jitter: over the last 10 s of the plan
+    // and its 1 s hold the gripper stays within 1.5 mm of where it is then
+    // (the episode goes on after them, the object off the goal: "After the
+    // plan's end", docs/CONTROLLER.md).
+    // The last step of the plan and its hold is at t_end; the plant is
+    // where that step's command took it a control step later.
+    let t_end = sc.horizon as f64 * sc.dt + 1.0;
+    let end = e
+        .truth
+        .iter()
+        .rfind(|t| t.t <= t_end + sc.dt + 1e-9)
+        .unwrap();
     let moved = e
         .truth
         .iter()
-        .filter(|t| t.t > end.t - 10.0)
+        .filter(|t| t.t > end.t - 10.0 && t.t <= end.t)
         .map(|t| dist(t.p_g, end.p_g))
         .fold(0.0, f64::max);
     assert!(moved < 1.5e-3, "the gripper moved {moved} m");
@@ -315,7 +324,7 @@ fn believing_15_g_the_papers_closed_loop_stalls_where_the_model_puts_s_off_the_p
     let believed = tactool::paper::trial::believed_mass(&sc, 0.015).unwrap();
     let opts = SolveOptions::default();
     let plan = tactool::model::plan::plan(&believed, &opts).unwrap().report;
-    let l = e.log.last().unwrap();
+    let l = e.log.iter().rfind(|l| l.t <= t_end + 1e-9).unwrap();
     let x_hat = State::new(l.theta_o_est, l.theta_g_cmd + l.theta_s_est, l.theta_g_cmd);
     let reference =
         reference_from_plan(&plan.trajectory.theta_o, believed.horizon, believed.horizon);
@@ -453,17 +462,54 @@ fn one_trial_of_the_contact_at_knot_40_breaks_the_open_loops_contact_b_after_it_
     }
 }
 
-/// What the paper's Table I and II say of the closed loop, which ours does
-/// not do yet (`bench/PAPER.md`: the MPC's gripper drift).
+/// Table I's contact at knot 40 and Table II's believed 1000 g, one trial
+/// each, with the default preset. Believed 1000 g, the plan's first command
+/// (5.8 N) threw the 100 g box in 0.1 s; the loop now probes the force
+/// up from what the robot reports, estimates the mass from the wrench once
+/// the box turns, and steps the MPC with it: the estimate at the end within
+/// 15 % of the plant's 100 g.
 #[test]
-#[ignore = "the paper preset fails these cells (docs/BENCHMARKS.md); the default preset passes them (the test with the grasp term above)"]
-fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_200_g_the_closed_loop_succeeds() {
-    let (sc, p) = (Scenario::r1().unwrap(), protocol());
+fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_1000_g_the_default_loop_succeeds() {
+    let sc = Scenario::r1().unwrap();
+    let product = Protocol::new(CONTACT_FORCE, 1).unwrap();
     let mut planner = InProcess::default();
-    for id in ["d2:40", "mass:0.2"] {
-        let closed = run_trial(&cell(id), 0, ControllerKind::Closed, &sc, &p, &mut planner);
-        assert!(closed.success, "{id}: {:?}", closed.failure);
-    }
+    let d2 = run_trial(
+        &cell("d2:40"),
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &product,
+        &mut planner,
+    );
+    assert!(d2.success, "d2:40: {:?}", d2.failure);
+    let closed = run_trial(
+        &cell("mass:1.0"),
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &product,
+        &mut planner,
+    );
+    assert!(closed.success, "mass:1.0: {:?}", closed.failure);
+    let kg = closed.mass_estimate_kg;
+    assert!(
+        (kg - 0.1).abs() <= 0.015,
+        "estimated {kg} kg, the plant's is 0.1 kg"
+    );
+    // The paper's preset neither estimates nor gates: B is lost at once.
+    let paper = run_trial(
+        &cell("mass:1.0"),
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &protocol(),
+        &mut planner,
+    );
+    let f = paper
+        .failure
+        .expect("the paper's loop fails believed 1000 g");
+    assert!(f.t.is_some_and(|t| t < 1.0), "{f:?}");
+    assert!(paper.mass_estimate_kg.is_nan());
 }
 
 #[test]

@@ -71,6 +71,25 @@ fn the_mock_robot_speaks_grpc_with_reflection_and_checks_its_input() {
     let t: serde_json::Value = serde_json::from_str(&state).unwrap_or_default();
     let t = t["t"].as_f64().unwrap_or(f64::NAN);
     assert!(ok && (t - 0.5).abs() < 1e-9, "{state}");
+    // At rest, the wrench it reports is the stiffness controller's spring,
+    // Hooke's law on the state's own fields: K (commanded p_G − p_S), within
+    // the stated noise (0.02 N an axis: 4σ).
+    let (ok, state) = run(&[&lockstep.addr, "tactool.robot.v1.Robot/GetState"]);
+    let (_, info) = run(&[&lockstep.addr, "tactool.robot.v1.Robot/GetInfo"]);
+    let v: serde_json::Value = serde_json::from_str(&state).unwrap_or_default();
+    let k = serde_json::from_str::<serde_json::Value>(&info).unwrap_or_default()["graspStiffness"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
+    for axis in ["x", "y"] {
+        let f = v["wrench"][axis].as_f64().unwrap_or(f64::NAN);
+        let hooke = k
+            * (v["commandedPG"][axis].as_f64().unwrap_or(f64::NAN)
+                - v["pS"][axis].as_f64().unwrap_or(f64::NAN));
+        assert!(
+            ok && (f - hooke).abs() < 0.08,
+            "{axis}: {f} N, K Δp {hooke} N: {state}"
+        );
+    }
     let (ok, msg) = run(&[
         "-d",
         r#"{"p_g": {"x": 0.1, "y": 0.2}, "theta_g": 2.3}"#,

@@ -264,6 +264,8 @@ fn asynchronous_on_lockstep(planner: &mut (dyn Planner + Send)) -> EpisodeResult
     let sc = Scenario::r1().unwrap();
     let mut cfg = EpisodeConfig::paper();
     cfg.control.mpc.mode = MpcMode::Asynchronous;
+    // The plan and its hold only, whatever the object does (171 steps).
+    cfg.recovery = None;
     run(&sc, &cfg, planner, &mut robot(&sc, 0.0, 1)).unwrap()
 }
 
@@ -387,6 +389,9 @@ fn claimed_real_time(
 ) -> EpisodeResult {
     let sc = Scenario::r1().unwrap();
     let mut cfg = EpisodeConfig::paper();
+    // The plan and its hold only: these runs count steps and misses, and
+    // the object, its steps refused, never reaches the goal.
+    cfg.recovery = None;
     let c = &mut cfg.control;
     c.mpc.mode = if asynchronous {
         MpcMode::Asynchronous

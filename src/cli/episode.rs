@@ -207,9 +207,20 @@ pub struct ControllerArgs {
     /// only; 0: none).
     #[arg(long, value_name = "L", value_parser = integral_gain, help_heading = "Controller")]
     pub mpc_integral: Option<f64>,
+    /// command.force_rate: until the mass estimate is confident, the
+    /// commanded force may grow this many N/s until the object turns, then
+    /// not at all (0: unlimited).
+    #[arg(long, value_name = "N_PER_S", value_parser = force_rate, help_heading = "Controller")]
+    pub force_rate: Option<f64>,
     /// estimator.history: samples in the estimator's sliding history.
     #[arg(long, value_name = "N", value_parser = history, help_heading = "Controller")]
     pub estimator_history: Option<usize>,
+    /// estimator.mass: estimate the object's mass from the wrench the robot
+    /// reports and step the MPC with it once confident (`--estimate-mass
+    /// false`: the believed mass throughout, as the paper).
+    #[arg(long, value_name = "BOOL", num_args = 0..=1, default_missing_value = "true",
+          help_heading = "Controller")]
+    pub estimate_mass: Option<bool>,
     /// safety.max_age_knots: an MPC answer older than this is not applied.
     #[arg(long, value_name = "N", value_parser = max_age_knots, help_heading = "Controller")]
     pub max_age_knots: Option<usize>,
@@ -247,7 +258,9 @@ impl ControllerArgs {
         c.command.lead_knots = self.lead_knots.unwrap_or(c.command.lead_knots);
         c.command.lead_force = self.lead_force.unwrap_or(c.command.lead_force);
         set(&mut c.command.integral, self.mpc_integral);
+        set(&mut c.command.force_rate, self.force_rate);
         c.estimator.history = self.estimator_history.unwrap_or(c.estimator.history);
+        c.estimator.mass = self.estimate_mass.unwrap_or(c.estimator.mass);
         c.safety.max_age_knots = self.max_age_knots.unwrap_or(c.safety.max_age_knots);
         c.safety.max_misses = self.max_misses.unwrap_or(c.safety.max_misses);
         c.validate().map_err(|e| super::InvalidArg(e.to_string()))?;
@@ -309,6 +322,9 @@ fn grasp_weight(v: &str) -> Result<f64, String> {
 }
 fn integral_gain(v: &str) -> Result<f64, String> {
     within(&ranges::INTEGRAL, "--mpc-integral", v)
+}
+fn force_rate(v: &str) -> Result<f64, String> {
+    within(&ranges::FORCE_RATE, "--force-rate", v)
 }
 fn max_iter(v: &str) -> Result<u32, String> {
     count(&ranges::MAX_ITER, "--mpc-max-iter", v)

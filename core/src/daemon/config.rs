@@ -73,6 +73,10 @@ pub struct CommandConfig {
     /// step adds L times B's shortfall (where the last answer put B now,
     /// less where x̂ has it) to an offset the gripper is sent by; 0: none.
     pub integral: f64,
+    /// While the mass estimate is not yet confident (`estimator.mass`),
+    /// the commanded force may grow by this many N a second until the
+    /// object turns, and not at all after, until it is (0: unlimited).
+    pub force_rate: f64,
 }
 
 /// The tactile estimator.
@@ -81,6 +85,10 @@ pub struct CommandConfig {
 pub struct EstimatorSection {
     /// Samples in the sliding history (one per control step).
     pub history: usize,
+    /// Estimate the object's mass from the wrench the robot reports, step
+    /// the MPC with it once confident, and send no more force than probing
+    /// allows before (`command.force_rate`; docs/MODEL.md, X5).
+    pub mass: bool,
 }
 
 /// When the loop stops trusting an answer or the robot.
@@ -175,13 +183,17 @@ impl Default for CommandConfig {
             lead_knots: 4,
             lead_force: true,
             integral: 0.25,
+            force_rate: 1.0,
         }
     }
 }
 
 impl Default for EstimatorSection {
     fn default() -> Self {
-        Self { history: 200 }
+        Self {
+            history: 200,
+            mass: true,
+        }
     }
 }
 
@@ -224,7 +236,12 @@ impl ControllerConfig {
             command: CommandConfig {
                 lead_force: false,
                 integral: 0.0,
+                force_rate: 0.0,
                 ..d.command
+            },
+            estimator: EstimatorSection {
+                mass: false,
+                ..d.estimator
             },
             ..d
         }
@@ -246,6 +263,7 @@ impl ControllerConfig {
         LATENCY_MS.check("mpc.assumed_latency_ms", m.assumed_latency_ms)?;
         LEAD_KNOTS.check("command.lead_knots", c.lead_knots as f64)?;
         INTEGRAL.check("command.integral", c.integral)?;
+        FORCE_RATE.check("command.force_rate", c.force_rate)?;
         HISTORY.check("estimator.history", e.history as f64)?;
         BUDGET_MS.check("safety.step_budget_ms", s.step_budget_ms)?;
         MAX_AGE_KNOTS.check("safety.max_age_knots", s.max_age_knots as f64)?;
@@ -329,6 +347,7 @@ pub mod ranges {
     pub const LATENCY_MS: Limit = setting("mpc.assumed_latency_ms", 0.0, 10_000.0, "ms");
     pub const LEAD_KNOTS: Limit = setting("command.lead_knots", 1.0, 40.0, "knots");
     pub const INTEGRAL: Limit = setting("command.integral", 0.0, 1.0, "");
+    pub const FORCE_RATE: Limit = setting("command.force_rate", 0.0, 100.0, "N/s");
     pub const HISTORY: Limit = setting("estimator.history", 2.0, 100_000.0, "samples");
     pub const BUDGET_MS: Limit = setting("safety.step_budget_ms", 1.0, 60_000.0, "ms");
     pub const MAX_AGE_KNOTS: Limit = setting("safety.max_age_knots", 0.0, 1000.0, "knots");
@@ -360,9 +379,12 @@ mod tests {
         assert_eq!(p.mpc.grasp_weight, 0.0);
         assert!(!p.mpc.nearest && !p.command.lead_force);
         assert_eq!(p.command.integral, 0.0);
-        // Only the four departures differ from the default.
+        // Nor does it estimate the mass or limit the force's rise.
+        assert!(!p.estimator.mass && p.command.force_rate == 0.0);
+        // Only those departures differ from the default.
         let d = ControllerConfig::default();
-        assert_eq!((p.estimator, p.safety), (d.estimator, d.safety));
+        assert_eq!(p.safety, d.safety);
+        assert_eq!(p.estimator.history, d.estimator.history);
         assert_eq!(p.command.lead_knots, d.command.lead_knots);
     }
 

@@ -9,8 +9,10 @@
 //! its own), solved with Ipopt through the NLP layer. When A or B slips the
 //! points leave the circle: the residual grows and the estimate says it is
 //! invalid instead of returning a confident wrong angle.
+mod mass;
 mod sliding;
 
+pub use mass::{sample as mass_sample, MassConfig, MassEstimate, MassEstimator};
 pub use sliding::{SlidingEstimator, Update};
 
 use crate::model::geometry::{add, rot_c};

@@ -57,6 +57,9 @@ pub struct Reading {
     pub theta_g: f64,
     /// The newest tactile frame.
     pub frame: TactileFrame,
+    /// The force the gripper applies to the tool at S (W, N), where the
+    /// robot reports it.
+    pub wrench: Option<[f64; 2]>,
     /// Ground truth, from a simulator only.
     pub truth: Option<Truth>,
 }

@@ -50,6 +50,12 @@ pub const MAX_DURATION: f64 = 60.0;
 /// no time is refused.
 pub const MAX_SPEED: f64 = 1.0;
 pub const MAX_TURN: f64 = std::f64::consts::TAU;
+/// The standard deviation of the wrench the robot reports (N, each axis):
+/// about what a Franka's estimated external force scatters by at rest
+/// (its joint-torque sensors, mapped through the Jacobian, about
+/// ±0.05 N peak-to-peak on a still arm), a fifth of the nominal push's
+/// 0.2 N on R1.
+pub const WRENCH_NOISE: f64 = 0.02;
 /// The truth log keeps the newest hour of samples (at 100 a second).
 pub const MAX_TRUTH: usize = 360_000;
 
@@ -57,6 +63,9 @@ pub struct SimRobot {
     sim: Sim,
     gel: GelModel,
     noise: Noise,
+    /// The reported wrench's noise (its own stream: the pads' frames do not
+    /// depend on how often the wrench is read).
+    wrench_noise: Noise,
     reference: TactileFrame,
     frame: TactileFrame,
     frame_t: f64,
@@ -90,6 +99,7 @@ impl SimRobot {
             sim,
             gel,
             noise,
+            wrench_noise: Noise::new(seed ^ 0x57_52_45_4E_43_48),
             reference,
             frame,
             frame_t: 0.0,
@@ -113,6 +123,17 @@ impl SimRobot {
     /// The commanded gripper position and angle (where the segment is now).
     pub fn commanded(&self) -> ([f64; 2], f64) {
         self.sim.commanded()
+    }
+
+    /// The gripper's force on the tool as the arm reports it: the grasp
+    /// spring's, with [`WRENCH_NOISE`].
+    fn wrench(&mut self) -> [f64; 2] {
+        let f = self.sim.mean_grip_force();
+        let n = &mut self.wrench_noise;
+        [
+            f[0] + WRENCH_NOISE * n.gaussian(),
+            f[1] + WRENCH_NOISE * n.gaussian(),
+        ]
     }
 
     /// The ground truth now: the log's newest sample (recorded every tick).
@@ -181,6 +202,7 @@ impl Robot for SimRobot {
             p_s: truth.p_s,
             theta_g: truth.theta_g,
             frame: self.frame.clone(),
+            wrench: Some(self.wrench()),
             truth: Some(truth),
         })
     }

@@ -225,6 +225,11 @@ pub struct Sim {
     tool_tip: [f64; 2],
     t: f64,
     last_theta_t: f64,
+    /// The grasp spring's force on the tool at S in the last physics step
+    /// (W, N): what the arm's stiffness controller applies.
+    grip_force: [f64; 2],
+    /// Its mean over the last [`Sim::advance`].
+    mean_grip_force: [f64; 2],
 }
 
 fn v(a: [f64; 2]) -> Vector {
@@ -392,6 +397,8 @@ impl Sim {
             tool_tip: sc.tool.tip,
             t: 0.0,
             last_theta_t: theta_t,
+            grip_force: [0.0; 2],
+            mean_grip_force: [0.0; 2],
         }
     }
 
@@ -419,12 +426,24 @@ impl Sim {
         self.cfg.grasp_stiffness
     }
 
+    /// The force the gripper applied to the tool at S (W, N: the grasp
+    /// spring and its damper), averaged over the last [`Sim::advance`], as
+    /// an arm low-passes its wrench estimate: a physics step's own force
+    /// rings with the tool on its spring (16 Hz) and read one step at a
+    /// time put R1's mass estimate 15 % low.
+    pub fn mean_grip_force(&self) -> [f64; 2] {
+        self.mean_grip_force
+    }
+
     /// Advances by `duration` seconds.
     pub fn advance(&mut self, duration: f64) {
         let steps = (duration / self.cfg.step).round().max(1.0) as usize;
+        let mut sum = [0.0; 2];
         for _ in 0..steps {
             self.substep();
+            sum = add(sum, self.grip_force);
         }
+        self.mean_grip_force = [sum[0] / steps as f64, sum[1] / steps as f64];
     }
 
     fn substep(&mut self) {
@@ -445,6 +464,7 @@ impl Sim {
             k * (self.p_g[0] - p_s[0]) - c * v_s[0],
             k * (self.p_g[1] - p_s[1]) - c * v_s[1],
         ];
+        self.grip_force = f;
         // The pads: a rotational spring that slips past the grip's limit.
         let twist = self.theta_g + self.grasp_rest - theta_t;
         let limit = match self.grip {

@@ -60,15 +60,29 @@ pub struct CellResult {
     /// The paper's successes out of 5 (open: null for "N/A").
     pub paper: Option<PaperCell>,
     /// Final θ_O of every trial (degrees), open and closed.
-    pub final_theta_o_deg: FinalAngles,
+    pub final_theta_o_deg: PerLoop,
+    /// The object's mass each trial's loop estimated at its end (kg; null:
+    /// none, the open loop, a preset that does not estimate it).
+    pub mass_estimate_kg: PerLoop,
 }
 
+/// One number per trial, of each loop.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
-pub struct FinalAngles {
+pub struct PerLoop {
     #[serde(deserialize_with = "readback::nans_for_nulls")]
     pub open: Vec<f64>,
     #[serde(deserialize_with = "readback::nans_for_nulls")]
     pub closed: Vec<f64>,
+}
+
+impl PerLoop {
+    /// Loop `c`'s numbers.
+    pub fn of(&mut self, c: ControllerKind) -> &mut Vec<f64> {
+        match c {
+            ControllerKind::Open => &mut self.open,
+            ControllerKind::Closed => &mut self.closed,
+        }
+    }
 }
 
 impl CellResult {
@@ -86,6 +100,7 @@ pub struct Outcome {
     pub success: bool,
     pub failure: Option<TrialFailure>,
     pub final_theta_o_deg: f64,
+    pub mass_estimate_kg: f64,
     pub episode: Option<EpisodeResult>,
 }
 
@@ -127,6 +142,7 @@ pub fn run_trial(
                 success: r.summary.success,
                 failure,
                 final_theta_o_deg: deg,
+                mass_estimate_kg: r.summary.mass_estimate_kg,
                 episode: Some(r),
             }
         }
@@ -134,6 +150,7 @@ pub fn run_trial(
             success: false,
             failure: Some(fail(ERROR, None, None, f64::NAN, format!("{e:#}"))),
             final_theta_o_deg: f64::NAN,
+            mass_estimate_kg: f64::NAN,
             episode: None,
         },
     }
@@ -163,17 +180,19 @@ pub fn run_cells(
                 trials,
                 failures: Vec::new(),
                 paper: cell.paper,
-                final_theta_o_deg: FinalAngles::default(),
+                final_theta_o_deg: PerLoop::default(),
+                mass_estimate_kg: PerLoop::default(),
             };
             for i in 0..trials {
                 for c in [ControllerKind::Open, ControllerKind::Closed] {
                     let o = run_trial(cell, i, c, r1, p, planner);
-                    let (wins, finals) = match c {
-                        ControllerKind::Open => (&mut r.open, &mut r.final_theta_o_deg.open),
-                        ControllerKind::Closed => (&mut r.closed, &mut r.final_theta_o_deg.closed),
+                    let wins = match c {
+                        ControllerKind::Open => &mut r.open,
+                        ControllerKind::Closed => &mut r.closed,
                     };
                     *wins += usize::from(o.success);
-                    finals.push(o.final_theta_o_deg);
+                    r.final_theta_o_deg.of(c).push(o.final_theta_o_deg);
+                    r.mass_estimate_kg.of(c).push(o.mass_estimate_kg);
                     r.failures.extend(o.failure);
                     if let Some(e) = &o.episode {
                         episode(cell, i, c, e);

@@ -1,6 +1,6 @@
 //! A cell's result read back from its JSON: a `bench paper --jobs` child
 //! process answers with the JSON one process prints.
-use super::{Cell, CellResult, FinalAngles, Name, TrialFailure, ERROR, UNKNOWN};
+use super::{Cell, CellResult, Name, PerLoop, TrialFailure, ERROR, UNKNOWN};
 use crate::daemon::{Cause, CauseKind};
 use serde::{Deserialize, Deserializer};
 
@@ -11,7 +11,9 @@ struct Tally {
     closed: usize,
     trials: usize,
     failures: Vec<TrialFailure>,
-    final_theta_o_deg: FinalAngles,
+    final_theta_o_deg: PerLoop,
+    #[serde(default)]
+    mass_estimate_kg: PerLoop,
 }
 
 impl CellResult {
@@ -26,6 +28,7 @@ impl CellResult {
             trials: t.trials,
             failures: t.failures,
             final_theta_o_deg: t.final_theta_o_deg,
+            mass_estimate_kg: t.mass_estimate_kg,
         })
     }
 }

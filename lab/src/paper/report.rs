@@ -39,6 +39,8 @@ pub fn output(
             "lead_force": control.command.lead_force,
             "mpc_integral": control.command.integral,
             "lead_knots": control.command.lead_knots,
+            "estimate_mass": control.estimator.mass,
+            "force_rate_n_per_s": control.command.force_rate,
             "contact": {
                 "force_n": protocol.contact_force,
                 "point_object_frame_m": super::trial::CONTACT_POINT,
@@ -81,13 +83,15 @@ pub fn print_tables(results: &[CellResult], trials: usize, c: &ControllerConfig,
     );
     let on = |b: bool| if b { "on" } else { "off" };
     println!(
-        "Controller: preset {}; MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, integral gain {}, a lead of {} knots{}.",
+        "Controller: preset {}; MPC grasp weight {}, a step from the nearest holdable state when x̂ does not hold {}, the lead knot's force commanded {}, integral gain {}, a lead of {} knots, the mass estimated from the robot's wrench {} (the force's rise before it {} N/s){}.",
         preset_name(c),
         c.mpc.grasp_weight,
         on(c.mpc.nearest),
         on(c.command.lead_force),
         c.command.integral,
         c.command.lead_knots,
+        on(c.estimator.mass),
+        c.command.force_rate,
         if *c == ControllerConfig::paper() { " (the paper's MPC)" } else { "" }
     );
     for (title, groups) in [

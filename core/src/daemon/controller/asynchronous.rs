@@ -131,7 +131,7 @@ impl AsyncMpc {
             None => predict(x0, s.plan, 0, k_at, k_then),
         };
         t.move_warm_to(s, k_then);
-        let segment = s.segment(tick.segment, x_pred.theta_o);
+        let segment = t.adapt.scenario(s, tick.segment, x_pred.theta_o);
         let from = holding(segment.as_ref().unwrap_or(s.sc), x_pred);
         let job = Job {
             x_hat: x_pred,

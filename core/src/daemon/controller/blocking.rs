@@ -121,12 +121,14 @@ impl Blocking {
     /// answer from x̂: one from the nearest holdable state starts off x̂ by that
     /// state's gap, which is no shortfall of the plant (counted, it walked the
     /// gripper back after a 20° slip and lost B).
-    fn integrate(&mut self, s: &Setup, tick: &Tick, x_hat: State, elapsed: f64) {
+    /// Not while the force gate holds the force that turned the object
+    /// ([`Adapt::integrating`](super::adapt::Adapt::integrating)).
+    fn integrate(&mut self, t: &Tracker, s: &Setup, tick: &Tick, x_hat: State, elapsed: f64) {
         let l = s.control.command.integral;
         let Some(last) = self.solved.as_ref() else {
             return;
         };
-        if l == 0.0 || !tick.estimate_valid || !last.from_x_hat {
+        if l == 0.0 || !tick.estimate_valid || !last.from_x_hat || !t.adapt.integrating() {
             return;
         }
         let expected = last.theta_o_at(elapsed, s.sc.dt);
@@ -148,10 +150,10 @@ impl Blocking {
         let x_hat = x_hat(tick);
         let reference = reference_from_plan(&s.plan.theta_o, k, s.last());
         t.move_warm_to(s, stamp);
-        self.integrate(s, tick, x_hat, elapsed);
+        self.integrate(t, s, tick, x_hat, elapsed);
         t.stats.since.get_or_insert_with(Instant::now);
-        let segment = s.segment(tick.segment, x_hat.theta_o);
-        let scenario = segment.as_ref().unwrap_or(s.sc);
+        let own = t.adapt.scenario(s, tick.segment, x_hat.theta_o);
+        let scenario = own.as_ref().unwrap_or(s.sc);
         let from = holding(scenario, x_hat);
         let step = MpcStep {
             scenario,

@@ -98,13 +98,20 @@ impl Controller for ClosedLoop<'_> {
                 asked: None,
                 rt: RealTimeLog::default(),
             },
-            Phase::Tracking { since } => self.mpc.act(&mut self.tracker, s, tick, since),
+            Phase::Tracking { since } => {
+                self.tracker.adapt.observe(s, tick);
+                let a = self.mpc.act(&mut self.tracker, s, tick, since);
+                self.tracker.adapt.gate(s, tick, a)
+            }
         }
     }
 
     fn bridge(&self, s: &Setup, tick: &Tick) -> Option<(Action, f64)> {
         match self.phase {
-            Phase::Tracking { since } => self.mpc.bridge(s, tick, since),
+            Phase::Tracking { since } => self
+                .mpc
+                .bridge(s, tick, since)
+                .map(|(a, ahead)| (self.tracker.adapt.limit(s, a), ahead)),
             Phase::Approaching(_) => None,
         }
     }

@@ -3,6 +3,7 @@
 //! then tracks the plan with the tactile MPC ([`Phase::Tracking`]): waiting
 //! for each step (`blocking`) or posting it to a solver thread
 //! (`asynchronous`), from what both carry (`tracker`).
+mod adapt;
 mod asynchronous;
 mod blocking;
 mod closed_loop;
@@ -15,8 +16,7 @@ pub use open_loop::OpenLoop;
 
 use super::config::ControllerConfig;
 use super::planner::{Planner, Step};
-use crate::estimator::EstimatorConfig;
-use crate::estimator::Observation;
+use crate::estimator::{EstimatorConfig, MassEstimate, Observation};
 use crate::model::geometry::{add, rot_c};
 use crate::model::holding::Holding;
 use crate::model::pivots;
@@ -104,16 +104,17 @@ impl Setup<'_> {
         self.knot_at(t).min(self.last())
     }
 
-    /// The segment's scenario an MPC step from θ_O solves when the loop is
-    /// on segment `current` (`None`: the episode's, one pivot). A hand-over
+    /// The segment of `base` (the planner's scenario, or it with the
+    /// estimated mass) an MPC step from θ_O solves when the loop is on
+    /// segment `current` (`None`: one pivot, `base` itself). A hand-over
     /// counts as reached a little before its angle
     /// ([`pivots::segment_tracked`]).
-    fn segment(&self, current: usize, theta_o: f64) -> Option<Scenario> {
-        if self.sc.pivots().len() == 1 {
+    fn segment(&self, base: &Scenario, current: usize, theta_o: f64) -> Option<Scenario> {
+        if base.pivots().len() == 1 {
             return None;
         }
-        let i = pivots::segment_tracked(self.sc.pivots(), current, theta_o);
-        self.sc.segment_for(i, theta_o).ok()
+        let i = pivots::segment_tracked(base.pivots(), current, theta_o);
+        base.segment_for(i, theta_o).ok()
     }
 
     /// Whether an answer `latency` after its step was asked came too late:
@@ -151,6 +152,8 @@ pub struct Tick<'a> {
     pub estimator: &'a EstimatorConfig,
     /// The pivot segment the loop is on (its estimator's model).
     pub segment: usize,
+    /// The object's mass estimated so far (`estimator.mass`).
+    pub mass: Option<MassEstimate>,
     /// The last command: gripper position and angle, and when it is to be
     /// reached (s since the episode started).
     pub command: ([f64; 2], f64),

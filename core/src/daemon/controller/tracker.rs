@@ -2,6 +2,7 @@
 //! loops, the blocking and the asynchronous, do alike: the warm start, the
 //! held force, the statistics, and the one rule by which an answer is
 //! applied or counted a miss ([`Tracker::take`]).
+use super::adapt::Adapt;
 use super::{Action, MpcStats, Setup, Tick};
 use crate::daemon::planner::{Step, Unreachable, Warm};
 use crate::model::mpc::WarmStart;
@@ -17,6 +18,8 @@ pub(super) struct Tracker {
     /// The force of the last MPC command, which [`Tracker::hold`] keeps.
     pub(super) held_force: [f64; 2],
     pub(super) stats: MpcStats,
+    /// The mass the MPC steps with and the force gate.
+    pub(super) adapt: Adapt,
 }
 
 /// What became of an MPC answer ([`Tracker::take`]).
@@ -45,6 +48,7 @@ impl Tracker {
             warm_knot: 0,
             held_force: s.plan.w_g[0],
             stats: MpcStats::default(),
+            adapt: Adapt::new(s),
         }
     }
 

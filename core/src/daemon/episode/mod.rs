@@ -10,7 +10,7 @@ use super::controller::{controller, AsyncMpc, ControllerKind, MpcLink, Setup};
 use super::planner::Planner;
 use super::realtime::solver_thread;
 use super::verdict::{Cause, CauseKind, Verdict};
-use crate::estimator::{EstimatorConfig, SlidingEstimator};
+use crate::estimator::{EstimatorConfig, MassConfig, MassEstimator, SlidingEstimator};
 use crate::model::transcription::Layout;
 use crate::model::Scenario;
 use crate::robot::Robot;
@@ -35,6 +35,33 @@ pub struct EpisodeConfig {
     pub hold: f64,
     /// Longest contact loss at B that still counts as success (s).
     pub max_b_loss: f64,
+    /// Going on past the hold until the object is back at the goal, both
+    /// loops alike (`None`: the episode ends with the hold).
+    pub recovery: Option<Recovery>,
+}
+
+/// How an episode goes on after the plan's end and its hold: until the
+/// estimated θ_O has stayed within `tolerance` of the goal for
+/// `settle_knots` knots, at most `limit_knots` knots after the plan's end.
+/// The loop judges by its estimate (it has no ground truth), so the
+/// tolerance is half the judge's 2°.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Recovery {
+    pub tolerance: f64,
+    pub settle_knots: f64,
+    pub limit_knots: f64,
+}
+
+impl Default for Recovery {
+    /// 1°, 10 knots (1 s on R1), 100 knots after the plan's end: enough
+    /// to turn R1's box from 0° back to 20° at its rate limit (80 knots).
+    fn default() -> Self {
+        Self {
+            tolerance: 1f64.to_radians(),
+            settle_knots: 10.0,
+            limit_knots: 100.0,
+        }
+    }
 }
 
 impl Default for EpisodeConfig {
@@ -53,6 +80,7 @@ impl EpisodeConfig {
             seed: 1,
             hold: 1.0,
             max_b_loss: 0.3,
+            recovery: Some(Recovery::default()),
         }
     }
 
@@ -102,6 +130,14 @@ pub struct StepLog {
     /// the inequality that sets it (NaN / None: no step asked).
     pub asked_margin_n: f64,
     pub asked_binding: Option<&'static str>,
+    /// The object's mass estimated from the robot's wrench so far (kg;
+    /// NaN: none yet), and whether it is confident enough to be used.
+    pub mass_kg: f64,
+    pub mass_confident: bool,
+    /// The gripper's force on the tool as the robot reports it (W, N; NaN:
+    /// not reported).
+    pub wrench_x: f64,
+    pub wrench_y: f64,
 }
 
 /// The outcome: the summary, the step log and the ground truth
@@ -138,6 +174,15 @@ pub struct Summary {
     pub mpc_late: usize,
     pub max_age_knots: f64,
     pub steps: usize,
+    /// Since when (s) the estimated θ_O has stayed within the recovery's
+    /// tolerance of the goal, to the end (NaN: it did not end there; without
+    /// a recovery, the time is not tracked).
+    pub settled_at_s: f64,
+    /// The object's mass as estimated at the end (kg; NaN: never
+    /// estimated, e.g. a robot that reports no wrench), and whether it was
+    /// confident.
+    pub mass_estimate_kg: f64,
+    pub mass_confident: bool,
     /// Why the loop stopped before the episode's end (the robot's clock
     /// jumped or stalled, a call to the robot failed, the planner failed
     /// every call; `cause` names which), having commanded a firm hold;
@@ -226,10 +271,15 @@ pub fn run_episode_with(
         regression: &regression,
         reference_frame: &reference_frame,
         // The plan and the hold, on the robot's clock (a real-time loop
-        // that falls behind takes fewer steps, not more time).
-        duration: sc.horizon as f64 * sc.dt + cfg.hold,
+        // that falls behind takes fewer steps, not more time), and the
+        // recovery after them.
+        end: step::End::new(sc, cfg.hold, cfg.recovery),
         clock: ClockWatch::new(control.clock_limits(), robot.real_time()),
         segment: 0,
+        mass: control
+            .estimator
+            .mass
+            .then(|| MassEstimator::new(MassConfig::default())),
     };
     let run = if asynchronous {
         let (job_tx, job_rx) = mpsc::channel();
@@ -263,6 +313,7 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
         stats,
         kind,
         stopped,
+        settled_at,
     } = run;
     let summary = Summary {
         controller: kind,
@@ -296,6 +347,9 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
             .filter(|a| a.is_finite())
             .fold(f64::NAN, f64::max),
         steps: log.len(),
+        settled_at_s: settled_at.unwrap_or(f64::NAN),
+        mass_estimate_kg: log.last().map_or(f64::NAN, |l| l.mass_kg),
+        mass_confident: log.last().is_some_and(|l| l.mass_confident),
         stopped: stopped.map(|(_, why)| why),
     };
     EpisodeResult {

@@ -10,12 +10,17 @@
 //! hold where the gripper was last sent (it does not move; its stiffness
 //! keeps the force that command carried, so that the object stays where it
 //! is rather than falling back) and stops, the cause named.
+use super::Recovery;
 use super::StepLog;
 use crate::daemon::clock::ClockWatch;
 use crate::daemon::controller::{Action, Controller, ControllerKind, MpcStats, Setup, Tick};
 use crate::daemon::CauseKind;
-use crate::estimator::{EstimatorConfig, Observation, SlidingEstimator, Update};
+use crate::estimator::{
+    EstimatorConfig, MassEstimate, MassEstimator, Observation, SlidingEstimator, Update,
+};
 use crate::model::pivots;
+use crate::model::Scenario;
+use crate::model::State;
 use crate::robot::{GripperCommand, Reading, Robot};
 use crate::tactile::{SlipRegression, TactileFrame};
 use std::time::Instant;
@@ -25,11 +30,13 @@ pub(super) struct Sensing<'a> {
     pub estimator: SlidingEstimator,
     pub regression: &'a SlipRegression,
     pub reference_frame: &'a TactileFrame,
-    /// The episode's length on the robot's clock (s).
-    pub duration: f64,
+    /// When the episode ends (robot clock).
+    pub end: End,
     pub clock: ClockWatch,
     /// The pivot segment the estimator fits.
     pub segment: usize,
+    /// The object's mass from the robot's wrench (`estimator.mass`).
+    pub mass: Option<MassEstimator>,
 }
 
 /// One step's sensing: the reading and what the loop derives from it.
@@ -41,6 +48,7 @@ struct Sensed {
     theta_s: f64,
     obs: Observation,
     update: Update,
+    mass: Option<MassEstimate>,
 }
 
 /// Why the loop ends.
@@ -60,6 +68,59 @@ pub(super) struct Run {
     pub stats: MpcStats,
     pub kind: ControllerKind,
     pub stopped: Option<(CauseKind, String)>,
+    /// Since when θ̂_O has stayed at the goal (s; `None`: it did not end
+    /// there, or no recovery was asked).
+    pub settled_at: Option<f64>,
+}
+
+/// When the episode ends: after the plan and the hold, or with a
+/// [`Recovery`], once the estimate has settled at the goal after them, at
+/// the latest at the recovery's limit.
+pub(super) struct End {
+    /// The plan and the hold (s).
+    min: f64,
+    /// The plan's end plus the recovery's limit (s).
+    max: f64,
+    goal: f64,
+    recovery: Option<(Recovery, f64)>,
+    settled_since: Option<f64>,
+}
+
+impl End {
+    pub fn new(sc: &Scenario, hold: f64, recovery: Option<Recovery>) -> Self {
+        let plan = sc.horizon as f64 * sc.dt;
+        let min = plan + hold;
+        Self {
+            min,
+            max: recovery.map_or(min, |r| (plan + r.limit_knots * sc.dt).max(min)),
+            goal: sc.goal,
+            recovery: recovery.map(|r| (r, r.settle_knots * sc.dt)),
+            settled_since: None,
+        }
+    }
+
+    /// Takes a step's estimate at `t`.
+    fn observe(&mut self, t: f64, theta_o: f64, valid: bool) {
+        let Some((r, _)) = self.recovery else {
+            return;
+        };
+        if valid && (theta_o - self.goal).abs() <= r.tolerance {
+            self.settled_since.get_or_insert(t);
+        } else {
+            self.settled_since = None;
+        }
+    }
+
+    /// Whether the episode is over at `t` (half a control step of slack).
+    fn over(&self, t: f64, period: f64) -> bool {
+        let t = t - period / 2.0;
+        match (self.recovery, self.settled_since) {
+            _ if t > self.max => true,
+            (None, _) => t > self.min,
+            (Some((_, settle)), Some(since)) => t > self.min && t - since >= settle,
+            (Some(_), None) => false,
+        }
+    }
 }
 
 /// The loop's state: the law, the robot, the last command.
@@ -125,6 +186,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             log: self.log,
             max_err: self.max_err,
             stopped,
+            settled_at: self.sensing.end.settled_since,
         })
     }
 
@@ -142,6 +204,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             estimate_valid: s.update.valid(),
             estimator: self.sensing.estimator.config(),
             segment: self.sensing.segment,
+            mass: s.mass,
             command: self.command,
             command_until: self.command_until,
         };
@@ -226,7 +289,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             return Ok(Err(Stop::Fault(CauseKind::RobotClock, fault.to_string())));
         }
         let t = reading.t - self.t_start;
-        if t > ctx.duration + period / 2.0 {
+        if ctx.end.over(t, period) {
             return Ok(Err(Stop::End));
         }
         let theta_s = ctx.regression.predict(&reading.frame, ctx.reference_frame);
@@ -245,6 +308,18 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
                 ctx.segment = segment;
             }
         }
+        let x_hat = update.valid().then(|| {
+            State::new(
+                update.theta_o,
+                obs.theta_g + theta_s + ctx.estimator.config().delta,
+                obs.theta_g,
+            )
+        });
+        ctx.end.observe(t, update.theta_o, update.valid());
+        let mass = ctx
+            .mass
+            .as_mut()
+            .and_then(|m| m.update(sc, x_hat, reading.wrench));
         Ok(Ok(Sensed {
             reading,
             read_at,
@@ -252,6 +327,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             theta_s,
             obs,
             update,
+            mass,
         }))
     }
 
@@ -285,6 +361,10 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             holding: a.rt.holding,
             asked_margin_n: a.asked.map_or(f64::NAN, |h| h.margin),
             asked_binding: a.asked.map(|h| h.binding.name()),
+            mass_kg: s.mass.map_or(f64::NAN, |m| m.kg),
+            mass_confident: s.mass.is_some_and(|m| m.confident),
+            wrench_x: s.reading.wrench.map_or(f64::NAN, |w| w[0]),
+            wrench_y: s.reading.wrench.map_or(f64::NAN, |w| w[1]),
         });
     }
 
@@ -321,5 +401,36 @@ fn command_timing(real_time: bool, t: f64, period: f64, spent: std::time::Durati
         (duration, t + spent + duration)
     } else {
         (period, t + period)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// R1: a 16 s plan, a 1 s hold, so 17 s at least; with the default
+    /// recovery, the estimate 1° from 20° for 10 knots (1 s) and at most 100
+    /// knots (10 s) after the plan's end, i.e. 26 s.
+    #[test]
+    fn an_episode_goes_on_until_the_estimate_settles_at_the_goal_or_the_limit() {
+        let sc = Scenario::r1().unwrap();
+        let (goal, period) = (sc.goal, 0.1);
+        let without = End::new(&sc, 1.0, None);
+        assert!(!without.over(17.0, period) && without.over(17.1, period));
+        // Off the goal at the hold's end: on, until the limit.
+        let mut end = End::new(&sc, 1.0, Some(Recovery::default()));
+        end.observe(17.0, goal - 5f64.to_radians(), true);
+        assert!(!end.over(17.1, period) && !end.over(25.9, period));
+        assert!(end.over(26.1, period));
+        // Back within 1° at 20 s: over once 1 s has passed since, not before.
+        end.observe(20.0, goal - 0.9f64.to_radians(), true);
+        assert!(!end.over(20.9, period) && end.over(21.05, period));
+        // An invalid estimate, or one that leaves the tolerance, starts over.
+        end.observe(21.0, goal, false);
+        assert!(!end.over(21.1, period));
+        // A run already at the goal when the plan ends stops with the hold.
+        let mut end = End::new(&sc, 1.0, Some(Recovery::default()));
+        end.observe(12.0, goal, true);
+        assert!(!end.over(17.0, period) && end.over(17.1, period));
     }
 }

@@ -476,6 +476,13 @@ impl Scenario {
         })
     }
 
+    /// The same scenario with another object mass m_O (kg), checked.
+    pub fn with_object_mass(&self, kg: f64) -> Result<Self, ScenarioError> {
+        let mut spec = self.spec.clone();
+        spec.object.mass = kg;
+        Self::try_from(spec)
+    }
+
     /// The same scenario with another goal θ_{O,g} (radians), checked.
     pub fn with_goal(self, goal: f64) -> Result<Self, ScenarioError> {
         Self::try_from(ScenarioSpec { goal, ..self.spec })

@@ -155,6 +155,7 @@ impl Robot for RemoteRobot {
             p_s: wire::arr(&s.p_s),
             theta_g: s.theta_g,
             frame,
+            wrench: s.wrench.as_ref().map(|w| [w.x, w.y]),
             truth: s.truth.as_ref().map(wire::truth),
         })
     }

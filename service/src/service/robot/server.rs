@@ -66,6 +66,7 @@ impl Shared {
             commanded_theta_g: theta_g,
             truth: r.truth.as_ref().map(wire::truth_msg),
             tactile_t: robot.frame().0,
+            wrench: r.wrench.map(wire::vec2),
         })
     }
 }

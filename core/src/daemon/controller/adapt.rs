@@ -1,0 +1,247 @@
+//! What the closed loop does with the mass estimate (`estimator.mass`,
+//! docs/MODEL.md X5): the scenario its MPC steps with, and, until the
+//! estimate is confident, a gate on the force it commands, so that a force
+//! planned for a mass the plant does not have is never sent unchecked
+//! (believed 1000 g: the plan's first command, 5.8 N, threw R1's 100 g box
+//! in 0.1 s).
+use super::{Action, Setup, Tick};
+use crate::estimator::MassConfig;
+use crate::model::geometry::{add, rot_c};
+use crate::model::Scenario;
+
+/// How far the force gate has got.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Phase {
+    /// The object has not turned yet: the force may grow at
+    /// `command.force_rate` from what the robot reported when tracking
+    /// began, until it does.
+    Probing,
+    /// It turned: no more force than turned it, until the estimate is
+    /// confident.
+    Measuring,
+    /// Confident (or nothing to gate): the MPC's force as it is.
+    Open,
+}
+
+/// The mass the MPC steps with and the force gate.
+pub(super) struct Adapt {
+    /// The planner's scenario with the estimated mass (`None`: the
+    /// planner's own, until an estimate differs from it by more than
+    /// [`REPLAN_SHARE`]).
+    believed: Option<Scenario>,
+    phase: Phase,
+    /// The largest force magnitude the gate lets through now (N).
+    cap: Option<f64>,
+}
+
+/// An estimate replaces the mass the MPC steps with when it differs by
+/// more than this share (a confident estimate scatters by a few per cent;
+/// each replacement changes every step's problem).
+const REPLAN_SHARE: f64 = 0.1;
+
+impl Adapt {
+    pub(super) fn new(s: &Setup) -> Self {
+        let gated = s.control.estimator.mass && s.control.command.force_rate > 0.0;
+        Self {
+            believed: None,
+            phase: if gated { Phase::Probing } else { Phase::Open },
+            cap: None,
+        }
+    }
+
+    /// Takes the tick's estimate: the MPC's mass once it is confident, and
+    /// the gate's phase.
+    pub(super) fn observe(&mut self, s: &Setup, tick: &Tick) {
+        if !s.control.estimator.mass {
+            return;
+        }
+        if tick.reading.wrench.is_none() {
+            // Nothing measured, nothing to check the force against.
+            self.phase = Phase::Open;
+            return;
+        }
+        match tick.mass.filter(|m| m.confident) {
+            Some(m) => {
+                let used = self.believed.as_ref().unwrap_or(s.sc).object.mass;
+                if (m.kg - used).abs() > REPLAN_SHARE * used {
+                    match s.sc.with_object_mass(m.kg) {
+                        Ok(sc) => self.believed = Some(sc),
+                        Err(e) => tracing::warn!("the estimated mass is not used: {e}"),
+                    }
+                }
+                self.phase = Phase::Open;
+            }
+            None if self.phase == Phase::Probing => {
+                let turned = tick.theta_o - s.sc.start.theta_o >= MassConfig::default().min_turn;
+                if tick.estimate_valid && turned {
+                    self.phase = Phase::Measuring;
+                }
+            }
+            None => {}
+        }
+    }
+
+    /// The scenario an MPC step from θ_O solves on pivot segment `current`
+    /// (`None`: the planner's, as it is).
+    pub(super) fn scenario(&self, s: &Setup, current: usize, theta_o: f64) -> Option<Scenario> {
+        let base = self.believed.as_ref().unwrap_or(s.sc);
+        s.segment(base, current, theta_o)
+            .or_else(|| self.believed.clone())
+    }
+
+    /// Whether integral action may add to the push: not while the gate holds
+    /// the force that turned the object (it would push past it).
+    pub(super) fn integrating(&self) -> bool {
+        self.phase != Phase::Measuring
+    }
+
+    /// The step's action through the gate: its cap first set from the
+    /// force the robot reports, raised a step's worth while probing.
+    pub(super) fn gate(&mut self, s: &Setup, tick: &Tick, a: Action) -> Action {
+        let Some(measured) = tick.reading.wrench.filter(|_| self.phase != Phase::Open) else {
+            return a;
+        };
+        let cap = self.cap.get_or_insert_with(|| norm(measured));
+        if self.phase == Phase::Probing {
+            *cap += s.control.command.force_rate * s.period;
+        }
+        self.limit(s, a)
+    }
+
+    /// `a` with its force's magnitude within the gate's cap (the gripper's
+    /// position moved by the difference over the stiffness).
+    pub(super) fn limit(&self, s: &Setup, a: Action) -> Action {
+        let (Some(cap), false) = (self.cap, self.phase == Phase::Open) else {
+            return a;
+        };
+        let n = norm(a.w_g);
+        if n <= cap {
+            return a;
+        }
+        let w_g = [a.w_g[0] * cap / n, a.w_g[1] * cap / n];
+        let d = rot_c(a.theta_g, [w_g[0] - a.w_g[0], w_g[1] - a.w_g[1]]);
+        Action {
+            p_g: add(a.p_g, [d[0] / s.k_grasp, d[1] / s.k_grasp]),
+            w_g,
+            ..a
+        }
+    }
+}
+
+fn norm(v: [f64; 2]) -> f64 {
+    v[0].hypot(v[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::ControllerConfig;
+    use crate::estimator::{EstimatorConfig, MassEstimate, Observation};
+    use crate::model::transcription::Layout;
+    use crate::model::Trajectory;
+    use crate::robot::Reading;
+    use crate::tactile::TactileFrame;
+
+    fn reading(wrench: Option<[f64; 2]>) -> Reading {
+        Reading {
+            t: 0.0,
+            p_s: [0.1, 0.2],
+            theta_g: 0.0,
+            frame: TactileFrame {
+                rest: Vec::new(),
+                displacement: Vec::new(),
+            },
+            wrench,
+            truth: None,
+        }
+    }
+
+    fn tick<'a>(
+        r: &'a Reading,
+        e: &'a EstimatorConfig,
+        theta_o: f64,
+        mass: Option<MassEstimate>,
+    ) -> Tick<'a> {
+        Tick {
+            t: 0.0,
+            reading: r,
+            obs: Observation {
+                p_s: r.p_s,
+                theta_g: 0.0,
+                theta_s: 0.0,
+            },
+            theta_o,
+            estimate_valid: true,
+            estimator: e,
+            segment: 0,
+            mass,
+            command: ([0.1, 0.2], 0.0),
+            command_until: 0.0,
+        }
+    }
+
+    /// Believing 1 kg: a 5.8 N command (along +y, θ_G = 0) against a
+    /// reported 0.3 N. While probing, the cap rises 1 N/s × 0.1 s a step:
+    /// 0.4 N, then 0.5 N; the gripper is sent (5.8 − cap) / K less far up.
+    /// Once the object turns (2°) the cap holds; a confident 100 g opens the
+    /// gate and becomes the mass the MPC steps with.
+    #[test]
+    fn the_gate_probes_up_holds_once_the_object_turns_and_opens_when_confident() {
+        let sc = Scenario::r1().unwrap().with_object_mass(1.0).unwrap();
+        let plan = Trajectory {
+            theta_o: vec![0.0],
+            theta_t: vec![0.0],
+            theta_g: vec![0.0],
+            w_g: vec![[0.0; 2]],
+            w_e: vec![[0.0; 2]],
+            w_to: vec![[0.0; 2]],
+        };
+        let s = Setup {
+            sc: &sc,
+            plan: &plan,
+            plan_x: &[],
+            layout: Layout::new(sc.horizon),
+            k_grasp: 500.0,
+            period: 0.1,
+            budget: None,
+            control: ControllerConfig::default(),
+        };
+        let e = EstimatorConfig::for_scenario(&sc);
+        let r = reading(Some([0.0, 0.3]));
+        let asked = Action::pivot([0.1, 0.3], 0.0, [0.0, 5.8], 0);
+        let mut g = Adapt::new(&s);
+        let step = |g: &mut Adapt, theta_o: f64, mass| {
+            let t = tick(&r, &e, theta_o, mass);
+            g.observe(&s, &t);
+            g.gate(&s, &t, asked)
+        };
+        for want in [0.4, 0.5] {
+            let a = step(&mut g, 0.0, None);
+            assert!((a.w_g[1] - want).abs() < 1e-12, "{:?}", a.w_g);
+            assert!((a.p_g[1] - (0.3 - (5.8 - want) / 500.0)).abs() < 1e-12);
+        }
+        let unsure = MassEstimate {
+            kg: 0.1,
+            std_error: 0.05,
+            samples: 3,
+            confident: false,
+        };
+        let a = step(&mut g, 2f64.to_radians(), Some(unsure));
+        assert!((a.w_g[1] - 0.5).abs() < 1e-12, "held: {:?}", a.w_g);
+        assert!(!g.integrating() && g.scenario(&s, 0, 0.0).is_none());
+        let sure = MassEstimate {
+            confident: true,
+            ..unsure
+        };
+        let a = step(&mut g, 3f64.to_radians(), Some(sure));
+        assert_eq!(a.w_g, asked.w_g);
+        let used = g.scenario(&s, 0, 0.0).expect("the estimate is used");
+        assert_eq!(used.object.mass, 0.1);
+        // Without a wrench nothing is gated.
+        let bare = reading(None);
+        let mut g = Adapt::new(&s);
+        let t = tick(&bare, &e, 0.0, None);
+        g.observe(&s, &t);
+        assert_eq!(g.gate(&s, &t, asked).w_g, asked.w_g);
+    }
+}
