@@ -2,7 +2,7 @@
 //! by hand, not by the model's code: the wrench a gripper applies to hold
 //! the object at an angle, for a known mass, must give that mass back.
 use tactool::estimator::{mass_sample, MassConfig, MassEstimator};
-use tactool::model::{Scenario, State};
+use tactool::model::Scenario;
 
 const G: f64 = 9.81;
 const M_T: f64 = 0.05;
@@ -47,8 +47,12 @@ fn a_known_wrench_gives_the_known_mass_within_2_percent() {
                 (2.0 + k as f64).to_radians(),
                 (135.0 - k as f64).to_radians(),
             );
-            let x = State::new(theta_o, theta_t, 2.35);
-            last = est.update(&sc, Some(x), Some(holding_wrench(m, theta_o, theta_t)));
+            // The tool's angle shapes the wrench, not the estimate.
+            last = est.update(
+                &sc,
+                Some(theta_o),
+                Some(holding_wrench(m, theta_o, theta_t)),
+            );
         }
         let e = last.expect("an estimate");
         assert!((e.kg - m).abs() <= 0.02 * m, "{} kg for {m} kg", e.kg);
@@ -56,7 +60,7 @@ fn a_known_wrench_gives_the_known_mass_within_2_percent() {
     }
 }
 
-/// By hand at θ_O = 0 with the tool upright (θ_T = 0): B at (0.06, 0.12),
+/// By hand at θ_O = 0: B at (0.06, 0.12),
 /// the centre of mass 0.03 m right of A. A force F_TO = (−0.5, 0) on the
 /// box at B turns it about A by 0.12 × 0.5 = 0.06 N m, which holds
 /// m g 0.03: m = 0.06 / (9.81 × 0.03) = 0.2039 kg. The gripper then pulls
@@ -64,8 +68,7 @@ fn a_known_wrench_gives_the_known_mass_within_2_percent() {
 #[test]
 fn one_sample_by_hand() {
     let sc = Scenario::r1().unwrap();
-    let x = State::new(0.0, 0.0, 0.0);
-    let m = mass_sample(&sc, x, [-0.5, M_T * G], 1e-3).expect("observable");
+    let m = mass_sample(&sc, 0.0, [-0.5, M_T * G], 1e-3).expect("observable");
     assert!((m - 0.06 / (G * 0.03)).abs() < 1e-9, "{m}");
 }
 
@@ -75,12 +78,12 @@ fn one_sample_by_hand() {
 fn no_sample_on_the_face_or_at_the_balance_angle() {
     let sc = Scenario::r1().unwrap();
     let mut est = MassEstimator::new(MassConfig::default());
-    let flat = State::new(0.3f64.to_radians(), 2.35, 2.35);
+    let flat = 0.3f64.to_radians();
     assert!(est.update(&sc, Some(flat), Some([0.1, 1.0])).is_none());
-    let balance = State::new(0.5f64.atan(), 2.35, 2.35);
+    let balance = 0.5f64.atan();
     assert!(mass_sample(&sc, balance, [0.1, 1.0], MassConfig::default().min_arm).is_none());
     // Without a wrench, or an invalid estimate, nothing either.
-    let turned = State::new(5f64.to_radians(), 2.35, 2.35);
+    let turned = 5f64.to_radians();
     assert!(est.update(&sc, Some(turned), None).is_none());
     assert!(est.update(&sc, None, Some([0.1, 1.0])).is_none());
 }
@@ -95,7 +98,7 @@ fn a_short_push_does_not_move_the_estimate() {
         let (o, t) = ((3.0 + 0.25 * k as f64).to_radians(), 135f64.to_radians());
         let push = if (8..11).contains(&k) { 3.0 } else { 1.0 };
         let w = holding_wrench(0.1 * push, o, t);
-        last = est.update(&sc, Some(State::new(o, t, t)), Some(w));
+        last = est.update(&sc, Some(o), Some(w));
     }
     let e = last.unwrap();
     assert!((e.kg - 0.1).abs() < 1e-3, "{e:?}");

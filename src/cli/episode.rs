@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct SimRobotArgs {
     /// The tool's slip in the grasp at t = 0, degrees.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = slip_deg)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = super::ranges::slip_deg)]
     pub slip_deg: f64,
     /// When the slip happened: before contact (the tool's tip starts off B)
     /// or after it (the slipped tool's face touches B: the paper's Table I).
@@ -293,9 +293,6 @@ fn preset(v: &str) -> Result<Preset, String> {
 }
 
 // The simulated robot's flags, each within its range (`robot::ranges`).
-fn slip_deg(v: &str) -> Result<f64, String> {
-    within(&robot_ranges::SLIP_DEG, "--slip-deg", v)
-}
 fn push_at(v: &str) -> Result<f64, String> {
     within(&robot_ranges::PUSH_AT, "--push-at", v)
 }

@@ -12,7 +12,7 @@ pub struct ServeArgs {
     #[arg(long, default_value = "127.0.0.1:50051")]
     pub listen: SocketAddr,
     /// Worker processes (default: the number of cores).
-    #[arg(long, value_parser = workers)]
+    #[arg(long, value_parser = super::ranges::workers)]
     pub workers: Option<usize>,
     /// Requests that may wait for a worker; more get RESOURCE_EXHAUSTED.
     #[arg(long, default_value_t = 16, value_parser = queue)]
@@ -93,9 +93,6 @@ pub fn worker(a: &WorkerArgs) -> anyhow::Result<i32> {
 }
 
 // Each flag within its range (`service::ranges`).
-fn workers(v: &str) -> Result<usize, String> {
-    count(&ranges::WORKERS, "--workers", v)
-}
 fn queue(v: &str) -> Result<usize, String> {
     count(&ranges::QUEUE, "--queue", v)
 }

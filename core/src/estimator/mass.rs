@@ -18,7 +18,7 @@
 //! centre's horizontal arm, not the two apart at one angle.
 use crate::model::pivots;
 use crate::model::transcription::kinematics;
-use crate::model::{Scenario, State};
+use crate::model::Scenario;
 
 /// The mass estimator's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,12 +72,13 @@ pub struct MassEstimator {
     held: Option<MassEstimate>,
 }
 
-/// One sample's m_k from the state `x` and the gripper's force on the tool
-/// `f_g` (W, N), or `None` where the moment equation says nothing of m_O
-/// (the centre of mass over A, or B not pressed).
-pub fn sample(sc: &Scenario, x: State, f_g: [f64; 2], min_arm: f64) -> Option<f64> {
-    let p = kinematics(sc, x);
-    let p_a = sc.pivots()[pivots::segment_at(sc.pivots(), x.theta_o)].p_a;
+/// One sample's m_k from the object's angle θ_O and the gripper's force on
+/// the tool `f_g` (W, N), or `None` where the moment equation says nothing
+/// of m_O (the centre of mass over A, or B not pressed). Only p_B and p_O
+/// enter, so the tool's and the gripper's angles do not.
+pub fn sample(sc: &Scenario, theta_o: f64, f_g: [f64; 2], min_arm: f64) -> Option<f64> {
+    let p = kinematics(sc, sc.start.with_theta_o(theta_o));
+    let p_a = sc.pivots()[pivots::segment_at(sc.pivots(), theta_o)].p_a;
     let f_to = [f_g[0], f_g[1] - sc.tool.mass * sc.g];
     let r_b = [p.p_b[0] - p_a[0], p.p_b[1] - p_a[1]];
     let b = r_b[0] * f_to[1] - r_b[1] * f_to[0];
@@ -95,7 +96,7 @@ impl MassEstimator {
         }
     }
 
-    /// Takes a step's state estimate (when it is valid) and the robot's
+    /// Takes a step's θ̂_O (when the estimate is valid) and the robot's
     /// wrench; returns the estimate to use (`None` before any sample): the
     /// window's when it is confident, else the newest confident one (later
     /// windows say less near the balance angle, e.g. at R1's goal, where
@@ -103,14 +104,12 @@ impl MassEstimator {
     pub fn update(
         &mut self,
         sc: &Scenario,
-        x_hat: Option<State>,
+        theta_o: Option<f64>,
         wrench: Option<[f64; 2]>,
     ) -> Option<MassEstimate> {
         let c = self.config;
-        let m = match (x_hat, wrench) {
-            (Some(x), Some(f)) if x.theta_o - sc.start.theta_o >= c.min_turn => {
-                sample(sc, x, f, c.min_arm)
-            }
+        let m = match (theta_o, wrench) {
+            (Some(o), Some(f)) if o - sc.start.theta_o >= c.min_turn => sample(sc, o, f, c.min_arm),
             _ => None,
         };
         if let Some(m) = m.filter(|m| *m > 0.0) {

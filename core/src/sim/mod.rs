@@ -225,10 +225,9 @@ pub struct Sim {
     tool_tip: [f64; 2],
     t: f64,
     last_theta_t: f64,
-    /// The grasp spring's force on the tool at S in the last physics step
-    /// (W, N): what the arm's stiffness controller applies.
-    grip_force: [f64; 2],
-    /// Its mean over the last [`Sim::advance`].
+    /// The grasp spring's force on the tool at S (W, N: what the arm's
+    /// stiffness controller applies), its mean over the last
+    /// [`Sim::advance`].
     mean_grip_force: [f64; 2],
 }
 
@@ -397,7 +396,6 @@ impl Sim {
             tool_tip: sc.tool.tip,
             t: 0.0,
             last_theta_t: theta_t,
-            grip_force: [0.0; 2],
             mean_grip_force: [0.0; 2],
         }
     }
@@ -440,13 +438,13 @@ impl Sim {
         let steps = (duration / self.cfg.step).round().max(1.0) as usize;
         let mut sum = [0.0; 2];
         for _ in 0..steps {
-            self.substep();
-            sum = add(sum, self.grip_force);
+            sum = add(sum, self.substep());
         }
         self.mean_grip_force = [sum[0] / steps as f64, sum[1] / steps as f64];
     }
 
-    fn substep(&mut self) {
+    /// One physics step; the grasp spring's force on the tool in it.
+    fn substep(&mut self) -> [f64; 2] {
         let (p_s, theta_t, v_s, w_t) = {
             let b = &self.world.bodies[self.tool];
             let p = b.translation();
@@ -464,7 +462,6 @@ impl Sim {
             k * (self.p_g[0] - p_s[0]) - c * v_s[0],
             k * (self.p_g[1] - p_s[1]) - c * v_s[1],
         ];
-        self.grip_force = f;
         // The pads: a rotational spring that slips past the grip's limit.
         let twist = self.theta_g + self.grasp_rest - theta_t;
         let limit = match self.grip {
@@ -506,6 +503,7 @@ impl Sim {
         }
         self.world.step();
         self.t += self.cfg.step;
+        f
     }
 
     /// The ground truth now.

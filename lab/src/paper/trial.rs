@@ -37,7 +37,8 @@ pub const MASS_MU_C: f64 = 1.0;
 /// Table II's planner: `r1` believing the object weighs `kg`, with
 /// [`MASS_F_MAX`] and [`MASS_MU_C`].
 pub fn believed_mass(r1: &Scenario, kg: f64) -> Result<Scenario, ScenarioError> {
-    let mut spec = r1.with_object_mass(kg)?.spec().clone();
+    let mut spec = r1.spec().clone();
+    spec.object.mass = kg;
     spec.f_max = MASS_F_MAX;
     spec.friction.mu_c = MASS_MU_C;
     Scenario::try_from(spec)

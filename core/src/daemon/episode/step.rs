@@ -20,7 +20,6 @@ use crate::estimator::{
 };
 use crate::model::pivots;
 use crate::model::Scenario;
-use crate::model::State;
 use crate::robot::{GripperCommand, Reading, Robot};
 use crate::tactile::{SlipRegression, TactileFrame};
 use std::time::Instant;
@@ -308,18 +307,12 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
                 ctx.segment = segment;
             }
         }
-        let x_hat = update.valid().then(|| {
-            State::new(
-                update.theta_o,
-                obs.theta_g + theta_s + ctx.estimator.config().delta,
-                obs.theta_g,
-            )
-        });
         ctx.end.observe(t, update.theta_o, update.valid());
+        let theta_o = update.valid().then_some(update.theta_o);
         let mass = ctx
             .mass
             .as_mut()
-            .and_then(|m| m.update(sc, x_hat, reading.wrench));
+            .and_then(|m| m.update(sc, theta_o, reading.wrench));
         Ok(Ok(Sensed {
             reading,
             read_at,
