@@ -77,7 +77,23 @@ struct TempDir(PathBuf);
 
 impl Drop for TempDir {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        remove_tree(&self.0);
+    }
+}
+
+/// Removes `dir` and what is in it, trying again for a moment when it
+/// fails: a worker still solving (killed but not yet gone, or orphaned and
+/// stopping) writes and removes Ipopt's files in its TMPDIR under it, and
+/// `remove_dir_all` stops at the first directory that was not empty when it
+/// got there (this left a pool's directory behind in `/tmp`).
+pub(crate) fn remove_tree(dir: &std::path::Path) {
+    for _ in 0..50 {
+        match std::fs::remove_dir_all(dir) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            _ => return,
+        }
     }
 }
 
@@ -181,7 +197,7 @@ impl Pool {
             .map(|s| s.to_string())
             .unwrap_or_else(|e| e.to_string());
         tracing::error!(worker = w.id, pid = w.pid, %status, "worker lost: {why}");
-        let _ = std::fs::remove_dir_all(&w.tmp);
+        remove_tree(&w.tmp);
         self.set_live(-1);
         self.replace(w.id);
         status

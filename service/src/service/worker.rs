@@ -56,31 +56,38 @@ pub fn serve_jobs(socket: &Path, id: u32, linear_solver: LinearSolver) -> anyhow
                     Some(wpb::to_worker::Msg::Cancel(_)) | None => {}
                 }
             }
-            // The server is gone: nothing is left to answer. Killed (its
-            // pool could not clean up), it left its directory: the socket
-            // and the workers' TMPDIRs; the first orphan out removes it.
-            // (The kernel hands a dead server's children on a moment after
-            // it closes their sockets.)
-            let orphaned = (0..50).any(|_| {
-                std::thread::sleep(Duration::from_millis(10));
-                rustix::process::getppid() != server
-            });
-            if orphaned {
-                if let Some(dir) = socket_dir.as_deref() {
-                    let _ = std::fs::remove_dir_all(dir);
-                }
-            }
-            std::process::exit(0);
+            // The server is gone: stop the solve running, if any, so
+            // that the loop below ends and cleans up.
+            cancel.store(true, Ordering::SeqCst);
         });
     }
+    let mut result = Ok(());
     for work in rx {
         let reply = match work {
             Work::Job(job) => execute(*job, cancel.clone(), linear_solver),
             Work::Ping(id) => wpb::Reply { id, result: None },
         };
-        write_sync(&mut writer, &reply)?;
+        if let Err(e) = write_sync(&mut writer, &reply) {
+            result = Err(e.into());
+            break;
+        }
     }
-    Ok(())
+    // Killed, the server could not clean up: it left its directory (the
+    // socket and the workers' TMPDIRs), and the first orphan out removes
+    // it. Here, not in the reader, so that no solve still writes in it and
+    // the process cannot exit half-way (a failed reply returns at once).
+    // The kernel hands a dead server's children on a moment after it
+    // closes their sockets.
+    let orphaned = (0..200).any(|_| {
+        std::thread::sleep(Duration::from_millis(10));
+        rustix::process::getppid() != server
+    });
+    if orphaned {
+        if let Some(dir) = socket_dir.as_deref() {
+            super::pool::remove_tree(dir);
+        }
+    }
+    result
 }
 
 /// What the reader thread hands the solving loop.
