@@ -37,9 +37,10 @@ else
 fi
 
 # The Python example client (examples/python) and its test; the CasADi peers
-# of `tactool bench solver` (bench/peers).
+# of `tactool bench solver` (bench/peers); the MuJoCo robot server
+# (robots/mujoco: MuJoCo 3.3.7's wheel carries the library).
 python3 -m pip install -q --root-user-action=ignore -r examples/python/requirements.txt \
-  -r bench/peers/requirements.txt
+  -r bench/peers/requirements.txt -r robots/mujoco/requirements.txt
 
 pkg-config --modversion ipopt >/dev/null
 

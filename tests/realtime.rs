@@ -32,10 +32,12 @@ fn on_a_real_time_robot_the_loop_keeps_its_rate_and_the_episode_ends() {
         let r = daemon_with(&planner, &robot, "closed", extra);
         let wall = t0.elapsed().as_secs_f64();
         let steps = r["steps"].as_u64().unwrap_or(0) as f64;
-        // R1 lasts 16 s of plan and 1 s of hold: 171 steps at 10 Hz. A loop
-        // that falls behind takes fewer; a quarter fewer is already a
-        // stalled one.
-        assert!(steps <= 172.0, "{extra:?}: {r}");
+        // R1 lasts 16 s of plan and 1 s of hold: 171 steps at 10 Hz, then
+        // the episode goes on until θ̂_O settles at the goal, at most the
+        // recovery's limit past the plan's end. A loop that falls behind
+        // takes fewer; a quarter fewer than 171 is already a stalled one.
+        let most = 161.0 + tactool::daemon::Recovery::default().limit_knots + 1.0;
+        assert!(steps <= most, "{extra:?}: {r}");
         if keeps_rate {
             assert!(steps >= 0.75 * 171.0, "{extra:?}: {r}");
             assert!(r["mpc_latency_p50_ms"].as_f64().is_some(), "{r}");

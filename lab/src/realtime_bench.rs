@@ -1,6 +1,7 @@
-//! `bench realtime`: N closed-loop episodes with the planner, the mock robot
-//! on a real-time clock and the daemon as three processes of this binary on
-//! this machine, as on a robot PC.
+//! `bench realtime`: N closed-loop episodes with the planner, a robot on a
+//! real-time clock (the mock robot, or the MuJoCo server) and the daemon as
+//! three processes on this machine, as on a robot PC.
+use crate::paper::plant::{saved_regression, start_mujoco, Plant};
 use crate::stats::{median, percentile};
 use crate::tools::start_listening;
 use ipopt_ffi::LinearSolver;
@@ -20,6 +21,9 @@ pub struct RealtimeBench {
     pub control_toml: String,
     /// The planner's KKT solver.
     pub linear_solver: LinearSolver,
+    /// The robot: the mock robot (rapier) or the MuJoCo server, with the
+    /// daemon's θ_S regression fitted on its pads.
+    pub plant: Plant,
     /// Where each episode's files go (`DIR/<i>`); `None`: a temporary
     /// directory, removed at the end.
     pub out: Option<PathBuf>,
@@ -49,6 +53,7 @@ pub struct Latency {
 #[derive(Debug, Serialize)]
 pub struct Output {
     pub runs: usize,
+    pub plant: &'static str,
     pub linear_solver: &'static str,
     pub successes: usize,
     /// Per control step: the answer's latency (asynchronous MPC) or the
@@ -67,10 +72,16 @@ pub fn run(b: &RealtimeBench) -> anyhow::Result<Output> {
     let out_dir = b.out.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("tactool-bench-rt-{}", std::process::id()))
     });
+    // The daemon fits the rapier plant's pads itself; another plant's, saved.
+    let model = match b.plant {
+        Plant::Rapier => None,
+        other => Some(saved_regression(other, 1)?),
+    };
     let (mut episodes, mut latencies) = (Vec::new(), Vec::new());
     for i in 0..b.runs {
         let dir = out_dir.join(i.to_string());
-        let (e, lat) = episode(b, &planner, &dir).map_err(|e| e.context(format!("episode {i}")))?;
+        let (e, lat) = episode(b, &planner, model.as_ref().map(|m| m.path()), &dir)
+            .map_err(|e| e.context(format!("episode {i}")))?;
         eprintln!("[{}/{}] {}", i + 1, b.runs, line(&e));
         latencies.extend(lat);
         episodes.push(e);
@@ -80,6 +91,7 @@ pub fn run(b: &RealtimeBench) -> anyhow::Result<Output> {
     }
     Ok(Output {
         runs: b.runs,
+        plant: b.plant.name(),
         linear_solver: ls,
         successes: episodes.iter().filter(|e| e.success).count(),
         latency_ms: Latency {
@@ -92,26 +104,37 @@ pub fn run(b: &RealtimeBench) -> anyhow::Result<Output> {
     })
 }
 
-/// One episode against a fresh real-time mock robot: its record and its
-/// steps' latencies (ms).
-fn episode(b: &RealtimeBench, planner: &str, dir: &Path) -> anyhow::Result<(Episode, Vec<f64>)> {
+/// One episode against a fresh real-time robot: its record and its steps'
+/// latencies (ms).
+fn episode(
+    b: &RealtimeBench,
+    planner: &str,
+    model: Option<&Path>,
+    dir: &Path,
+) -> anyhow::Result<(Episode, Vec<f64>)> {
     let slip = b.slip_deg.to_string();
-    let (robot, robot_addr) = start_listening(&[
-        "mock-robot",
+    let args = [
         "--listen",
         "127.0.0.1:0",
         "--clock",
         "realtime",
         "--slip-deg",
         &slip,
-    ])?;
-    let status = Command::new(std::env::current_exe()?)
+    ];
+    let (robot, robot_addr) = match b.plant {
+        Plant::Rapier => start_listening(&[&["mock-robot"], &args[..]].concat())?,
+        Plant::Mujoco => start_mujoco(&args.map(str::to_owned))?,
+    };
+    let mut daemon = Command::new(std::env::current_exe()?);
+    daemon
         .args(["daemon", "--server", planner, "--robot", &robot_addr])
         .args(["--quiet", "--out"])
         .arg(dir)
-        .args(["--config-toml", &b.control_toml])
-        .stdout(Stdio::null())
-        .status()?;
+        .args(["--config-toml", &b.control_toml]);
+    if let Some(m) = model {
+        daemon.arg("--tactile-model").arg(m);
+    }
+    let status = daemon.stdout(Stdio::null()).status()?;
     drop(robot);
     let text = std::fs::read_to_string(dir.join("episode.json"))
         .map_err(|e| anyhow::anyhow!("no episode.json ({e}; daemon exit {status})"))?;

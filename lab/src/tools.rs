@@ -58,12 +58,17 @@ pub fn stop(child: &mut std::process::Child, grace: std::time::Duration) {
 /// Starts `tactool ARGS` (this binary) and reads the address from its first
 /// line, "listening on ADDR" (what `serve` and `mock-robot` print).
 pub fn start_listening(args: &[&str]) -> anyhow::Result<(Child, String)> {
+    let mut cmd = std::process::Command::new(std::env::current_exe()?);
+    cmd.args(args).stderr(std::process::Stdio::null());
+    listening(cmd)
+}
+
+/// Starts `cmd`, a server that prints "listening on ADDR" first, and reads
+/// the address (its stderr as `cmd` sets it).
+pub fn listening(mut cmd: std::process::Command) -> anyhow::Result<(Child, String)> {
     use std::io::BufRead;
-    let mut child = std::process::Command::new(std::env::current_exe()?)
-        .args(args)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::null())
-        .spawn()?;
+    let what = format!("{:?}", cmd.get_program());
+    let mut child = cmd.stdout(std::process::Stdio::piped()).spawn()?;
     let mut line = String::new();
     if let Some(out) = child.stdout.take() {
         std::io::BufReader::new(out).read_line(&mut line)?;
@@ -74,6 +79,6 @@ pub fn start_listening(args: &[&str]) -> anyhow::Result<(Child, String)> {
         .strip_prefix("listening on ")
         .unwrap_or_default()
         .to_owned();
-    anyhow::ensure!(!addr.is_empty(), "tactool {} did not start", args.join(" "));
+    anyhow::ensure!(!addr.is_empty(), "{what} did not start");
     Ok((child, addr))
 }

@@ -1,9 +1,10 @@
 //! `tactool bench paper`: the paper's Tables I and II (and harder cells)
-//! from seeded, randomized trials on the rapier2d plant, the paper's numbers
-//! beside ours, and its estimator figure and Fig. mpc_result.
+//! from seeded, randomized trials on a plant (rapier2d or MuJoCo), the
+//! paper's numbers beside ours, and its estimator figure and Fig.
+//! mpc_result.
 use crate::daemon::{ControllerConfig, ControllerKind, InProcess};
 use crate::model::Scenario;
-use crate::paper::{cells, figures, report, run_cells, CellResult, Protocol};
+use crate::paper::{cells, figures, report, run_cells, CellResult, Plant, Protocol};
 use crate::progress::Progress;
 use ipopt_ffi::LinearSolver;
 use serde_json::Value;
@@ -27,6 +28,11 @@ pub struct PaperBenchArgs {
     /// (README, "The paper's experiments").
     #[arg(long, default_value_t = crate::paper::CONTACT_FORCE, value_name = "N")]
     pub contact_force: f64,
+    /// The plant: rapier (the rapier2d simulator, in this process) or
+    /// mujoco (robots/mujoco/server.py over the robot interface, a process
+    /// per trial; `pip install -r robots/mujoco/requirements.txt`).
+    #[arg(long, value_name = "rapier|mujoco", default_value_t = Plant::Rapier)]
+    pub plant: Plant,
     /// Trial i is seeded with SEED + i (the same in every cell).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -78,7 +84,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     let control = a.control.resolve()?;
     let protocol = Protocol {
         control,
-        ..Protocol::new(a.contact_force, a.seed)?
+        ..Protocol::on(a.plant, a.contact_force, a.seed)?
     };
     let mut planner = InProcess {
         linear_solver: a.linear_solver,
@@ -123,7 +129,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
     let out = report::output(&results, &figures, trials, &protocol, &r1);
     super::emit_results(a.out.as_deref(), a.json, &out)?;
     if !a.json {
-        report::print_tables(&results, trials, &control, &r1);
+        report::print_tables(&results, trials, &protocol, &r1);
         for f in &figures {
             println!("wrote {}", f.display());
         }
@@ -163,6 +169,7 @@ fn in_children(
             .args(["--trials", &a.trials.to_string()])
             .args(["--seed", &a.seed.to_string()])
             .args(["--contact-force", &a.contact_force.to_string()])
+            .args(["--plant", a.plant.name()])
             .args(["--linear-solver", &a.linear_solver.to_string()])
             .args(["--config-toml", &control.to_toml()]);
             if let Some(s) = a.knot_seconds {

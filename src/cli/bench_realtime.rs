@@ -1,6 +1,6 @@
-//! `tactool bench realtime`: N closed-loop episodes with the planner, the
-//! mock robot on a real-time clock and the daemon as three processes of this
-//! binary on this machine, as on a robot PC.
+//! `tactool bench realtime`: N closed-loop episodes with the planner, a
+//! robot on a real-time clock (the mock robot or the MuJoCo server) and the
+//! daemon as three processes on this machine, as on a robot PC.
 use super::episode::ControllerArgs;
 use crate::realtime_bench::{self, RealtimeBench};
 use ipopt_ffi::LinearSolver;
@@ -20,6 +20,11 @@ pub struct RealtimeBenchArgs {
     /// The planner's KKT solver (its `serve --linear-solver`).
     #[arg(long, value_name = "mumps|ldl", default_value_t = LinearSolver::default())]
     pub linear_solver: LinearSolver,
+    /// The robot: rapier (`tactool mock-robot`) or mujoco
+    /// (robots/mujoco/server.py, the daemon given a θ_S regression fitted
+    /// on its pads).
+    #[arg(long, value_name = "rapier|mujoco", default_value_t = crate::paper::Plant::Rapier)]
+    pub plant: crate::paper::Plant,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -39,15 +44,17 @@ pub fn run(a: &RealtimeBenchArgs) -> anyhow::Result<i32> {
         slip_deg: a.slip_deg,
         control_toml: a.control.resolve()?.to_toml(),
         linear_solver: a.linear_solver,
+        plant: a.plant,
         out: a.out.clone(),
     })?;
     if a.json {
         println!("{}", serde_json::to_string(&out)?);
     } else {
         println!(
-            "{} of {} episodes succeeded (slip {}°, {}); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed, {} of them late",
+            "{} of {} episodes succeeded ({}, slip {}°, {}); MPC latency p50 {:.1} ms, p95 {:.1} ms; {} answers missed, {} of them late",
             out.successes,
             out.runs,
+            out.plant,
             a.slip_deg,
             out.linear_solver,
             out.latency_ms.p50,

@@ -1,6 +1,7 @@
-//! `tactool calibrate`: record calibration data from the simulated pads,
-//! fit the stiffness regression, save it, print the fit quality.
-use crate::tactile::{calibration_run, GelModel, SlipRegression};
+//! `tactool calibrate`: record calibration data from the simulated pads
+//! (or read another plant's, `--data`), fit the stiffness regression, save
+//! it, print the fit quality.
+use crate::tactile::{calibration_run, Calibration, GelModel, SlipRegression};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -20,18 +21,51 @@ pub struct CalibrateArgs {
     /// Seed of the pads' noise (a second seed checks the fit).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Fit another plant's calibration run instead (JSON: `samples` as
+    /// [flow norm (m), θ_S (rad)] pairs, `noise_floor` (m), and `check`,
+    /// a second run's samples), e.g. `robots/mujoco/server.py calibrate`'s.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["samples", "range_deg", "seed"])]
+    pub data: Option<PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
 }
 
-pub fn run(a: &CalibrateArgs) -> anyhow::Result<i32> {
+/// A calibration run recorded elsewhere, and a second one to check with.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunFile {
+    samples: Vec<(f64, f64)>,
+    noise_floor: f64,
+    check: Vec<(f64, f64)>,
+}
+
+/// The run to fit and the check's samples.
+fn runs(a: &CalibrateArgs) -> anyhow::Result<(Calibration, Vec<(f64, f64)>)> {
+    if let Some(path) = &a.data {
+        let text = super::read_limited(path, "--data")?;
+        let f: RunFile = serde_json::from_str(&text).map_err(|e| {
+            super::InvalidArg(format!(
+                "--data {}: not a calibration run: {e}",
+                path.display()
+            ))
+        })?;
+        let run = Calibration {
+            samples: f.samples,
+            noise_floor: f.noise_floor,
+        };
+        return Ok((run, f.check));
+    }
     let gel = GelModel::default();
     let range = a.range_deg.to_radians();
-    let data = calibration_run(&gel, a.seed, a.samples, range);
+    let check = calibration_run(&gel, a.seed.wrapping_add(1000), a.samples, range).samples;
+    Ok((calibration_run(&gel, a.seed, a.samples, range), check))
+}
+
+pub fn run(a: &CalibrateArgs) -> anyhow::Result<i32> {
+    let (data, check) = runs(a)?;
     let (model, fit) = SlipRegression::fit(&data, a.max_degree, 5)?;
-    let check =
-        model.evaluate(&calibration_run(&gel, a.seed.wrapping_add(1000), a.samples, range).samples);
+    let check = model.evaluate(&check);
     model.save(&a.out)?;
     if a.json {
         println!(

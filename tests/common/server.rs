@@ -39,13 +39,19 @@ impl Server {
         Self::spawn_exe(exe, &args)
     }
 
+    /// Another program that prints `listening on ADDR` first (the MuJoCo
+    /// robot server).
+    pub fn command(program: &str, args: &[&str]) -> Self {
+        Self::spawn_exe(std::path::Path::new(program), args)
+    }
+
     fn spawn_exe(exe: &std::path::Path, args: &[&str]) -> Self {
         let mut child = Command::new(exe)
             .args(args)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
             .spawn()
-            .expect("start tactool");
+            .unwrap_or_else(|e| panic!("start {}: {e}", exe.display()));
         let stdout = child.stdout.take().expect("stdout");
         let mut line = String::new();
         BufReader::new(stdout)

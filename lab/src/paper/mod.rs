@@ -1,4 +1,4 @@
-//! The paper's experiments on the rapier2d plant (`tactool bench paper`):
+//! The paper's experiments on a plant (`tactool bench paper`; [`plant`]):
 //! Table I (a slip in the grasp, unexpected contacts), Table II (a wrong
 //! believed mass), harder cells it did not try, and the estimator figure
 //! and Fig. mpc_result. Each cell is a number of seeded, randomized trials
@@ -7,6 +7,7 @@ pub mod cells;
 pub mod figures;
 pub mod library;
 pub mod library_report;
+pub mod plant;
 mod readback;
 pub mod report;
 pub mod trial;
@@ -14,6 +15,7 @@ pub mod trial;
 use crate::daemon::{ControllerKind, EpisodeResult, Planner};
 use crate::model::Scenario;
 pub use cells::{Cell, Group, Kind, PaperCell};
+pub use plant::Plant;
 use serde::{Deserialize, Serialize};
 pub use trial::{Draw, Protocol, CONTACT_FORCE};
 

@@ -31,6 +31,7 @@ pub fn output(
         "protocol".into(),
         json!({
             "trials": trials,
+            "plant": protocol.plant.name(),
             "seed": protocol.seed,
             "knot_s": knot_s,
             "preset": preset_name(control),
@@ -69,7 +70,8 @@ fn preset_name(control: &ControllerConfig) -> &'static str {
 }
 
 /// Tables I and II and the harder cells on stdout, the failures after.
-pub fn print_tables(results: &[CellResult], trials: usize, c: &ControllerConfig, r1: &Scenario) {
+pub fn print_tables(results: &[CellResult], trials: usize, protocol: &Protocol, r1: &Scenario) {
+    let c = &protocol.control;
     let plant_kg = r1.object.mass;
     let mass_title = format!(
         "Table II: believed mass (plant {:.0} g; planner F_max {:.0} N, μ_C {:.1})",
@@ -78,8 +80,8 @@ pub fn print_tables(results: &[CellResult], trials: usize, c: &ControllerConfig,
         super::trial::MASS_MU_C
     );
     println!(
-        "Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). A failure is the paper's, a broken contact (B lost, A sliding or lifted off the table), or, besides the paper's, θ_O ending more than 2° from the goal.",
-        trials, r1.dt
+        "Plant: {}. Successes over {} trials (paper's over 5 in brackets), {} s per knot (the paper's: 1 s). A failure is the paper's, a broken contact (B lost, A sliding or lifted off the table), or, besides the paper's, θ_O ending more than 2° from the goal.",
+        protocol.plant, trials, r1.dt
     );
     let on = |b: bool| if b { "on" } else { "off" };
     println!(

@@ -1,12 +1,13 @@
 //! One seeded, randomized trial of a cell: the scenario the planner
-//! believes, the plant's disturbances, and the episode on the rapier2d
-//! plant with the open or the closed loop.
+//! believes, the plant's disturbances, and the episode on the plant
+//! ([`Plant`]: rapier2d or MuJoCo) with the open or the closed loop.
 use super::cells::{Cell, Kind};
+use super::plant::Plant;
 use crate::daemon::{
     run_episode, ControllerConfig, ControllerKind, EpisodeConfig, EpisodeResult, Planner,
 };
 use crate::model::{Scenario, ScenarioError};
-use crate::robot::{Disturbances, SimRobot};
+use crate::robot::Disturbances;
 use crate::sim::{Push, SlipAt, Start};
 use crate::tactile::{Noise, SlipRegression};
 
@@ -52,20 +53,29 @@ pub struct Protocol {
     /// Trial `i` is seeded with `seed + i`, in every cell (so trial i has the
     /// same randomization across cells and both controllers).
     pub seed: u64,
-    /// The θ_S regression every episode uses (fitted once).
+    /// The plant every trial runs on.
+    pub plant: Plant,
+    /// The θ_S regression every episode uses (fitted once, on the plant's
+    /// pads).
     pub tactile: SlipRegression,
     /// The controller's settings (both loops' lead, the closed loop's MPC).
     pub control: ControllerConfig,
 }
 
 impl Protocol {
-    /// With the θ_S regression an episode seeded `seed` would fit, and the
-    /// default controller.
+    /// On the rapier plant, with the θ_S regression an episode seeded
+    /// `seed` would fit, and the default controller.
     pub fn new(contact_force: f64, seed: u64) -> anyhow::Result<Self> {
+        Self::on(Plant::Rapier, contact_force, seed)
+    }
+
+    /// [`Protocol::new`] on `plant` (its pads' regression).
+    pub fn on(plant: Plant, contact_force: f64, seed: u64) -> anyhow::Result<Self> {
         Ok(Self {
             contact_force,
             seed,
-            tactile: crate::daemon::calibrated_regression(seed)?,
+            plant,
+            tactile: plant.regression(seed)?,
             control: ControllerConfig::default(),
         })
     }
@@ -176,7 +186,7 @@ pub fn run(
     planner: &mut (dyn Planner + Send),
 ) -> anyhow::Result<EpisodeResult> {
     let s = setup(cell, d, r1, p)?;
-    let mut robot = SimRobot::new(&s.plant, &s.disturbances, d.seed, 30.0);
+    let mut robot = p.plant.robot(&s.plant, &s.disturbances, d.seed)?;
     let cfg = EpisodeConfig {
         controller,
         seed: d.seed,
@@ -184,7 +194,7 @@ pub fn run(
         hold: HOLD_KNOTS * s.planner.dt,
         ..EpisodeConfig::with(p.control)
     };
-    run_episode(&s.planner, &cfg, planner, &mut robot)
+    run_episode(&s.planner, &cfg, planner, robot.as_mut())
 }
 
 #[cfg(test)]
