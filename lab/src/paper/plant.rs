@@ -229,7 +229,7 @@ impl MujocoRobot {
                 flag("--push-point", format!("{},{}", r[0], r[1]));
             }
         }
-        args.extend(["--friction-scale".to_owned()]);
+        args.push("--friction-scale".to_owned());
         args.extend(d.friction_scale.map(|f| f.to_string()));
         let (server, addr) = start_mujoco(&args)?;
         let robot = RemoteRobot::connect(&format!("http://{addr}"))?;
