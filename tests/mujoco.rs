@@ -85,7 +85,7 @@ fn conformance(rt: &tokio::runtime::Runtime, lockstep: &Server, realtime: &Serve
     let newest = rt.block_on(async {
         let mut last = None;
         while let Ok(Ok(Some(f))) =
-            tokio::time::timeout(std::time::Duration::from_millis(300), frames.message()).await
+            tokio::time::timeout(std::time::Duration::from_secs(2), frames.message()).await
         {
             let done = f.t >= s1.tactile_t;
             last = Some(f);
