@@ -149,3 +149,61 @@ fn the_noise_floor_comes_off_the_flow_norm() {
         );
     }
 }
+
+/// `tactool calibrate --data FILE` fits another robot's calibration run:
+/// samples on the line |θ_S| = flow / 4 mm (no noise floor) give a degree-1
+/// fit that reads 0.1 rad from a 0.4 mm flow, and a file that is not a run
+/// is refused as invalid input naming the flag.
+#[test]
+fn calibrate_fits_another_robots_run_from_a_file() {
+    let dir = std::env::temp_dir().join(format!("tactool-caldata-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let line = |i: usize| {
+        let th = -0.2 + 0.4 * (i as f64 + 0.5) / 100.0;
+        [4e-3 * th.abs(), th]
+    };
+    let run = serde_json::json!({
+        "samples": (0..100).map(line).collect::<Vec<_>>(),
+        "noise_floor": 0.0,
+        "check": (0..100).map(line).collect::<Vec<_>>(),
+    });
+    let (data, model) = (dir.join("run.json"), dir.join("model.json"));
+    std::fs::write(&data, run.to_string()).unwrap();
+    let tactool = |args: &[&std::ffi::OsStr]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_tactool"))
+            .arg("calibrate")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let out = tactool(&[
+        "--data".as_ref(),
+        data.as_os_str(),
+        "--out".as_ref(),
+        model.as_os_str(),
+        "--json".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["fit"]["rms_deg"].as_f64().unwrap() < 1e-6, "{v}");
+    let fitted = SlipRegression::load(&model).unwrap();
+    assert!((fitted.magnitude(4e-4) - 0.1).abs() < 1e-9);
+    std::fs::write(&data, r#"{"samples": 5}"#).unwrap();
+    let out = tactool(&[
+        "--data".as_ref(),
+        data.as_os_str(),
+        "--out".as_ref(),
+        model.as_os_str(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("--data") && err.contains("not a calibration run"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
