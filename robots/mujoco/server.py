@@ -13,6 +13,8 @@ command's duration, 10 ms a tick, like `tactool mock-robot`.
 `calibrate` writes the pads' calibration run for `tactool calibrate --data`.
 """
 import argparse
+import collections
+import itertools
 import json
 import math
 import os
@@ -86,8 +88,9 @@ class Robot:
         self.next_frame = self.period
         pose = (self.plant.p_g, self.plant.theta_g)
         self.segment = (pose, pose, 0.0, 0.0)
-        self.truth = [now]
-        self.dropped = 0
+        # The newest hour; `recorded` counts every sample since the start.
+        self.truth = collections.deque([now], maxlen=MAX_TRUTH)
+        self.recorded = 1
         self.mean_force = (0.0, 0.0)
         self.lock = threading.Lock()
         self.new_frame = threading.Condition(self.lock)
@@ -114,10 +117,8 @@ class Robot:
             self.frame_t = t
             self.next_frame += self.period
             self.new_frame.notify_all()
-        if len(self.truth) == MAX_TRUTH:
-            self.truth.pop(0)
-            self.dropped += 1
         self.truth.append(now)
+        self.recorded += 1
 
     def wait(self, seconds):
         for _ in range(max(0, round(seconds / plant_mod.TICK))):
@@ -226,10 +227,11 @@ class Service(pb_grpc.RobotServicer):
     def GetTruthLog(self, request, context):
         limit = TRUTH_PAGE if request.limit == 0 else min(request.limit, TRUTH_PAGE)
         with self.r.lock:
-            total = self.r.dropped + len(self.r.truth)
-            first = max(request.offset, self.r.dropped)
-            skip = first - self.r.dropped
-            page = self.r.truth[skip:skip + limit]
+            total = self.r.recorded
+            dropped = total - len(self.r.truth)
+            first = max(request.offset, dropped)
+            skip = first - dropped
+            page = list(itertools.islice(self.r.truth, skip, skip + limit))
             return pb.TruthLog(samples=[truth_msg(s) for s in page], total=total, offset=first)
 
 

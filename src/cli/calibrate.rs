@@ -1,7 +1,7 @@
 //! `tactool calibrate`: record calibration data from the simulated pads
 //! (or read another plant's, `--data`), fit the stiffness regression, save
 //! it, print the fit quality.
-use crate::tactile::{calibration_run, Calibration, GelModel, SlipRegression};
+use crate::tactile::{calibration_run, Calibration, GelModel, RecordedRun, SlipRegression};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -31,30 +31,17 @@ pub struct CalibrateArgs {
     pub json: bool,
 }
 
-/// A calibration run recorded elsewhere, and a second one to check with.
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RunFile {
-    samples: Vec<(f64, f64)>,
-    noise_floor: f64,
-    check: Vec<(f64, f64)>,
-}
-
 /// The run to fit and the check's samples.
 fn runs(a: &CalibrateArgs) -> anyhow::Result<(Calibration, Vec<(f64, f64)>)> {
     if let Some(path) = &a.data {
         let text = super::read_limited(path, "--data")?;
-        let f: RunFile = serde_json::from_str(&text).map_err(|e| {
+        let f: RecordedRun = serde_json::from_str(&text).map_err(|e| {
             super::InvalidArg(format!(
                 "--data {}: not a calibration run: {e}",
                 path.display()
             ))
         })?;
-        let run = Calibration {
-            samples: f.samples,
-            noise_floor: f.noise_floor,
-        };
-        return Ok((run, f.check));
+        return Ok(f.into_parts());
     }
     let gel = GelModel::default();
     let range = a.range_deg.to_radians();

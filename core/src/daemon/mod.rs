@@ -14,8 +14,8 @@ mod verdict;
 pub use config::{ControllerConfig, MpcMode, Preset};
 pub use controller::{ClosedLoop, Controller, ControllerKind, OpenLoop, Phase};
 pub use episode::{
-    calibrated_regression, run_episode, run_episode_with, EpisodeConfig, EpisodeResult, Recovery,
-    StepLog, Summary,
+    calibrated_regression, fitted_regression, run_episode, run_episode_with, EpisodeConfig,
+    EpisodeResult, Recovery, StepLog, Summary, CALIBRATION,
 };
 pub use planner::{InProcess, Planner, Step, Unreachable, Warm};
 pub use verdict::{Cause, CauseKind, Verdict};

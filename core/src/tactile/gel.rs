@@ -141,6 +141,28 @@ pub struct Calibration {
     pub noise_floor: f64,
 }
 
+/// A calibration run recorded by another robot, as a file gives it (JSON,
+/// `robots/mujoco/server.py calibrate`'s): the run to fit and a second
+/// run's samples to check the fit on.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordedRun {
+    pub samples: Vec<(f64, f64)>,
+    pub noise_floor: f64,
+    pub check: Vec<(f64, f64)>,
+}
+
+impl RecordedRun {
+    /// The run to fit, and the check's samples.
+    pub fn into_parts(self) -> (Calibration, Vec<(f64, f64)>) {
+        let run = Calibration {
+            samples: self.samples,
+            noise_floor: self.noise_floor,
+        };
+        (run, self.check)
+    }
+}
+
 /// Frames of the pads held still that a calibration run averages.
 const REST_FRAMES: usize = 20;
 

@@ -3,5 +3,5 @@
 mod gel;
 mod regression;
 
-pub use gel::{calibration_run, Calibration, GelModel, Noise, TactileFrame};
+pub use gel::{calibration_run, Calibration, GelModel, Noise, RecordedRun, TactileFrame};
 pub use regression::{FitReport, SlipRegression};

@@ -2,11 +2,12 @@
 //! (`core/src/sim`), or MuJoCo behind the robot interface
 //! (`robots/mujoco/server.py`, a process per trial, lockstep), as a lab
 //! connects its own arm.
+use crate::daemon::CALIBRATION;
 use crate::model::Scenario;
 use crate::robot::{Disturbances, Robot, SimRobot};
 use crate::service::robot::RemoteRobot;
 use crate::sim::SlipAt;
-use crate::tactile::{Calibration, SlipRegression};
+use crate::tactile::{RecordedRun, SlipRegression};
 use std::path::PathBuf;
 
 /// Which plant.
@@ -140,15 +141,11 @@ pub fn saved_regression(plant: Plant, seed: u64) -> anyhow::Result<TempFile> {
     Ok(file)
 }
 
-/// The server's calibration run (400 frames over ±60°, as the rapier
-/// plant's regression is fitted), fitted as `tactool calibrate --data`.
+/// The server's calibration run (the frames and range the rapier plant's
+/// regression is fitted on, [`CALIBRATION`]), fitted as an episode fits.
 fn mujoco_regression(seed: u64) -> anyhow::Result<SlipRegression> {
-    #[derive(serde::Deserialize)]
-    struct Run {
-        samples: Vec<(f64, f64)>,
-        noise_floor: f64,
-    }
     let (out, log) = (TempFile::new("calibration.json"), TempFile::new("log"));
+    let (samples, range_deg) = CALIBRATION;
     let args = [
         "calibrate".to_owned(),
         "--out".to_owned(),
@@ -156,9 +153,9 @@ fn mujoco_regression(seed: u64) -> anyhow::Result<SlipRegression> {
         "--seed".to_owned(),
         seed.to_string(),
         "--samples".to_owned(),
-        "400".to_owned(),
+        samples.to_string(),
         "--range-deg".to_owned(),
-        "60".to_owned(),
+        range_deg.to_string(),
     ];
     let status = python(&args, &log)?
         .stdout(std::process::Stdio::null())
@@ -168,12 +165,8 @@ fn mujoco_regression(seed: u64) -> anyhow::Result<SlipRegression> {
         "the MuJoCo server's calibration failed ({status}): {}",
         said(&log)
     );
-    let run: Run = serde_json::from_str(&std::fs::read_to_string(&out.0)?)?;
-    let cal = Calibration {
-        samples: run.samples,
-        noise_floor: run.noise_floor,
-    };
-    Ok(SlipRegression::fit(&cal, 5, 5)?.0)
+    let run: RecordedRun = serde_json::from_str(&std::fs::read_to_string(&out.0)?)?;
+    crate::daemon::fitted_regression(&run.into_parts().0)
 }
 
 /// The MuJoCo server of one trial, on a lockstep clock, stopped on drop.

@@ -15,7 +15,7 @@ use crate::model::transcription::Layout;
 use crate::model::Scenario;
 use crate::robot::Robot;
 use crate::sim::Truth;
-use crate::tactile::{calibration_run, GelModel, SlipRegression};
+use crate::tactile::{calibration_run, Calibration, GelModel, SlipRegression};
 use serde::Serialize;
 use std::sync::mpsc;
 
@@ -201,8 +201,23 @@ fn tactile_model(cfg: &EpisodeConfig) -> anyhow::Result<SlipRegression> {
 /// The θ_S regression fitted on a calibration run of the default pads
 /// (seeded from `seed`): what an episode uses without a tactile model.
 pub fn calibrated_regression(seed: u64) -> anyhow::Result<SlipRegression> {
-    let run = calibration_run(&GelModel::default(), seed ^ 0xCA11, 400, 60f64.to_radians());
-    Ok(SlipRegression::fit(&run, 5, 5)?.0)
+    let run = calibration_run(
+        &GelModel::default(),
+        seed ^ 0xCA11,
+        CALIBRATION.0,
+        CALIBRATION.1.to_radians(),
+    );
+    fitted_regression(&run)
+}
+
+/// The calibration run an episode's regression is fitted on, whatever the
+/// robot: frames, and the ± range of θ_S they sweep (degrees).
+pub const CALIBRATION: (usize, f64) = (400, 60.0);
+
+/// The regression an episode fits on a calibration run (any robot's pads):
+/// degree up to 5, picked by 5-fold cross-validation.
+pub fn fitted_regression(run: &Calibration) -> anyhow::Result<SlipRegression> {
+    Ok(SlipRegression::fit(run, 5, 5)?.0)
 }
 
 /// Runs an episode of scenario `sc` (what the planner believes) on `robot`.
