@@ -60,7 +60,7 @@ pub fn run(a: &LibraryBenchArgs) -> anyhow::Result<i32> {
     let regression = calibrated_regression(1)?;
     let mut planner = InProcess {
         linear_solver: a.linear_solver,
-        mpc_max_iter: None,
+        ..InProcess::default()
     };
     let opts = SolveOptions {
         linear_solver: a.linear_solver,

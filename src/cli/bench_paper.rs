@@ -86,10 +86,7 @@ pub fn run(a: &PaperBenchArgs) -> anyhow::Result<i32> {
         control,
         ..Protocol::on(a.plant, a.contact_force, a.seed)?
     };
-    let mut planner = InProcess {
-        linear_solver: a.linear_solver,
-        mpc_max_iter: control.mpc.max_iter,
-    };
+    let mut planner = InProcess::new(a.linear_solver, &control.mpc);
     let figure_episodes = if a.out.is_some() { 3 * trials } else { 0 };
     let mut progress = Progress::new(selected.len() * trials * 2 + figure_episodes);
     let mut tick = |_: usize, _: usize, what: &str| progress.step(what);

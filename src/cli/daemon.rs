@@ -74,9 +74,7 @@ pub fn run(a: &DaemonArgs) -> anyhow::Result<i32> {
     };
     let mut planner = GrpcPlanner::connect(&a.server)
         .with_context(|| format!("cannot reach the planner at {}", a.server))?;
-    planner.mpc_max_iter = control.mpc.max_iter;
-    planner.step_timeout = Some(ControllerConfig::ms(control.safety.planner_timeout_ms));
-    planner.plan_timeout = Some(ControllerConfig::ms(control.safety.plan_timeout_ms));
+    planner.configure(&control);
     let quiet = a.quiet || a.output.json;
     let mut last = f64::NEG_INFINITY;
     let mut progress = |l: &StepLog| {

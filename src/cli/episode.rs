@@ -3,6 +3,7 @@
 use super::ranges::{count, within};
 use crate::daemon::config::ranges;
 use crate::daemon::{ControllerConfig, ControllerKind, EpisodeResult, MpcMode, Preset, StepLog};
+use crate::model::rti::Scheme;
 use crate::model::Scenario;
 use crate::report::{line_chart, scene, Series};
 use crate::robot::ranges as robot_ranges;
@@ -178,6 +179,10 @@ pub struct ControllerArgs {
     /// the last iterate is used).
     #[arg(long, value_name = "K", value_parser = max_iter, help_heading = "Controller")]
     pub mpc_max_iter: Option<u32>,
+    /// mpc.scheme: full (Ipopt to convergence) or rti (one real-time
+    /// iteration per step).
+    #[arg(long, value_name = "SCHEME", value_parser = scheme, help_heading = "Controller")]
+    pub mpc_scheme: Option<Scheme>,
     /// mpc.rate_hz: control steps per second (default: one per knot, 1/dt).
     #[arg(long, value_name = "HZ", value_parser = rate_hz, help_heading = "Controller")]
     pub rate: Option<f64>,
@@ -251,6 +256,7 @@ impl ControllerArgs {
             c.mpc.mode = m.into();
         }
         c.mpc.max_iter = self.mpc_max_iter.or(c.mpc.max_iter);
+        c.mpc.scheme = self.mpc_scheme.unwrap_or(c.mpc.scheme);
         c.mpc.rate_hz = self.rate.or(c.mpc.rate_hz);
         set(&mut c.mpc.every_knots, self.mpc_every_knots);
         set(&mut c.mpc.grasp_weight, self.mpc_grasp_weight);
@@ -322,6 +328,9 @@ fn integral_gain(v: &str) -> Result<f64, String> {
 }
 fn force_rate(v: &str) -> Result<f64, String> {
     within(&ranges::FORCE_RATE, "--force-rate", v)
+}
+fn scheme(v: &str) -> Result<Scheme, String> {
+    v.parse().map_err(|e| format!("--mpc-scheme: {e}"))
 }
 fn max_iter(v: &str) -> Result<u32, String> {
     count(&ranges::MAX_ITER, "--mpc-max-iter", v)

@@ -3,7 +3,7 @@
 use super::episode::{report, OutputArgs, SimRobotArgs};
 use super::episode::{ControllerArg, ControllerArgs};
 use super::ScenarioArg;
-use crate::daemon::{run_episode, ControllerConfig, EpisodeConfig, InProcess};
+use crate::daemon::{run_episode, EpisodeConfig, InProcess};
 use crate::model::Scenario;
 use crate::service::client::GrpcPlanner;
 use ipopt_ffi::LinearSolver;
@@ -57,16 +57,11 @@ pub fn run_cli(a: &SimArgs) -> anyhow::Result<i32> {
     let r = match &a.server {
         Some(url) => {
             let mut planner = GrpcPlanner::connect(url)?;
-            planner.mpc_max_iter = control.mpc.max_iter;
-            planner.step_timeout = Some(ControllerConfig::ms(control.safety.planner_timeout_ms));
-            planner.plan_timeout = Some(ControllerConfig::ms(control.safety.plan_timeout_ms));
+            planner.configure(&control);
             run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
         }
         None => {
-            let mut planner = InProcess {
-                linear_solver: a.linear_solver,
-                mpc_max_iter: control.mpc.max_iter,
-            };
+            let mut planner = InProcess::new(a.linear_solver, &control.mpc);
             run_episode(&planner_sc, &cfg, &mut planner, &mut robot)?
         }
     };

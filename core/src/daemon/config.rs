@@ -32,6 +32,9 @@ pub struct MpcConfig {
     /// each step a real-time iterate from the warm start.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_iter: Option<u32>,
+    /// How each step is solved: "full" (Ipopt to convergence) or "rti"
+    /// (one real-time iteration, docs/MODEL.md X-RTI).
+    pub scheme: crate::model::rti::Scheme,
     /// Control steps per second (absent: one per knot, 1/dt).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub rate_hz: Option<f64>,
@@ -169,6 +172,7 @@ impl Default for MpcConfig {
             grasp_weight: 0.01,
             nearest: true,
             max_iter: None,
+            scheme: crate::model::rti::Scheme::Full,
             rate_hz: None,
             every_knots: 1.0,
             mode: MpcMode::Blocking,

@@ -87,9 +87,20 @@ pub struct InProcess {
     /// Bounds each MPC step's iterations (a real-time iteration scheme: the
     /// last iterate is used).
     pub mpc_max_iter: Option<u32>,
+    /// How each MPC step is solved (`mpc.scheme`).
+    pub mpc_scheme: crate::model::rti::Scheme,
 }
 
 impl InProcess {
+    /// With the MPC's `max_iter` and `scheme` from the controller's settings.
+    pub fn new(linear_solver: LinearSolver, mpc: &super::config::MpcConfig) -> Self {
+        Self {
+            linear_solver,
+            mpc_max_iter: mpc.max_iter,
+            mpc_scheme: mpc.scheme,
+        }
+    }
+
     fn options(&self) -> crate::model::SolveOptions {
         crate::model::SolveOptions {
             linear_solver: self.linear_solver,
@@ -114,6 +125,7 @@ impl Planner for InProcess {
             &crate::model::SolveOptions {
                 deadline: budget.map(|b| std::time::Instant::now() + b),
                 max_iter: self.mpc_max_iter.map(|m| m.min(i32::MAX as u32) as i32),
+                scheme: self.mpc_scheme,
                 ..self.options()
             },
         )?;

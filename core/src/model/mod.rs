@@ -7,6 +7,7 @@ pub mod limits;
 pub mod mpc;
 
 pub mod plan;
+pub mod rti;
 pub mod scenario;
 pub mod solve;
 mod state;

@@ -95,12 +95,18 @@ pub fn reference_from_plan(plan_theta_o: &[f64], t: usize, horizon: usize) -> Ve
         .collect()
 }
 
-/// Solves one MPC step.
+/// Solves one MPC step: to convergence, or with `opts.scheme` one real-time
+/// iteration ([`super::rti::step`]).
 pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
-    let started = std::time::Instant::now();
-    let sc = step.scenario;
-    let n = step.reference.len();
-    if n == 0 {
+    match opts.scheme {
+        super::rti::Scheme::Full => solve_full(step, opts),
+        super::rti::Scheme::Rti => super::rti::step(step, opts),
+    }
+}
+
+/// A step's request checks (the same for every scheme).
+pub(crate) fn check(step: &MpcStep) -> Result<(), ModelError> {
+    if step.reference.is_empty() {
         return Err(ModelError::Input(
             "reference: must have at least one knot".into(),
         ));
@@ -111,12 +117,27 @@ pub fn solve_step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelEr
     if let Some(WarmStart(w)) = &step.warm {
         limits::WARM.check_all("warm_start.x", &w.x)?;
     }
-    let layout = Layout::new(n);
+    Ok(())
+}
+
+/// The step's NLP: x_0 = x̂, the tracking costs.
+pub(crate) fn step_nlp(step: &MpcStep) -> crate::nlp::Nlp {
     let ends = Ends {
         x0: Some(step.x_hat),
         theta_o_final: None,
     };
-    let nlp = build(sc, layout, ends, &mpc_costs(step), None);
+    let layout = Layout::new(step.reference.len());
+    build(step.scenario, layout, ends, &mpc_costs(step), None)
+}
+
+/// Solves one MPC step to convergence (MODEL.md's SolveMpcStep).
+pub fn solve_full(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
+    let started = std::time::Instant::now();
+    check(step)?;
+    let sc = step.scenario;
+    let n = step.reference.len();
+    let layout = Layout::new(n);
+    let nlp = step_nlp(step);
     let (mut x, multipliers) = match &step.warm {
         Some(WarmStart(w)) if w.x.len() == layout.num_variables() => {
             (w.x.clone(), w.multipliers.clone())

@@ -22,6 +22,9 @@ pub struct SolveOptions {
     pub print_level: i32,
     /// Further raw Ipopt options.
     pub extra: Vec<(String, OptionValue)>,
+    /// How an MPC step is solved: to convergence, or one real-time
+    /// iteration ([`super::rti`]). Plans are always solved.
+    pub scheme: super::rti::Scheme,
 }
 
 impl Default for SolveOptions {
@@ -34,6 +37,7 @@ impl Default for SolveOptions {
             cancel: None,
             print_level: 0,
             extra: Vec::new(),
+            scheme: Default::default(),
         }
     }
 }
@@ -93,6 +97,8 @@ pub struct Report {
     /// The primal-dual solution, for warm starts.
     pub x: Vec<f64>,
     pub multipliers: Multipliers,
+    /// A real-time iteration's phases (an MPC step with that scheme).
+    pub rti: Option<super::rti::RtiStats>,
 }
 
 /// Errors before a solve could run.
@@ -171,5 +177,6 @@ pub fn solve(
         trajectory: Trajectory::from_x(&sol.x),
         x: sol.x,
         multipliers: sol.multipliers,
+        rti: None,
     })
 }

@@ -8,6 +8,7 @@
 //! `HyperDualSVec64<NV, 1>` one Hessian column per pass.
 mod assembly;
 mod derivatives;
+pub mod sqp;
 
 pub use assembly::{Nlp, NlpBuilder};
 pub use derivatives::{block_hessian, block_jacobian};

@@ -53,6 +53,7 @@ pub fn mpc_request(
         warm_start_shift: Some(shift),
         solver: None,
         grasp_weight: None,
+        scheme: 0,
     }
 }
 
@@ -64,6 +65,8 @@ pub struct GrpcPlanner {
     replicas: Replicas,
     /// Bounds each MPC step's iterations (a real-time iteration scheme).
     pub mpc_max_iter: Option<u32>,
+    /// How each MPC step is solved (`mpc.scheme`).
+    pub mpc_scheme: crate::model::rti::Scheme,
     /// The longest an MPC step's call may take when the caller gives no
     /// budget, and the plan's (`None`: no limit). A frozen server answers
     /// nothing: the daemon sets both (`safety.planner_timeout_ms`,
@@ -84,9 +87,20 @@ impl GrpcPlanner {
             rt,
             replicas,
             mpc_max_iter: None,
+            mpc_scheme: Default::default(),
             step_timeout: None,
             plan_timeout: None,
         })
+    }
+
+    /// The MPC's `max_iter` and `scheme` and the safety section's timeouts
+    /// from the controller's settings.
+    pub fn configure(&mut self, control: &crate::daemon::ControllerConfig) {
+        use crate::daemon::ControllerConfig as C;
+        self.mpc_max_iter = control.mpc.max_iter;
+        self.mpc_scheme = control.mpc.scheme;
+        self.step_timeout = Some(C::ms(control.safety.planner_timeout_ms));
+        self.plan_timeout = Some(C::ms(control.safety.plan_timeout_ms));
     }
 
     /// The replicas' addresses.
@@ -131,7 +145,7 @@ impl Planner for GrpcPlanner {
     }
 
     fn step(&mut self, step: MpcStep<'_>, budget: Option<Duration>) -> anyhow::Result<Step> {
-        let msg = planner::step_request(step, self.mpc_max_iter);
+        let msg = planner::step_request(step, self.mpc_max_iter, self.mpc_scheme);
         let budget = match (budget, self.step_timeout) {
             (Some(b), Some(t)) => Some(b.min(t)),
             (b, t) => b.or(t),

@@ -8,6 +8,7 @@ use crate::model::blocks::NZ;
 use crate::model::limits::{self, Limit};
 use crate::model::mpc::{reference_from_plan, MpcStep, WarmStart};
 use crate::model::plan;
+use crate::model::rti::Scheme;
 use crate::model::scenario::{Friction, ObjectSpec, Range, ScenarioSpec, ToolSpec, MAX_HORIZON};
 use crate::model::solve::{ModelError, Outcome, Report, SolveOptions};
 use crate::model::transcription::{kinematics, Layout};
@@ -328,9 +329,21 @@ pub fn mpc_input(r: &pb::MpcRequest, base: SolveOptions) -> Result<MpcInput, Sta
         x_hat,
         reference,
         warm,
-        options: solver_options(&r.solver, base)?,
+        options: SolveOptions {
+            scheme: scheme(r.scheme)?,
+            ..solver_options(&r.solver, base)?
+        },
         grasp_weight,
     })
+}
+
+/// The request's MPC scheme (unspecified: the full solve).
+fn scheme(raw: i32) -> Result<Scheme, Status> {
+    match pb::MpcScheme::try_from(raw) {
+        Ok(pb::MpcScheme::Unspecified | pb::MpcScheme::Full) => Ok(Scheme::Full),
+        Ok(pb::MpcScheme::Rti) => Ok(Scheme::Rti),
+        Err(_) => Err(bad("scheme", format!("{raw}: not an MpcScheme"))),
+    }
 }
 
 /// The request's reference over the horizon: given, held at its last value,
@@ -548,6 +561,13 @@ pub fn mpc_response(sc: &Scenario, rep: &Report) -> pb::MpcResponse {
         command: Some(command),
         knots: knots(sc, rep, &[]),
         solution: Some(solution(rep)),
+        rti: rep.rti.as_ref().map(|r| pb::RtiStats {
+            preparation_ms: r.preparation_ms,
+            feedback_ms: r.feedback_ms,
+            qp_iterations: r.qp_iterations.min(u32::MAX as usize) as u32,
+            resolved: r.resolved,
+            fallback: r.fallback.clone().unwrap_or_default(),
+        }),
     }
 }
 
@@ -608,7 +628,7 @@ pub fn warm_solution(horizon: usize, w: WarmStart) -> pb::Solution {
 
 /// The controller's MPC request: x̂, θ̄_O over the horizon, a warm start it
 /// has moved to this step itself.
-pub fn step_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest {
+pub fn step_request(step: MpcStep<'_>, max_iter: Option<u32>, scheme: Scheme) -> pb::MpcRequest {
     let MpcStep {
         scenario: sc,
         x_hat,
@@ -630,6 +650,10 @@ pub fn step_request(step: MpcStep<'_>, max_iter: Option<u32>) -> pb::MpcRequest 
             ..Default::default()
         }),
         grasp_weight: (grasp_weight != 0.0).then_some(grasp_weight),
+        scheme: match scheme {
+            Scheme::Full => pb::MpcScheme::Unspecified,
+            Scheme::Rti => pb::MpcScheme::Rti,
+        } as i32,
     }
 }
 

@@ -1,0 +1,794 @@
+//! Mehrotra's predictor-corrector on the reduced, quasi-definite KKT system
+//!
+//! ```text
+//! [ H + Σ_B   Aᵀ_E   Aᵀ_I   ] [  Δx   ]
+//! [ A_E       0      0      ] [ −Δy_E ]  =  rhs
+//! [ A_I       0     −Σ_I⁻¹  ] [ −Δz_I ]
+//! ```
+//!
+//! where Σ = z_lo/s_lo + z_hi/s_hi of each inequality (a bounded free
+//! variable: B; a bounded row: I), the slacks s and multipliers z of every
+//! bound being eliminated.
+use crate::project::project;
+use crate::structure::{HPlace, Structure, FIXED};
+use crate::{Error, Qp, Settings, Solution, INFINITY};
+use kkt::Factor;
+
+/// Where an inequality lives: a free variable or a kept row.
+#[derive(Clone, Copy)]
+pub(crate) enum On {
+    Var(usize),
+    Row(usize),
+}
+
+/// The inequalities' bounds, slacks and multipliers (a side without a bound
+/// has s = z = 0 and takes no part).
+#[derive(Clone, Default)]
+pub(crate) struct Items {
+    pub on: Vec<On>,
+    pub lo: Vec<f64>,
+    pub hi: Vec<f64>,
+    s_l: Vec<f64>,
+    z_l: Vec<f64>,
+    s_u: Vec<f64>,
+    z_u: Vec<f64>,
+}
+
+impl Items {
+    pub fn has_lo(&self, k: usize) -> bool {
+        self.lo[k] > -INFINITY
+    }
+    pub fn has_hi(&self, k: usize) -> bool {
+        self.hi[k] < INFINITY
+    }
+    fn sigma(&self, k: usize) -> f64 {
+        let mut s = 0.0;
+        if self.has_lo(k) {
+            s += self.z_l[k] / self.s_l[k];
+        }
+        if self.has_hi(k) {
+            s += self.z_u[k] / self.s_u[k];
+        }
+        s
+    }
+}
+
+/// What every method needs of a QP: H's free block projected, the fixed
+/// variables' values and couplings, the rows' constants, the inequalities.
+pub(crate) struct Prep {
+    /// The projected H blocks (the KKT's first entries).
+    pub hblk: Vec<f64>,
+    pub projected: usize,
+    /// Values of the fixed variables, in `Structure::fixed` order.
+    pub p: Vec<f64>,
+    /// q of the free variables with the fixed ones' couplings.
+    pub q_eff: Vec<f64>,
+    /// The kept rows' constant part (fixed columns).
+    pub a_off: Vec<f64>,
+    /// Equality rows' values.
+    pub b: Vec<f64>,
+    /// Bounded free variables, then bounded inequality rows (no s, z yet).
+    pub items: Items,
+    pub var_item: Vec<Option<usize>>,
+    pub row_item: Vec<Option<usize>>,
+    pub q_norm: f64,
+    pub p_norm: f64,
+}
+
+impl Prep {
+    fn new(st: &Structure, qp: &Qp, min_curvature: f64) -> Self {
+        let (nf, nr) = (st.free.len(), st.rows.len());
+        let hlen = st.comp_at.last().map_or(0, |&at| {
+            let k = st.comps.last().map_or(0, Vec::len);
+            at + k * (k + 1) / 2
+        });
+        let mut hblk = vec![0.0; hlen];
+        for (t, &(_, _, v)) in qp.h.iter().enumerate() {
+            if let HPlace::Block { comp, i, j } = st.h_place[t] {
+                hblk[st.comp_at[comp] + i * (i + 1) / 2 + j] += v;
+            }
+        }
+        let mut projected = 0;
+        for (c, comp) in st.comps.iter().enumerate() {
+            let k = comp.len();
+            let at = st.comp_at[c];
+            let mut dense = vec![0.0; k * k];
+            for i in 0..k {
+                for j in 0..=i {
+                    let v = hblk[at + i * (i + 1) / 2 + j];
+                    dense[i * k + j] = v;
+                    dense[j * k + i] = v;
+                }
+            }
+            if project(&mut dense, k, min_curvature) {
+                projected += 1;
+                for i in 0..k {
+                    for j in 0..=i {
+                        hblk[at + i * (i + 1) / 2 + j] = dense[i * k + j];
+                    }
+                }
+            }
+        }
+        let p: Vec<f64> = st.fixed.iter().map(|&j| qp.x_lo[j]).collect();
+        let mut fixed_at = vec![usize::MAX; qp.n];
+        st.fixed
+            .iter()
+            .enumerate()
+            .for_each(|(k, &j)| fixed_at[j] = k);
+        let mut q_eff: Vec<f64> = st.free.iter().map(|&j| qp.q[j]).collect();
+        for (t, &(_, _, v)) in qp.h.iter().enumerate() {
+            if let HPlace::Fixed { free, fixed } = st.h_place[t] {
+                q_eff[free] += v * p[fixed_at[fixed]];
+            }
+        }
+        let mut a_off = vec![0.0; nr];
+        for &(r, c, v) in &qp.a {
+            if let (Some(t), true) = (st.row_of[r], st.var_class[c] == FIXED) {
+                a_off[t] += v * p[fixed_at[c]];
+            }
+        }
+        let mut items = Items::default();
+        let mut var_item = vec![None; nf];
+        let mut row_item = vec![None; nr];
+        for (fi, &j) in st.free.iter().enumerate() {
+            if st.var_class[j] != 0 {
+                var_item[fi] = Some(items.on.len());
+                items.on.push(On::Var(fi));
+                items.lo.push(qp.x_lo[j]);
+                items.hi.push(qp.x_hi[j]);
+            }
+        }
+        let mut b = vec![0.0; nr];
+        for (t, &r) in st.rows.iter().enumerate() {
+            if st.row_class[r] == FIXED {
+                b[t] = qp.a_lo[r];
+            } else {
+                row_item[t] = Some(items.on.len());
+                items.on.push(On::Row(t));
+                items.lo.push(qp.a_lo[r]);
+                items.hi.push(qp.a_hi[r]);
+            }
+        }
+        let q_norm = 1.0 + q_eff.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let p_norm = 1.0
+            + b.iter()
+                .chain(
+                    items
+                        .lo
+                        .iter()
+                        .chain(&items.hi)
+                        .filter(|v| v.abs() < INFINITY),
+                )
+                .fold(0.0f64, |m, v| m.max(v.abs()).min(1e6));
+        Self {
+            hblk,
+            projected,
+            p,
+            q_eff,
+            a_off,
+            b,
+            items,
+            var_item,
+            row_item,
+            q_norm,
+            p_norm,
+        }
+    }
+}
+
+/// A step of the iterate.
+struct Step {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    s_l: Vec<f64>,
+    z_l: Vec<f64>,
+    s_u: Vec<f64>,
+    z_u: Vec<f64>,
+}
+
+/// The last solve's final iterate, with the factor taken there.
+struct Last {
+    /// The projected H blocks (the KKT's first entries).
+    hblk: Vec<f64>,
+    h: Vec<(usize, usize, f64)>,
+    a: Vec<(usize, usize, f64)>,
+    q: Vec<f64>,
+    /// Values of the fixed variables, in `Structure::fixed` order.
+    p: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    items: Items,
+    row_item: Vec<Option<usize>>,
+    solution: Solution,
+}
+
+/// A QP's primal-dual solution moved along its tangent ([`Solver::tangent`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tangent {
+    pub solution: Solution,
+    /// The largest bound the moved x violates (0 when none): the active
+    /// set changed and the tangent is not the new QP's solution.
+    pub primal_violation: f64,
+    /// The most negative bound multiplier, as a positive number (0 when none).
+    pub dual_violation: f64,
+}
+
+/// Solves QPs; keeps the structure (and its ordering) of the last one, and
+/// its final iterate for [`Solver::tangent`].
+pub struct Solver {
+    settings: Settings,
+    structure: Option<Structure>,
+    factor: Option<Factor>,
+    last: Option<Last>,
+}
+
+/// The start's least slack and its complementarity products (measured on
+/// M2's RTI QPs: 10 iterations mean, 13 at most; 12 and 19 with
+/// μ_0 = 1e-2; 19 and 28 with slacks from 1e-4).
+const S_MIN: f64 = 1e-2;
+const MU_0: f64 = 1e-4;
+
+/// Σ of a bounded row, kept within what the factor's refinement can scale.
+fn row_sigma(s: f64) -> f64 {
+    s.clamp(1e-30, 1e30)
+}
+
+impl Solver {
+    pub fn new(settings: Settings) -> Result<Self, Error> {
+        settings.validate()?;
+        Ok(Self {
+            settings,
+            structure: None,
+            factor: None,
+            last: None,
+        })
+    }
+
+    /// Solves `qp` (checked first), reusing the analysis when its structure
+    /// is the last one's.
+    pub fn solve(&mut self, qp: &Qp) -> Result<Solution, Error> {
+        qp.validate()?;
+        self.last = None;
+        if !self.structure.as_ref().is_some_and(|s| s.matches(qp)) {
+            let s = Structure::new(qp)?;
+            self.factor = Some(Factor::new(
+                s.analysis.clone(),
+                kkt::Settings {
+                    max_refine: 1,
+                    refine_tol: 1e-14,
+                    ..kkt::Settings::default()
+                },
+            )?);
+            self.structure = Some(s);
+        }
+        let (Some(st), Some(factor)) = (&self.structure, &mut self.factor) else {
+            return Err(Error::Tangent("no structure"));
+        };
+        let set = self.settings;
+        let prep = Prep::new(st, qp, set.min_curvature);
+        let nf = st.free.len();
+        let nr = st.rows.len();
+        let Prep {
+            hblk,
+            projected,
+            p,
+            q_eff,
+            a_off,
+            b,
+            mut items,
+            var_item,
+            row_item,
+            q_norm,
+            p_norm,
+        } = prep;
+        let prep_norms = (q_norm, p_norm);
+        let hlen = hblk.len();
+        let ni = items.on.len();
+        let ops = Ops {
+            st,
+            a: &qp.a,
+            hblk: &hblk,
+            a_off: &a_off,
+        };
+        let mut x = vec![0.0; nf];
+        let mut y = vec![0.0; nr];
+        // Start at the linearisation point, slacks at least S_MIN from their
+        // bounds, every complementarity product MU_0.
+        let v0 = ops.values(&items, &x);
+        for k in 0..ni {
+            let (lo, hi) = (items.lo[k], items.hi[k]);
+            let sl = if lo > -INFINITY {
+                (v0[k] - lo).max(S_MIN)
+            } else {
+                0.0
+            };
+            let su = if hi < INFINITY {
+                (hi - v0[k]).max(S_MIN)
+            } else {
+                0.0
+            };
+            items.s_l.push(sl);
+            items.s_u.push(su);
+            items.z_l.push(if sl > 0.0 { MU_0 / sl } else { 0.0 });
+            items.z_u.push(if su > 0.0 { MU_0 / su } else { 0.0 });
+        }
+        let n_comp = (0..ni)
+            .map(|k| usize::from(items.has_lo(k)) + usize::from(items.has_hi(k)))
+            .sum::<usize>();
+        let (q_norm, p_norm) = (prep_norms.0, prep_norms.1);
+        let mut vals = vec![0.0; st.kkt_len];
+        let mut rhs = vec![0.0; nf + nr];
+        let mut iterations = 0;
+        loop {
+            // Residuals at the iterate.
+            let v = ops.values(&items, &x);
+            let ax = ops.ax(&x);
+            let mut w = y.clone();
+            for (t, k) in row_item.iter().enumerate() {
+                if let Some(k) = *k {
+                    w[t] = items.z_l[k] - items.z_u[k];
+                }
+            }
+            let mut r_d = ops.hx(&x);
+            r_d.iter_mut().zip(&q_eff).for_each(|(r, q)| *r += q);
+            ops.sub_atw(&w, &mut r_d);
+            for (fi, k) in var_item.iter().enumerate() {
+                if let Some(k) = *k {
+                    r_d[fi] -= items.z_l[k] - items.z_u[k];
+                }
+            }
+            let r_l: Vec<f64> = (0..ni)
+                .map(|k| {
+                    if items.has_lo(k) {
+                        v[k] - items.lo[k] - items.s_l[k]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let r_u: Vec<f64> = (0..ni)
+                .map(|k| {
+                    if items.has_hi(k) {
+                        items.hi[k] - v[k] - items.s_u[k]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let mu = if n_comp == 0 {
+                0.0
+            } else {
+                (0..ni)
+                    .map(|k| items.s_l[k] * items.z_l[k] + items.s_u[k] * items.z_u[k])
+                    .sum::<f64>()
+                    / n_comp as f64
+            };
+            let inf = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let r_e: Vec<f64> = (0..nr)
+                .map(|t| {
+                    if row_item[t].is_none() {
+                        ax[t] - b[t]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let res_p = inf(&r_e).max(inf(&r_l)).max(inf(&r_u)) / p_norm;
+            let converged = inf(&r_d) / q_norm <= set.tol && res_p <= set.tol && mu <= set.tol;
+            // The KKT matrix at the iterate (also the tangent's, at the end).
+            vals[..hlen].copy_from_slice(&hblk);
+            for (fi, k) in var_item.iter().enumerate() {
+                let (c, i) = st.diag_of[fi];
+                let at = st.comp_at[c] + i * (i + 1) / 2 + i;
+                vals[at] = hblk[at] + k.map_or(0.0, |k| items.sigma(k));
+            }
+            for (t, &(_, _, av)) in qp.a.iter().enumerate() {
+                if let Some(at) = st.a_kkt[t] {
+                    vals[at] = av;
+                }
+            }
+            // Duplicated A triplets sum in the factor, so each carries its own value.
+            for (t, &at) in st.row_diag.iter().enumerate() {
+                vals[at] = row_item[t].map_or(0.0, |k| -1.0 / row_sigma(items.sigma(k)));
+            }
+            factor.factor(&vals)?;
+            if converged {
+                break;
+            }
+            if iterations == set.max_iter {
+                return Err(Error::MaxIterations(iterations));
+            }
+            iterations += 1;
+            // Predictor (σ = 0), then the corrector with its second-order term.
+            let rc_aff_l: Vec<f64> = (0..ni).map(|k| -items.s_l[k] * items.z_l[k]).collect();
+            let rc_aff_u: Vec<f64> = (0..ni).map(|k| -items.s_u[k] * items.z_u[k]).collect();
+            let mut newton = |rc_l: &[f64], rc_u: &[f64]| -> Result<Step, Error> {
+                let g: Vec<f64> = (0..ni)
+                    .map(|k| {
+                        let mut g = 0.0;
+                        if items.has_lo(k) {
+                            g += (rc_l[k] - items.z_l[k] * r_l[k]) / items.s_l[k];
+                        }
+                        if items.has_hi(k) {
+                            g -= (rc_u[k] - items.z_u[k] * r_u[k]) / items.s_u[k];
+                        }
+                        g
+                    })
+                    .collect();
+                for fi in 0..nf {
+                    rhs[fi] = -r_d[fi] + var_item[fi].map_or(0.0, |k| g[k]);
+                }
+                for t in 0..nr {
+                    rhs[nf + t] = match row_item[t] {
+                        None => -r_e[t],
+                        Some(k) => g[k] / row_sigma(items.sigma(k)),
+                    };
+                }
+                factor.solve(&mut rhs)?;
+                let dx = rhs[..nf].to_vec();
+                let dy: Vec<f64> = (0..nr).map(|t| -rhs[nf + t]).collect();
+                let dv = ops.values_lin(&items, &dx);
+                let mut s = Step {
+                    x: dx,
+                    y: dy,
+                    s_l: vec![0.0; ni],
+                    z_l: vec![0.0; ni],
+                    s_u: vec![0.0; ni],
+                    z_u: vec![0.0; ni],
+                };
+                for k in 0..ni {
+                    if items.has_lo(k) {
+                        s.s_l[k] = dv[k] + r_l[k];
+                        s.z_l[k] = (rc_l[k] - items.z_l[k] * s.s_l[k]) / items.s_l[k];
+                    }
+                    if items.has_hi(k) {
+                        s.s_u[k] = -dv[k] + r_u[k];
+                        s.z_u[k] = (rc_u[k] - items.z_u[k] * s.s_u[k]) / items.s_u[k];
+                    }
+                    // A row's Δz_lo − Δz_hi is the solve's own (−Δz_I): from
+                    // Δs it would carry the solve's error times Σ, which is
+                    // huge on an active row. The side with the larger Σ
+                    // takes the difference.
+                    if let On::Row(t) = items.on[k] {
+                        let dz = s.y[t];
+                        let (lo, hi) = (items.has_lo(k), items.has_hi(k));
+                        let lo_active = lo
+                            && (!hi || items.z_l[k] / items.s_l[k] >= items.z_u[k] / items.s_u[k]);
+                        if lo_active {
+                            s.z_l[k] = dz + s.z_u[k];
+                        } else {
+                            s.z_u[k] = s.z_l[k] - dz;
+                        }
+                    }
+                }
+                Ok(s)
+            };
+            let aff = newton(&rc_aff_l, &rc_aff_u)?;
+            let a_aff = max_step(&items, &aff, 1.0);
+            let mu_aff = if n_comp == 0 {
+                0.0
+            } else {
+                (0..ni)
+                    .map(|k| {
+                        (items.s_l[k] + a_aff * aff.s_l[k]) * (items.z_l[k] + a_aff * aff.z_l[k])
+                            + (items.s_u[k] + a_aff * aff.s_u[k])
+                                * (items.z_u[k] + a_aff * aff.z_u[k])
+                    })
+                    .sum::<f64>()
+                    / n_comp as f64
+            };
+            let sigma = if mu > 0.0 {
+                (mu_aff / mu).clamp(0.0, 1.0).powi(3)
+            } else {
+                0.0
+            };
+            let rc_l: Vec<f64> = (0..ni)
+                .map(|k| {
+                    if items.has_lo(k) {
+                        sigma * mu - items.s_l[k] * items.z_l[k] - aff.s_l[k] * aff.z_l[k]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let rc_u: Vec<f64> = (0..ni)
+                .map(|k| {
+                    if items.has_hi(k) {
+                        sigma * mu - items.s_u[k] * items.z_u[k] - aff.s_u[k] * aff.z_u[k]
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let step = newton(&rc_l, &rc_u)?;
+            let alpha = max_step(&items, &step, set.to_boundary);
+            if alpha.is_nan() || alpha <= 1e-12 {
+                return Err(Error::Stalled(iterations));
+            }
+            x.iter_mut().zip(&step.x).for_each(|(a, d)| *a += alpha * d);
+            y.iter_mut().zip(&step.y).for_each(|(a, d)| *a += alpha * d);
+            for k in 0..ni {
+                items.s_l[k] += alpha * step.s_l[k];
+                items.z_l[k] += alpha * step.z_l[k];
+                items.s_u[k] += alpha * step.s_u[k];
+                items.z_u[k] += alpha * step.z_u[k];
+            }
+        }
+        let solution = ops.solution(qp, &x, &y, &items, &row_item, &p, iterations, projected);
+        self.last = Some(Last {
+            hblk,
+            h: qp.h.clone(),
+            a: qp.a.clone(),
+            q: qp.q.clone(),
+            p,
+            x,
+            y,
+            items,
+            row_item,
+            solution: solution.clone(),
+        });
+        Ok(solution)
+    }
+
+    /// The last solved QP's solution moved to `qp`, which may differ from
+    /// it only in q and in the fixed variables' values, along the tangent
+    /// of the solution at the final barrier parameter: one solve with the
+    /// factor at the final iterate. Exact while the active set holds (see
+    /// [`Tangent`]'s violations).
+    pub fn tangent(&mut self, qp: &Qp) -> Result<Tangent, Error> {
+        qp.validate()?;
+        let (Some(st), Some(factor), Some(last)) = (&self.structure, &mut self.factor, &self.last)
+        else {
+            return Err(Error::Tangent("no solved QP to move"));
+        };
+        if !st.matches(qp) || qp.h != last.h || qp.a != last.a {
+            return Err(Error::Tangent(
+                "H, A or the bounds' pattern differ from the solved QP's",
+            ));
+        }
+        let (nf, nr) = (st.free.len(), st.rows.len());
+        let mut dp = vec![0.0; qp.n];
+        for (k, &j) in st.fixed.iter().enumerate() {
+            dp[j] = qp.x_lo[j] - last.p[k];
+        }
+        let mut rhs = vec![0.0; nf + nr];
+        for (fi, &j) in st.free.iter().enumerate() {
+            rhs[fi] = -(qp.q[j] - last.q[j]);
+        }
+        for (t, &place) in st.h_place.iter().enumerate() {
+            if let HPlace::Fixed { free, fixed } = place {
+                rhs[free] -= qp.h[t].2 * dp[fixed];
+            }
+        }
+        let mut a_dp = vec![0.0; nr];
+        for &(r, c, v) in &qp.a {
+            if let (Some(t), true) = (st.row_of[r], st.var_class[c] == FIXED) {
+                a_dp[t] += v * dp[c];
+            }
+        }
+        (0..nr).for_each(|t| rhs[nf + t] = -a_dp[t]);
+        factor.solve(&mut rhs)?;
+        let ops = Ops {
+            st,
+            a: &qp.a,
+            hblk: &last.hblk,
+            a_off: &a_dp,
+        };
+        let dx = rhs[..nf].to_vec();
+        let x: Vec<f64> = last.x.iter().zip(&dx).map(|(a, d)| a + d).collect();
+        let y: Vec<f64> = (0..nr).map(|t| last.y[t] - rhs[nf + t]).collect();
+        // Δv includes the fixed columns' move (a_off = A_f Δp).
+        let dv: Vec<f64> = {
+            let mut dv = ops.values_lin(&last.items, &dx);
+            for (k, on) in last.items.on.iter().enumerate() {
+                if let On::Row(t) = *on {
+                    dv[k] += a_dp[t];
+                }
+            }
+            dv
+        };
+        let mut items = last.items.clone();
+        let (mut primal, mut dual) = (0.0f64, 0.0f64);
+        for k in 0..items.on.len() {
+            if items.has_lo(k) {
+                let ds = dv[k];
+                items.z_l[k] -= items.z_l[k] * ds / items.s_l[k];
+                items.s_l[k] += ds;
+                primal = primal.max(-items.s_l[k]);
+                dual = dual.max(-items.z_l[k]);
+            }
+            if items.has_hi(k) {
+                let ds = -dv[k];
+                items.z_u[k] -= items.z_u[k] * ds / items.s_u[k];
+                items.s_u[k] += ds;
+                primal = primal.max(-items.s_u[k]);
+                dual = dual.max(-items.z_u[k]);
+            }
+        }
+        let p: Vec<f64> = st.fixed.iter().map(|&j| qp.x_lo[j]).collect();
+        let solution = ops.solution(
+            qp,
+            &x,
+            &y,
+            &items,
+            &last.row_item,
+            &p,
+            last.solution.iterations,
+            last.solution.projected,
+        );
+        Ok(Tangent {
+            solution,
+            primal_violation: primal,
+            dual_violation: dual,
+        })
+    }
+}
+
+/// The largest α ≤ 1 with s + αΔs ≥ (1 − τ)s and likewise z, times τ's
+/// fraction (τ = 1: to the boundary).
+fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
+    let mut a = 1.0f64;
+    let mut limit = |v: f64, dv: f64| {
+        if dv < 0.0 {
+            a = a.min(-tau * v / dv);
+        }
+    };
+    for k in 0..it.on.len() {
+        if it.has_lo(k) {
+            limit(it.s_l[k], d.s_l[k]);
+            limit(it.z_l[k], d.z_l[k]);
+        }
+        if it.has_hi(k) {
+            limit(it.s_u[k], d.s_u[k]);
+            limit(it.z_u[k], d.z_u[k]);
+        }
+    }
+    a
+}
+
+/// Products with the QP's free block.
+pub(crate) struct Ops<'a> {
+    pub st: &'a Structure,
+    pub a: &'a [(usize, usize, f64)],
+    pub hblk: &'a [f64],
+    /// The kept rows' constant part.
+    pub a_off: &'a [f64],
+}
+
+impl Ops<'_> {
+    pub fn hx(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; x.len()];
+        for (c, comp) in self.st.comps.iter().enumerate() {
+            let at = self.st.comp_at[c];
+            for (li, &i) in comp.iter().enumerate() {
+                for (lj, &j) in comp[..=li].iter().enumerate() {
+                    let h = self.hblk[at + li * (li + 1) / 2 + lj];
+                    out[i] += h * x[j];
+                    if i != j {
+                        out[j] += h * x[i];
+                    }
+                }
+            }
+        }
+        out
+    }
+    /// A x over the kept rows, free columns only.
+    fn ax_lin(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.st.rows.len()];
+        for &(r, c, v) in self.a {
+            if let (Some(t), Some(f)) = (self.st.row_of[r], self.st.free_of[c]) {
+                out[t] += v * x[f];
+            }
+        }
+        out
+    }
+    pub fn ax(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = self.ax_lin(x);
+        out.iter_mut().zip(self.a_off).for_each(|(o, c)| *o += c);
+        out
+    }
+    /// out −= Aᵀ w (kept rows, free columns).
+    pub fn sub_atw(&self, w: &[f64], out: &mut [f64]) {
+        for &(r, c, v) in self.a {
+            if let (Some(t), Some(f)) = (self.st.row_of[r], self.st.free_of[c]) {
+                out[f] -= v * w[t];
+            }
+        }
+    }
+    fn values_with(&self, it: &Items, x: &[f64], ax: &[f64]) -> Vec<f64> {
+        it.on
+            .iter()
+            .map(|on| match *on {
+                On::Var(fi) => x[fi],
+                On::Row(t) => ax[t],
+            })
+            .collect()
+    }
+    fn values(&self, it: &Items, x: &[f64]) -> Vec<f64> {
+        self.values_with(it, x, &self.ax(x))
+    }
+    fn values_lin(&self, it: &Items, dx: &[f64]) -> Vec<f64> {
+        self.values_with(it, dx, &self.ax_lin(dx))
+    }
+
+    /// The interior point's iterate as the QP's solution.
+    #[allow(clippy::too_many_arguments)]
+    fn solution(
+        &self,
+        qp: &Qp,
+        x: &[f64],
+        y: &[f64],
+        it: &Items,
+        row_item: &[Option<usize>],
+        p: &[f64],
+        iterations: usize,
+        projected: usize,
+    ) -> Solution {
+        let st = self.st;
+        let lam: Vec<f64> = (0..st.rows.len())
+            .map(|t| match row_item[t] {
+                None => -y[t],
+                Some(k) => it.z_u[k] - it.z_l[k],
+            })
+            .collect();
+        let (mut z_lo, mut z_hi) = (vec![0.0; st.free.len()], vec![0.0; st.free.len()]);
+        for (k, on) in it.on.iter().enumerate() {
+            if let On::Var(fi) = *on {
+                z_lo[fi] = it.z_l[k];
+                z_hi[fi] = it.z_u[k];
+            }
+        }
+        let mut s = assemble(st, qp, x, p, &lam, (&z_lo, &z_hi));
+        s.iterations = iterations;
+        s.projected = projected;
+        s
+    }
+}
+
+/// The solution in the QP's own variables from the free ones', the kept
+/// rows' λ and the free variables' bound multipliers (Ipopt's signs); a
+/// fixed variable's multiplier is its reduced gradient (H x + q + Aᵀλ)_j,
+/// split by sign.
+fn assemble(
+    st: &Structure,
+    qp: &Qp,
+    x: &[f64],
+    p: &[f64],
+    lam: &[f64],
+    (zl, zu): (&[f64], &[f64]),
+) -> Solution {
+    let mut full = vec![0.0; qp.n];
+    st.free.iter().zip(x).for_each(|(&j, v)| full[j] = *v);
+    st.fixed.iter().zip(p).for_each(|(&j, v)| full[j] = *v);
+    let mut yr = vec![0.0; qp.rows()];
+    st.rows.iter().zip(lam).for_each(|(&r, l)| yr[r] = *l);
+    let (mut z_lo, mut z_hi) = (vec![0.0; qp.n], vec![0.0; qp.n]);
+    for (fi, &j) in st.free.iter().enumerate() {
+        z_lo[j] = zl[fi];
+        z_hi[j] = zu[fi];
+    }
+    if !st.fixed.is_empty() {
+        let mut g = qp.q.clone();
+        for &(r, c, v) in &qp.h {
+            g[r] += v * full[c];
+            if r != c {
+                g[c] += v * full[r];
+            }
+        }
+        for &(r, c, v) in &qp.a {
+            g[c] += v * yr[r];
+        }
+        for &j in &st.fixed {
+            z_lo[j] = g[j].max(0.0);
+            z_hi[j] = (-g[j]).max(0.0);
+        }
+    }
+    Solution {
+        x: full,
+        y: yr,
+        z_lo,
+        z_hi,
+        iterations: 0,
+        projected: 0,
+    }
+}

@@ -1,0 +1,200 @@
+//! What a QP's structure fixes: which variables are free, which rows are
+//! equalities or inequalities, H's components, the KKT pattern and its
+//! ordering. Built once and reused while the structure stays the same.
+use crate::{Error, Qp, INFINITY};
+use kkt::Analysis;
+use std::sync::Arc;
+
+/// A row or a variable's bounds: none, lower, upper, both, or fixed.
+fn class(lo: f64, hi: f64) -> u8 {
+    if lo == hi {
+        4
+    } else {
+        u8::from(lo > -INFINITY) | (u8::from(hi < INFINITY) << 1)
+    }
+}
+
+pub(crate) const FIXED: u8 = 4;
+
+/// The largest component of H's free block the solver projects (dense).
+pub const MAX_COMPONENT: usize = 64;
+
+pub(crate) struct Structure {
+    h_pat: Vec<(usize, usize)>,
+    a_pat: Vec<(usize, usize)>,
+    pub var_class: Vec<u8>,
+    pub row_class: Vec<u8>,
+    /// Free variables; `free_of[j]` is j's index among them.
+    pub free: Vec<usize>,
+    pub free_of: Vec<Option<usize>>,
+    pub fixed: Vec<usize>,
+    /// Kept rows (bounded on some side), in order; `row_of[r]` likewise.
+    pub rows: Vec<usize>,
+    pub row_of: Vec<Option<usize>>,
+    /// Components of H's free block (free indices); every free variable is
+    /// in one. Component c's dense lower triangle starts at `comp_at[c]` in
+    /// the KKT values, row by row.
+    pub comps: Vec<Vec<usize>>,
+    pub comp_at: Vec<usize>,
+    /// (component, local row, local col) of each free diagonal.
+    pub diag_of: Vec<(usize, usize)>,
+    /// Per H triplet: where it lands (component and local row, col), or
+    /// the free and fixed indices when it couples a free to a fixed one.
+    pub h_place: Vec<HPlace>,
+    /// KKT value index of A triplet t when its row is kept and its column
+    /// free.
+    pub a_kkt: Vec<Option<usize>>,
+    /// KKT value index of each kept row's diagonal.
+    pub row_diag: Vec<usize>,
+    pub analysis: Arc<Analysis>,
+    pub kkt_len: usize,
+}
+
+#[derive(Clone, Copy)]
+pub(crate) enum HPlace {
+    Block { comp: usize, i: usize, j: usize },
+    Fixed { free: usize, fixed: usize },
+    None,
+}
+
+impl Structure {
+    pub fn matches(&self, qp: &Qp) -> bool {
+        self.h_pat.len() == qp.h.len()
+            && self.a_pat.len() == qp.a.len()
+            && self.h_pat.iter().zip(&qp.h).all(|(p, t)| *p == (t.0, t.1))
+            && self.a_pat.iter().zip(&qp.a).all(|(p, t)| *p == (t.0, t.1))
+            && self
+                .var_class
+                .iter()
+                .zip(qp.x_lo.iter().zip(&qp.x_hi))
+                .all(|(c, (l, h))| *c == class(*l, *h))
+            && self
+                .row_class
+                .iter()
+                .zip(qp.a_lo.iter().zip(&qp.a_hi))
+                .all(|(c, (l, h))| *c == class(*l, *h))
+    }
+
+    pub fn new(qp: &Qp) -> Result<Self, Error> {
+        let (n, m) = (qp.n, qp.rows());
+        let var_class: Vec<u8> = (0..n).map(|j| class(qp.x_lo[j], qp.x_hi[j])).collect();
+        let row_class: Vec<u8> = (0..m).map(|r| class(qp.a_lo[r], qp.a_hi[r])).collect();
+        let mut free_of = vec![None; n];
+        let (mut free, mut fixed) = (Vec::new(), Vec::new());
+        for j in 0..n {
+            if var_class[j] == FIXED {
+                fixed.push(j);
+            } else {
+                free_of[j] = Some(free.len());
+                free.push(j);
+            }
+        }
+        let mut row_of = vec![None; m];
+        let mut rows = Vec::new();
+        for r in 0..m {
+            if row_class[r] != 0 {
+                row_of[r] = Some(rows.len());
+                rows.push(r);
+            }
+        }
+        let nf = free.len();
+        // Components of H's free block by union-find.
+        let mut parent: Vec<usize> = (0..nf).collect();
+        fn root(p: &mut [usize], mut i: usize) -> usize {
+            while p[i] != i {
+                p[i] = p[p[i]];
+                i = p[i];
+            }
+            i
+        }
+        for &(r, c, _) in &qp.h {
+            if let (Some(a), Some(b)) = (free_of[r], free_of[c]) {
+                let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+        let mut comp_id = vec![usize::MAX; nf];
+        let mut comps: Vec<Vec<usize>> = Vec::new();
+        let mut diag_of = vec![(0, 0); nf];
+        for i in 0..nf {
+            let r = root(&mut parent, i);
+            if comp_id[r] == usize::MAX {
+                comp_id[r] = comps.len();
+                comps.push(Vec::new());
+            }
+            let c = comp_id[r];
+            diag_of[i] = (c, comps[c].len());
+            comps[c].push(i);
+        }
+        if let Some(c) = comps.iter().find(|c| c.len() > MAX_COMPONENT) {
+            return Err(Error::Component(c.len()));
+        }
+        let (mut kr, mut kc) = (Vec::new(), Vec::new());
+        let mut comp_at = Vec::with_capacity(comps.len());
+        for comp in &comps {
+            comp_at.push(kr.len());
+            for (li, &i) in comp.iter().enumerate() {
+                for &j in &comp[..=li] {
+                    kr.push(i);
+                    kc.push(j);
+                }
+            }
+        }
+        let h_place =
+            qp.h.iter()
+                .map(|&(r, c, _)| match (free_of[r], free_of[c]) {
+                    (Some(a), Some(b)) => {
+                        let ((ca, ia), (_, ib)) = (diag_of[a], diag_of[b]);
+                        HPlace::Block {
+                            comp: ca,
+                            i: ia.max(ib),
+                            j: ia.min(ib),
+                        }
+                    }
+                    (Some(free), None) => HPlace::Fixed { free, fixed: c },
+                    (None, Some(free)) => HPlace::Fixed { free, fixed: r },
+                    (None, None) => HPlace::None,
+                })
+                .collect();
+        let a_kkt =
+            qp.a.iter()
+                .map(|&(r, c, _)| match (row_of[r], free_of[c]) {
+                    (Some(t), Some(f)) => {
+                        kr.push(nf + t);
+                        kc.push(f);
+                        Some(kr.len() - 1)
+                    }
+                    _ => None,
+                })
+                .collect();
+        let row_diag = (0..rows.len())
+            .map(|t| {
+                kr.push(nf + t);
+                kc.push(nf + t);
+                kr.len() - 1
+            })
+            .collect();
+        let mut signs = vec![1i8; nf];
+        signs.resize(nf + rows.len(), -1);
+        let analysis = Arc::new(Analysis::new(nf + rows.len(), &kr, &kc, &signs)?);
+        Ok(Self {
+            h_pat: qp.h.iter().map(|t| (t.0, t.1)).collect(),
+            a_pat: qp.a.iter().map(|t| (t.0, t.1)).collect(),
+            var_class,
+            row_class,
+            free,
+            free_of,
+            fixed,
+            rows,
+            row_of,
+            comps,
+            comp_at,
+            diag_of,
+            h_place,
+            a_kkt,
+            row_diag,
+            analysis,
+            kkt_len: kr.len(),
+        })
+    }
+}
