@@ -801,3 +801,107 @@ fn a_failed_mpc_step_says_why_before_ipopt_s_status() {
         );
     });
 }
+
+/// `scheme: MPC_SCHEME_RTI` over gRPC: from a converged step's solution the
+/// next step is one real-time iteration, the same as in process; without
+/// multipliers it is solved in full and says why; an unknown scheme is
+/// INVALID_ARGUMENT naming the field.
+#[test]
+fn an_rti_step_over_grpc_is_the_in_process_one() {
+    use tactool::model::mpc::{reference_from_plan, solve_step, MpcStep, WarmStart};
+    use tactool::model::rti::Scheme;
+    let s = Server::start(&["--workers", "1"]);
+    let url = s.url();
+    rt().block_on(async {
+        let mut c = client::connect(&url).await.unwrap();
+        let plan_r = c
+            .plan_trajectory(client::plan_request(client::r1()))
+            .await
+            .unwrap()
+            .into_inner();
+        let theta: Vec<f64> = plan_r.knots.iter().map(|k| k.theta_o).collect();
+        let k = &plan_r.knots[20];
+        let x_hat: tactool::model::State = [k.theta_o, k.theta_t, k.theta_g].into();
+        let first = client::mpc_request(
+            client::r1(),
+            x_hat,
+            theta.clone(),
+            20,
+            plan_r.solution.clone().map(|s| pb::Solution {
+                z_l: vec![],
+                z_u: vec![],
+                lambda: vec![],
+                ..s
+            }),
+            20,
+        );
+        let conv = c.solve_mpc_step(first).await.unwrap().into_inner();
+        let k1 = &conv.knots[1];
+        let next_x: tactool::model::State = [k1.theta_o, k1.theta_t, k1.theta_g].into();
+        let mut rti = client::mpc_request(
+            client::r1(),
+            next_x,
+            theta.clone(),
+            21,
+            conv.solution.clone(),
+            1,
+        );
+        rti.scheme = pb::MpcScheme::Rti as i32;
+        let r = c.solve_mpc_step(rti.clone()).await.unwrap().into_inner();
+        assert_eq!(
+            r.summary.unwrap().status,
+            pb::SolveStatus::IterationLimit as i32
+        );
+        let stats = r.rti.expect("rti stats");
+        assert!(stats.fallback.is_empty(), "{}", stats.fallback);
+        // The same step in process.
+        let sc = Scenario::r1().unwrap();
+        let sol = conv.solution.clone().unwrap();
+        let layout = tactool::model::transcription::Layout::new(sc.horizon);
+        let reference = reference_from_plan(&theta, 21, sc.horizon);
+        let local = solve_step(
+            &MpcStep {
+                scenario: &sc,
+                x_hat: next_x,
+                reference: &reference,
+                warm: Some(WarmStart::shifted(
+                    layout,
+                    &sol.x,
+                    Some(&ipopt_ffi::Multipliers {
+                        z_l: sol.z_l.clone(),
+                        z_u: sol.z_u.clone(),
+                        lambda: sol.lambda.clone(),
+                    }),
+                    1,
+                )),
+                grasp_weight: 0.0,
+            },
+            &SolveOptions {
+                scheme: Scheme::Rti,
+                ..SolveOptions::default()
+            },
+        )
+        .unwrap();
+        let got = r.solution.unwrap().x;
+        let worst = got
+            .iter()
+            .zip(&local.x)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(worst <= 1e-9, "gRPC and in-process RTI differ by {worst}");
+        // Without multipliers: solved in full, and the reason given.
+        let mut primal = rti.clone();
+        if let Some(w) = primal.warm_start.as_mut() {
+            w.z_l.clear();
+            w.z_u.clear();
+            w.lambda.clear();
+        }
+        let r = c.solve_mpc_step(primal).await.unwrap().into_inner();
+        assert_eq!(r.summary.unwrap().status, pb::SolveStatus::Solved as i32);
+        assert_eq!(r.rti.unwrap().fallback, "no warm start with multipliers");
+        let mut bad = rti;
+        bad.scheme = 7;
+        let e = c.solve_mpc_step(bad).await.expect_err("scheme 7");
+        assert_eq!(e.code(), Code::InvalidArgument);
+        assert!(e.message().contains("scheme"), "{}", e.message());
+    });
+}

@@ -96,6 +96,8 @@ pub struct Output {
     cases: Vec<Case>,
     /// time(R1, N = 640) / time(R1, N = 160) with our linear solver.
     scaling_640_over_160: Option<f64>,
+    /// M2 with `scheme = rti` (the default linear solver's runs).
+    m2_rti: Option<RtiRow>,
     peers_skipped: Vec<String>,
     targets: Vec<Target>,
 }
@@ -108,16 +110,68 @@ pub struct Target {
     met: Option<bool>,
 }
 
-/// Our solves of every case with one linear solver: (name, reports, runs'
-/// first-run count).
+/// M2 with one real-time iteration per step (`scheme = rti`), beside the
+/// converged M2 of the same runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct RtiRow {
+    steps: usize,
+    /// Whole step (what the caller waits), median.
+    median_ms: f64,
+    median_preparation_ms: f64,
+    /// From x̂ to the step, median.
+    median_feedback_ms: f64,
+    median_qp_iterations: f64,
+    /// Steps that fell back to the full solve.
+    fallbacks: usize,
+    /// The largest |θ_O| difference of a step's prediction from the
+    /// converged step's (degrees).
+    max_theta_o_dev_deg: f64,
+}
+
+impl RtiRow {
+    fn of(rti: &[Report], converged: &[Report]) -> Self {
+        let stats: Vec<_> = rti.iter().filter_map(|r| r.rti.as_ref()).collect();
+        let med = |f: &dyn Fn(&crate::model::rti::RtiStats) -> f64| {
+            median(&stats.iter().map(|s| f(s)).collect::<Vec<_>>())
+        };
+        let dev = rti
+            .iter()
+            .zip(converged)
+            .flat_map(|(a, b)| {
+                let (a, b) = (&a.trajectory.theta_o, &b.trajectory.theta_o);
+                a.iter().zip(b).map(|(x, y)| (x - y).abs())
+            })
+            .fold(0.0, f64::max);
+        Self {
+            steps: rti.len(),
+            median_ms: median(&rti.iter().map(|r| r.wall_ms).collect::<Vec<_>>()),
+            median_preparation_ms: med(&|s| s.preparation_ms),
+            median_feedback_ms: med(&|s| s.feedback_ms),
+            median_qp_iterations: med(&|s| s.qp_iterations as f64),
+            fallbacks: stats.iter().filter(|s| s.fallback.is_some()).count(),
+            max_theta_o_dev_deg: dev.to_degrees(),
+        }
+    }
+}
+
+/// A case's name, its reports, and how many of them the first run made.
+type NamedCase = (String, Vec<Report>, usize);
+
+/// Our solves of every case with one linear solver, and M2 in RTI beside
+/// its converged steps.
 fn ours(
     sc: &Scenario,
     a: &SolverBench,
     opts: &SolveOptions,
     progress: &mut Progress,
-) -> anyhow::Result<Vec<(String, Vec<Report>, usize)>> {
+) -> anyhow::Result<(Vec<NamedCase>, RtiRow)> {
     let ls = opts.linear_solver;
     let (mut r1, mut m1, mut m2) = (Vec::new(), Vec::new(), Vec::new());
+    let mut m2_rti = Vec::new();
+    let rti_opts = SolveOptions {
+        scheme: crate::model::rti::Scheme::Rti,
+        ..opts.clone()
+    };
     for _ in 0..a.runs {
         let p = plan(sc, opts)?.report;
         anyhow::ensure!(
@@ -134,11 +188,22 @@ fn ours(
             a.steps,
             opts,
         )?;
+        let rti = run_cases(
+            sc,
+            &p.trajectory,
+            &p.x,
+            crate::model::mpc::M1_KNOT,
+            crate::model::mpc::M1_SLIP_DEG.to_radians(),
+            a.steps,
+            &rti_opts,
+        )?;
         r1.push(p);
         m1.push(cases.m1);
         m2.extend(cases.m2);
+        m2_rti.extend(rti.m2);
         progress.step(&format!("R1, M1, M2 with {ls}"));
     }
+    let rti = RtiRow::of(&m2_rti, &m2);
     let mut out = vec![
         ("R1".to_owned(), r1, 1),
         ("M1".to_owned(), m1, 1),
@@ -153,7 +218,7 @@ fn ours(
         progress.step(&format!("R1 N={n} with {ls}"));
         out.push((format!("R1 N={n}"), reps, 1));
     }
-    Ok(out)
+    Ok((out, rti))
 }
 
 #[derive(Debug, serde::Deserialize)]
@@ -232,13 +297,18 @@ pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::R
         Progress::new(LinearSolver::available().len() * (a.runs + a.horizons.len()) + n_peers);
     let mut ours_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
     let mut order = Vec::new();
+    let mut rti_row = None;
     // Our LDLᵀ needs LSL (Ipopt 3.11); with another Ipopt its column is empty.
     for ls in LinearSolver::available() {
         let opts = SolveOptions {
             linear_solver: ls,
             ..base.clone()
         };
-        for (name, reps, first) in ours(sc, a, &opts, &mut progress)? {
+        let (cases, rti) = ours(sc, a, &opts, &mut progress)?;
+        if ls == base.linear_solver {
+            rti_row = Some(rti);
+        }
+        for (name, reps, first) in cases {
             if !order.contains(&name) {
                 order.push(name.clone());
             }
@@ -321,11 +391,27 @@ pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::R
         target("M2 / casadi+ipopt", 0.5, ratio("M2", "casadi+ipopt")),
         target("R1 / casadi+fatrop", 1.0, ratio("R1", "casadi+fatrop")),
         target("time(N=640) / time(N=160)", 4.4, scaling),
+        target(
+            "M2 RTI feedback median (ms)",
+            1.0,
+            rti_row.as_ref().map(|r| r.median_feedback_ms),
+        ),
+        target(
+            "M2 RTI step median (ms)",
+            3.0,
+            rti_row.as_ref().map(|r| r.median_ms),
+        ),
+        target(
+            "M2 RTI θ_O from converged (°)",
+            0.2,
+            rti_row.as_ref().map(|r| r.max_theta_o_dev_deg),
+        ),
     ];
     Ok(Output {
         linear_solver: mine,
         cases,
         scaling_640_over_160: scaling,
+        m2_rti: rti_row,
         peers_skipped: skipped,
         targets,
     })
@@ -394,6 +480,18 @@ pub fn print_table(out: &Output) {
                 p.ratio.unwrap_or(f64::NAN)
             );
         }
+    }
+    if let Some(r) = &out.m2_rti {
+        println!(
+            "M2 rti     {:.2} ms a step (preparation {:.2} ms, feedback {:.3} ms, {} QP iterations; medians of {}), {} fallbacks, θ_O within {:.3}° of the converged steps",
+            r.median_ms,
+            r.median_preparation_ms,
+            r.median_feedback_ms,
+            r.median_qp_iterations,
+            r.steps,
+            r.fallbacks,
+            r.max_theta_o_dev_deg
+        );
     }
     for s in &out.peers_skipped {
         println!("peer skipped: {s}");

@@ -228,7 +228,7 @@ pub struct Solver {
 const S_MIN: f64 = 1e-2;
 const MU_0: f64 = 1e-4;
 
-/// Σ of a bounded row, kept within what the factor's refinement can scale.
+/// Σ of a bounded row, kept off 0 and ∞ (a slack or multiplier at 0).
 fn row_sigma(s: f64) -> f64 {
     s.clamp(1e-30, 1e30)
 }
@@ -262,7 +262,7 @@ impl Solver {
             self.structure = Some(s);
         }
         let (Some(st), Some(factor)) = (&self.structure, &mut self.factor) else {
-            return Err(Error::Tangent("no structure"));
+            return Err(Error::Internal("the structure was not kept"));
         };
         let set = self.settings;
         let prep = Prep::new(st, qp, set.min_curvature);

@@ -180,6 +180,8 @@ pub enum Error {
     Stalled(usize),
     #[error("tangent: {0}")]
     Tangent(&'static str),
+    #[error("internal: {0}")]
+    Internal(&'static str),
     #[error(transparent)]
     Kkt(#[from] kkt::Error),
 }

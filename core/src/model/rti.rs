@@ -124,17 +124,7 @@ pub fn step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
             "the model is not finite at the warm start",
         );
     };
-    let solved = QP.with(|cell| {
-        let mut cell = cell.borrow_mut();
-        if cell.is_none() {
-            *cell = Some(qp::Solver::new(qp::Settings::default())?);
-        }
-        match cell.as_mut() {
-            Some(s) => s.solve(&qp),
-            None => Err(qp::Error::Tangent("no solver")),
-        }
-    });
-    let first = match solved {
+    let first = match with_qp(|s| s.solve(&qp)) {
         Ok(s) => s,
         Err(e) => return fallback(step, opts, started, None, &format!("the QP failed: {e}")),
     };
@@ -153,9 +143,7 @@ pub fn step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
         qp.q[NZ * k + var::THETA_G] += 2.0 * step.grasp_weight * shift;
     }
     let mut qp_iterations = first.iterations;
-    let moved = QP.with(|cell| -> Result<(qp::Solution, bool), qp::Error> {
-        let mut cell = cell.borrow_mut();
-        let s = cell.as_mut().ok_or(qp::Error::Tangent("no solver"))?;
+    let moved = with_qp(|s| {
         let t = s.tangent(&qp)?;
         if t.primal_violation <= ACTIVE_SET_TOL && t.dual_violation <= ACTIVE_SET_TOL {
             Ok((t.solution, false))
@@ -206,6 +194,18 @@ pub fn step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
             resolved,
             fallback: None,
         }),
+    })
+}
+
+/// This thread's QP solver (made on first use).
+fn with_qp<T>(f: impl FnOnce(&mut qp::Solver) -> Result<T, qp::Error>) -> Result<T, qp::Error> {
+    QP.with(|cell| {
+        let mut cell = cell.borrow_mut();
+        let s = match &mut *cell {
+            Some(s) => s,
+            slot @ None => slot.insert(qp::Solver::new(qp::Settings::default())?),
+        };
+        f(s)
     })
 }
 
