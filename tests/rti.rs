@@ -141,3 +141,56 @@ fn an_infeasible_x_hat_falls_back_to_the_full_solve_and_says_so() {
     assert_ne!(full.outcome, Outcome::Solved);
     assert_eq!(r.outcome, full.outcome, "{why:?}");
 }
+
+/// x̂ off the predicted state (the tool slipped 1° since the last step): the
+/// QP is solved once at x̂, and the step lands within 0.2° of the converged
+/// step from the same x̂.
+#[test]
+fn an_x_hat_off_the_prediction_is_one_qp_at_x_hat_near_the_converged_step() {
+    let sc = Scenario::r1().unwrap();
+    let opts = SolveOptions::default();
+    let p = plan(&sc, &opts).unwrap().report;
+    let layout = tactool::model::transcription::Layout::new(sc.horizon);
+    let reference = reference_from_plan(&p.trajectory.theta_o, 30, sc.horizon);
+    let at_30 = p.trajectory.state(30);
+    let conv = solve_step(
+        &MpcStep {
+            scenario: &sc,
+            x_hat: at_30,
+            reference: &reference,
+            warm: Some(WarmStart::shifted(layout, &p.x, None, 30)),
+            grasp_weight: 0.01,
+        },
+        &opts,
+    )
+    .unwrap();
+    let next_ref = reference_from_plan(&p.trajectory.theta_o, 31, sc.horizon);
+    let predicted = conv.trajectory.state(1);
+    let x_hat = State {
+        theta_t: predicted.theta_t + 1f64.to_radians(),
+        ..predicted
+    };
+    let step = MpcStep {
+        scenario: &sc,
+        x_hat,
+        reference: &next_ref,
+        warm: Some(WarmStart::shifted(
+            layout,
+            &conv.x,
+            Some(&conv.multipliers),
+            1,
+        )),
+        grasp_weight: 0.01,
+    };
+    let r = solve_step(&step, &rti()).unwrap();
+    let s = r.rti.as_ref().unwrap();
+    assert_eq!(s.fallback, None);
+    assert!(s.resolved && s.qp_iterations > 0);
+    assert_eq!(r.trajectory.state(0), x_hat);
+    let full = solve_step(&step, &opts).unwrap();
+    let dev = max_diff(&r.trajectory.theta_o, &full.trajectory.theta_o);
+    assert!(
+        dev <= 0.2f64.to_radians(),
+        "{dev} rad from the converged step"
+    );
+}

@@ -1,22 +1,21 @@
 //! SolveMpcStep as one real-time iteration (RTI, after Diehl's scheme and
 //! acados's SQP-RTI; not MODEL.md's, which solves each step to
-//! convergence). One SQP iteration from the previous solution moved to this
-//! step, split in two phases:
-//! - **preparation**, before x̂ is needed: the NLP linearised at the warm
-//!   start (x̄, λ̄) — exact Hessian of the Lagrangian, projected per knot
-//!   onto eigenvalues ≥ 1e-8 — and its QP solved by the `qp` crate's
-//!   interior point on our LDLᵀ, with x_0 at the *predicted* state (x̄'s
-//!   knot 0: the last step's x_1);
-//! - **feedback**, once x̂ is known: x̂ enters the QP only as the value of
-//!   its fixed variables x_0 (and the grasp term's target in q), so the
-//!   solution moves along its tangent at the final barrier parameter — one
-//!   back-solve with the factor the preparation left ([`qp::Solver::tangent`]).
-//!   If that move leaves the QP's active set, the QP is solved again from
-//!   x̂ (counted: [`RtiStats::resolved`]).
+//! convergence): one SQP iteration from the previous solution moved to this
+//! step. The NLP is linearised at the warm start (x̄, λ̄) — exact Hessian of
+//! the Lagrangian, projected per knot onto eigenvalues ≥ 1e-8 — and its QP
+//! solved by the `qp` crate's interior point on our LDLᵀ. x̂ enters the QP
+//! only as the value of its fixed variables x_0 (and the grasp term's target
+//! in q), so:
+//! - when x̂ is the predicted state (x̄'s knot 0, the last step's x_1), the
+//!   QP is solved there and moved to x̂ along its tangent at the final
+//!   barrier parameter: one back-solve with the factor the solve left
+//!   ([`qp::Solver::tangent`]; solved again from x̂ if the move leaves the
+//!   active set). This split is what lets a caller prepare before x̂;
+//! - otherwise (every closed-loop step) the QP is solved once, at x̂.
 //!
 //! Safeguards: no warm start with multipliers, a QP that fails, or a
-//! constraint violation that grows past the start's, and the step falls back
-//! to the full solve ([`RtiStats::fallback`] says why).
+//! constraint violation that grows past the warm start's, and the step falls
+//! back to the full solve ([`RtiStats::fallback`] says why).
 use super::blocks::{z as var, NZ};
 use super::mpc::{check, solve_full, step_nlp, MpcStep, WarmStart};
 use super::solve::{ModelError, Outcome, Report, SolveOptions};
@@ -69,7 +68,8 @@ pub struct RtiStats {
     pub feedback_ms: f64,
     /// Interior-point iterations of the QP(s).
     pub qp_iterations: usize,
-    /// x̂ moved the QP off its active set: the feedback solved it again.
+    /// The feedback solved the QP at x̂: x̂ was off the predicted state, or
+    /// the tangent to it left the QP's active set.
     pub resolved: bool,
     /// Why the step was solved in full instead, if it was.
     pub fallback: Option<String>,
@@ -80,6 +80,12 @@ thread_local! {
     static QP: RefCell<Option<qp::Solver>> = const { RefCell::new(None) };
 }
 
+/// x̂ this close to the predicted state (rad) is reached by the tangent of
+/// the QP solved at the prediction; farther, the QP is solved at x̂ alone.
+/// In the closed loop x̂ is always farther, and its tangent always left the
+/// active set (`sim --slip-deg 10 --rate 20`: 166 of 166 steps, by 1e-2 in
+/// a bound or 0.1–3 in a multiplier): the QP at the prediction was wasted.
+const TANGENT_RANGE: f64 = 1e-6;
 /// A bound or multiplier crossed by less than this is still on its side.
 const ACTIVE_SET_TOL: f64 = 1e-9;
 /// A violation of g (N, N m) below this never counts as grown: one SQP
@@ -124,43 +130,67 @@ pub fn step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
             "the model is not finite at the warm start",
         );
     };
-    let first = match with_qp(|s| s.solve(&qp)) {
-        Ok(s) => s,
-        Err(e) => return fallback(step, opts, started, None, &format!("the QP failed: {e}")),
-    };
-    let preparation_ms = ms(started);
-    // Feedback: x̂ as x_0's value, the grasp target moved with it.
-    let fb = Instant::now();
+    // x̂ enters as x_0's value, the grasp target moves with it.
     let x_hat = step.x_hat.to_array();
-    for (i, v) in x_hat.iter().enumerate() {
-        qp.x_lo[i] = v - x_bar[i];
-        qp.x_hi[i] = v - x_bar[i];
-    }
     let shift = (step.x_hat.theta_t - step.x_hat.theta_g) - (predicted.theta_t - predicted.theta_g);
-    for k in 1..layout.knots {
-        // ∂/∂θ_T of w (θ_T − θ_G − s̄)² moves by −2w Δs̄, ∂/∂θ_G by +2w Δs̄.
-        qp.q[NZ * k + var::THETA_T] -= 2.0 * step.grasp_weight * shift;
-        qp.q[NZ * k + var::THETA_G] += 2.0 * step.grasp_weight * shift;
-    }
-    let mut qp_iterations = first.iterations;
-    let moved = with_qp(|s| {
-        let t = s.tangent(&qp)?;
-        if t.primal_violation <= ACTIVE_SET_TOL && t.dual_violation <= ACTIVE_SET_TOL {
-            Ok((t.solution, false))
-        } else {
-            Ok((s.solve(&qp)?, true))
+    let to_x_hat = |qp: &mut qp::Qp| {
+        for (i, v) in x_hat.iter().enumerate() {
+            qp.x_lo[i] = v - x_bar[i];
+            qp.x_hi[i] = v - x_bar[i];
         }
-    });
-    let (sol, resolved) = match moved {
-        Ok(m) => m,
-        Err(e) => {
-            let why = format!("the feedback QP failed: {e}");
-            return fallback(step, opts, started, Some(preparation_ms), &why);
+        for k in 1..layout.knots {
+            // ∂/∂θ_T of w (θ_T − θ_G − s̄)² moves by −2w Δs̄, ∂/∂θ_G by +2w Δs̄.
+            qp.q[NZ * k + var::THETA_T] -= 2.0 * step.grasp_weight * shift;
+            qp.q[NZ * k + var::THETA_G] += 2.0 * step.grasp_weight * shift;
         }
     };
-    if resolved {
-        qp_iterations += sol.iterations;
-    }
+    let off = x_hat
+        .iter()
+        .zip(predicted.to_array())
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let (sol, qp_iterations, resolved, preparation_ms, fb) = if off <= TANGENT_RANGE {
+        // The QP at the predicted state, then its tangent to x̂.
+        let first = match with_qp(|s| s.solve(&qp)) {
+            Ok(s) => s,
+            Err(e) => return fallback(step, opts, started, None, &format!("the QP failed: {e}")),
+        };
+        let preparation_ms = ms(started);
+        let fb = Instant::now();
+        to_x_hat(&mut qp);
+        let moved = with_qp(|s| {
+            let t = s.tangent(&qp)?;
+            if t.primal_violation <= ACTIVE_SET_TOL && t.dual_violation <= ACTIVE_SET_TOL {
+                Ok((t.solution, false))
+            } else {
+                Ok((s.solve(&qp)?, true))
+            }
+        });
+        match moved {
+            Ok((sol, resolved)) => {
+                let it = first.iterations + if resolved { sol.iterations } else { 0 };
+                (sol, it, resolved, preparation_ms, fb)
+            }
+            Err(e) => {
+                let why = format!("the feedback QP failed: {e}");
+                return fallback(step, opts, started, Some(preparation_ms), &why);
+            }
+        }
+    } else {
+        // x̂ is off the prediction: one QP, at x̂.
+        let preparation_ms = ms(started);
+        let fb = Instant::now();
+        to_x_hat(&mut qp);
+        match with_qp(|s| s.solve(&qp)) {
+            Ok(sol) => {
+                let it = sol.iterations;
+                (sol, it, true, preparation_ms, fb)
+            }
+            Err(e) => {
+                let why = format!("the QP failed: {e}");
+                return fallback(step, opts, started, Some(preparation_ms), &why);
+            }
+        }
+    };
     let next = Iterate::from_qp(x_bar, sol);
     let feedback_ms = ms(fb);
     // Against the warm start's own violation (the last step's residual):
