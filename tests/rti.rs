@@ -47,15 +47,41 @@ fn m2_in_rti_tracks_the_converged_steps_within_a_fifth_of_a_degree() {
     }
 }
 
+/// R1's plan and the MPC step at knot 30 solved to convergence from it
+/// (W_S = 0.01): the step two tests start from.
+struct AtKnot30 {
+    sc: Scenario,
+    plan: tactool::model::Report,
+    conv: tactool::model::Report,
+}
+
+fn converged_at_knot_30() -> AtKnot30 {
+    let sc = Scenario::r1().unwrap();
+    let opts = SolveOptions::default();
+    let plan = plan(&sc, &opts).unwrap().report;
+    let layout = tactool::model::transcription::Layout::new(sc.horizon);
+    let reference = reference_from_plan(&plan.trajectory.theta_o, 30, sc.horizon);
+    let conv = solve_step(
+        &MpcStep {
+            scenario: &sc,
+            x_hat: plan.trajectory.state(30),
+            reference: &reference,
+            warm: Some(WarmStart::shifted(layout, &plan.x, None, 30)),
+            grasp_weight: 0.01,
+        },
+        &opts,
+    )
+    .unwrap();
+    assert_eq!(conv.outcome, Outcome::Solved);
+    AtKnot30 { sc, plan, conv }
+}
+
 /// At a converged step's solution the QP's step is zero: one RTI from it,
 /// with the same x̂ and reference, stays there.
 #[test]
 fn rti_from_the_converged_solution_stays_there() {
-    let sc = Scenario::r1().unwrap();
-    let opts = SolveOptions::default();
-    let p = plan(&sc, &opts).unwrap().report;
+    let AtKnot30 { sc, plan: p, conv } = converged_at_knot_30();
     let reference = reference_from_plan(&p.trajectory.theta_o, 30, sc.horizon);
-    let layout = tactool::model::transcription::Layout::new(sc.horizon);
     let step = |x_hat: State, warm| MpcStep {
         scenario: &sc,
         x_hat,
@@ -64,12 +90,6 @@ fn rti_from_the_converged_solution_stays_there() {
         grasp_weight: 0.01,
     };
     let x_hat = p.trajectory.state(30);
-    let conv = solve_step(
-        &step(x_hat, WarmStart::shifted(layout, &p.x, None, 30)),
-        &opts,
-    )
-    .unwrap();
-    assert_eq!(conv.outcome, Outcome::Solved);
     let again = solve_step(
         &step(
             x_hat,
@@ -147,23 +167,9 @@ fn an_infeasible_x_hat_falls_back_to_the_full_solve_and_says_so() {
 /// step from the same x̂.
 #[test]
 fn an_x_hat_off_the_prediction_is_one_qp_at_x_hat_near_the_converged_step() {
-    let sc = Scenario::r1().unwrap();
+    let AtKnot30 { sc, plan: p, conv } = converged_at_knot_30();
     let opts = SolveOptions::default();
-    let p = plan(&sc, &opts).unwrap().report;
     let layout = tactool::model::transcription::Layout::new(sc.horizon);
-    let reference = reference_from_plan(&p.trajectory.theta_o, 30, sc.horizon);
-    let at_30 = p.trajectory.state(30);
-    let conv = solve_step(
-        &MpcStep {
-            scenario: &sc,
-            x_hat: at_30,
-            reference: &reference,
-            warm: Some(WarmStart::shifted(layout, &p.x, None, 30)),
-            grasp_weight: 0.01,
-        },
-        &opts,
-    )
-    .unwrap();
     let next_ref = reference_from_plan(&p.trajectory.theta_o, 31, sc.horizon);
     let predicted = conv.trajectory.state(1);
     let x_hat = State {

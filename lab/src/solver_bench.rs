@@ -179,24 +179,18 @@ fn ours(
             "R1 plan not solved with {ls}: {}",
             p.ipopt_status
         );
-        let cases = run_cases(
-            sc,
-            &p.trajectory,
-            &p.x,
-            crate::model::mpc::M1_KNOT,
-            crate::model::mpc::M1_SLIP_DEG.to_radians(),
-            a.steps,
-            opts,
-        )?;
-        let rti = run_cases(
-            sc,
-            &p.trajectory,
-            &p.x,
-            crate::model::mpc::M1_KNOT,
-            crate::model::mpc::M1_SLIP_DEG.to_radians(),
-            a.steps,
-            &rti_opts,
-        )?;
+        let m1_m2 = |o: &SolveOptions| {
+            run_cases(
+                sc,
+                &p.trajectory,
+                &p.x,
+                crate::model::mpc::M1_KNOT,
+                crate::model::mpc::M1_SLIP_DEG.to_radians(),
+                a.steps,
+                o,
+            )
+        };
+        let (cases, rti) = (m1_m2(opts)?, m1_m2(&rti_opts)?);
         r1.push(p);
         m1.push(cases.m1);
         m2.extend(cases.m2);

@@ -281,7 +281,6 @@ impl Solver {
             q_norm,
             p_norm,
         } = prep;
-        let prep_norms = (q_norm, p_norm);
         let hlen = hblk.len();
         let ni = items.on.len();
         let ops = Ops {
@@ -315,7 +314,6 @@ impl Solver {
         let n_comp = (0..ni)
             .map(|k| usize::from(items.has_lo(k)) + usize::from(items.has_hi(k)))
             .sum::<usize>();
-        let (q_norm, p_norm) = (prep_norms.0, prep_norms.1);
         let mut vals = vec![0.0; st.kkt_len];
         let mut rhs = vec![0.0; nf + nr];
         let mut iterations = 0;
@@ -355,14 +353,7 @@ impl Solver {
                     }
                 })
                 .collect();
-            let mu = if n_comp == 0 {
-                0.0
-            } else {
-                (0..ni)
-                    .map(|k| items.s_l[k] * items.z_l[k] + items.s_u[k] * items.z_u[k])
-                    .sum::<f64>()
-                    / n_comp as f64
-            };
+            let mu = mean_complementarity(&items, None, n_comp);
             let inf = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             let r_e: Vec<f64> = (0..nr)
                 .map(|t| {
@@ -465,18 +456,7 @@ impl Solver {
             };
             let aff = newton(&rc_aff_l, &rc_aff_u)?;
             let a_aff = max_step(&items, &aff, 1.0);
-            let mu_aff = if n_comp == 0 {
-                0.0
-            } else {
-                (0..ni)
-                    .map(|k| {
-                        (items.s_l[k] + a_aff * aff.s_l[k]) * (items.z_l[k] + a_aff * aff.z_l[k])
-                            + (items.s_u[k] + a_aff * aff.s_u[k])
-                                * (items.z_u[k] + a_aff * aff.z_u[k])
-                    })
-                    .sum::<f64>()
-                    / n_comp as f64
-            };
+            let mu_aff = mean_complementarity(&items, Some((&aff, a_aff)), n_comp);
             let sigma = if mu > 0.0 {
                 (mu_aff / mu).clamp(0.0, 1.0).powi(3)
             } else {
@@ -578,15 +558,7 @@ impl Solver {
         let x: Vec<f64> = last.x.iter().zip(&dx).map(|(a, d)| a + d).collect();
         let y: Vec<f64> = (0..nr).map(|t| last.y[t] - rhs[nf + t]).collect();
         // Δv includes the fixed columns' move (a_off = A_f Δp).
-        let dv: Vec<f64> = {
-            let mut dv = ops.values_lin(&last.items, &dx);
-            for (k, on) in last.items.on.iter().enumerate() {
-                if let On::Row(t) = *on {
-                    dv[k] += a_dp[t];
-                }
-            }
-            dv
-        };
+        let dv = ops.values(&last.items, &dx);
         let mut items = last.items.clone();
         let (mut primal, mut dual) = (0.0f64, 0.0f64);
         for k in 0..items.on.len() {
@@ -622,6 +594,26 @@ impl Solver {
             dual_violation: dual,
         })
     }
+}
+
+/// μ: the mean of s z over the `n` bounded sides, at the iterate moved by
+/// α along a step if one is given (absent sides have s = z = 0).
+fn mean_complementarity(it: &Items, step: Option<(&Step, f64)>, n: usize) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    let (d, a) = match step {
+        Some((d, a)) => (Some(d), a),
+        None => (None, 0.0),
+    };
+    (0..it.on.len())
+        .map(|k| {
+            let at = |v: f64, of: fn(&Step) -> &[f64]| v + d.map_or(0.0, |d| a * of(d)[k]);
+            at(it.s_l[k], |d| &d.s_l) * at(it.z_l[k], |d| &d.z_l)
+                + at(it.s_u[k], |d| &d.s_u) * at(it.z_u[k], |d| &d.z_u)
+        })
+        .sum::<f64>()
+        / n as f64
 }
 
 /// The largest α ≤ 1 with s + αΔs ≥ (1 − τ)s and likewise z, times τ's
