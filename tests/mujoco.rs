@@ -47,11 +47,13 @@ fn conformance(rt: &tokio::runtime::Runtime, lockstep: &Server, realtime: &Serve
     let markers = info.marker_rest.len();
     let reference = info.reference.clone().unwrap_or_default();
     out.push(format!(
-        "GetInfo: lockstep {}, truth {}, K > 0 {}, reference of every marker on both pads {}",
+        "GetInfo: lockstep {}, truth {}, K > 0 {}, reference of every marker on both pads {}, at most {} m/s and {:.4} rad/s",
         info.clock == rpb::Clock::Lockstep as i32,
         info.has_truth,
         info.grasp_stiffness > 0.0,
-        reference.displacement.len() == 2 * markers && markers > 0
+        reference.displacement.len() == 2 * markers && markers > 0,
+        info.max_speed,
+        info.max_turn
     ));
     let s0 = rt
         .block_on(c.get_state(rpb::StateRequest {}))
@@ -159,11 +161,14 @@ fn conformance(rt: &tokio::runtime::Runtime, lockstep: &Server, realtime: &Serve
         let before = r.truth_log().map(|t| t.len()).unwrap_or(0);
         let read = r.read().expect("read");
         out.push(format!(
-            "RemoteRobot: read at t = {:.2}, wrench {}, truth {}, every marker {}",
+            "RemoteRobot: read at t = {:.2}, wrench {}, truth {}, every marker {}, commanded where it holds {}, {:?}",
             read.t,
             read.wrench.is_some(),
             read.truth.is_some(),
-            read.frame.displacement.len() == 2 * markers
+            read.frame.displacement.len() == 2 * markers,
+            read.commanded.is_some_and(|(p, th)| (p[0] - p_s.x).hypot(p[1] - p_s.y) < 1e-9
+                && (th - s0.theta_g).abs() < 1e-9),
+            r.speed_limits().map(|l| (l.speed, l.turn)).ok()
         ));
         let far = GripperCommand {
             p_g: [2.0, 0.0],
@@ -206,7 +211,7 @@ fn the_mujoco_server_answers_every_rpc_as_the_mock_robot_does() {
     assert_eq!(ours, theirs);
     // And what the mock robot answers is what the interface says.
     let expect = [
-        "GetInfo: lockstep true, truth true, K > 0 true, reference of every marker on both pads true",
+        "GetInfo: lockstep true, truth true, K > 0 true, reference of every marker on both pads true, at most 1 m/s and 6.2832 rad/s",
         "GetState at t = 0: truth true, wrench true",
         "Command hold: Ok(())",
         "Advance 0.5 s: t = 0.500",
@@ -216,7 +221,7 @@ fn the_mujoco_server_answers_every_rpc_as_the_mock_robot_does() {
         "Command 0.8 m in 0.1 s: Err(InvalidArgument)",
         "Advance -1 s: Err(InvalidArgument)",
         "Advance on a real-time clock: Err(FailedPrecondition)",
-        "RemoteRobot: read at t = 0.50, wrench true, truth true, every marker true",
+        "RemoteRobot: read at t = 0.50, wrench true, truth true, every marker true, commanded where it holds true, Some((1.0, 6.283185307179586))",
         "RemoteRobot: a command outside the workspace is refused as invalid true",
         "RemoteRobot: 0.3 s adds 30 truth samples",
     ];

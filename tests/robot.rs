@@ -5,6 +5,7 @@
 mod common;
 use common::server::{daemon, grpcurl, Server};
 use std::process::Command;
+use tactool::robot::RobotError;
 
 #[test]
 fn after_a_10_degree_slip_closed_loop_succeeds_and_open_loop_fails() {
@@ -163,4 +164,89 @@ fn a_command_faster_than_the_speed_limit_is_refused() {
     assert!(robot.command(&to(0.005, 1f64.to_radians(), 0.1)).is_ok());
     // Holding where the last command was taking it, at once: accepted.
     assert!(robot.command(&to(0.005, 1f64.to_radians(), 0.0)).is_ok());
+}
+
+/// A robot that refuses commands faster than `limit` m/s (from where its
+/// command is), and states it or not; it records the fastest it was sent.
+struct SpeedLimited {
+    inner: tactool::robot::SimRobot,
+    limit: f64,
+    states_it: bool,
+    fastest: f64,
+}
+
+impl tactool::robot::Robot for SpeedLimited {
+    fn real_time(&self) -> bool {
+        false
+    }
+    fn tactile_reference(&mut self) -> Result<tactool::tactile::TactileFrame, RobotError> {
+        self.inner.tactile_reference()
+    }
+    fn grasp_stiffness(&mut self) -> Result<f64, RobotError> {
+        self.inner.grasp_stiffness()
+    }
+    fn speed_limits(&mut self) -> Result<tactool::robot::SpeedLimits, RobotError> {
+        Ok(if self.states_it {
+            tactool::robot::SpeedLimits::stated(self.limit, 0.0)
+        } else {
+            tactool::robot::SpeedLimits::NONE
+        })
+    }
+    fn read(&mut self) -> Result<tactool::robot::Reading, RobotError> {
+        self.inner.read()
+    }
+    fn command(&mut self, c: &tactool::robot::GripperCommand) -> Result<(), RobotError> {
+        let from = self.inner.read()?.commanded.map_or(c.p_g, |(p, _)| p);
+        let speed = (c.p_g[0] - from[0]).hypot(c.p_g[1] - from[1]) / c.duration.max(0.01);
+        if speed > self.limit {
+            return Err(RobotError::Refused(format!("{speed} m/s")));
+        }
+        self.fastest = self.fastest.max(speed);
+        self.inner.command(c)
+    }
+    fn wait(&mut self, seconds: f64) -> Result<(), RobotError> {
+        self.inner.wait(seconds)
+    }
+    fn truth_log(&mut self) -> Result<Vec<tactool::sim::Truth>, RobotError> {
+        self.inner.truth_log()
+    }
+}
+
+/// The daemon slows a command the robot would refuse as too fast, where the
+/// robot states its limit: with half the speed the loop asks at its
+/// fastest, a robot that does not state it refuses a command and the loop
+/// stops; one that states it is sent nothing over it, and the loop runs on.
+#[test]
+fn a_command_over_the_robots_stated_speed_is_sent_slower_not_refused() {
+    use tactool::daemon::{run_episode, ControllerKind, EpisodeConfig, InProcess};
+    use tactool::model::Scenario;
+    use tactool::robot::{Disturbances, SimRobot};
+    let sc = Scenario::r1().unwrap();
+    let cfg = EpisodeConfig {
+        controller: ControllerKind::Open,
+        ..EpisodeConfig::default()
+    };
+    let episode = |limit: f64, states_it: bool| {
+        let mut robot = SpeedLimited {
+            inner: SimRobot::new(&sc, &Disturbances::default(), 1, 30.0),
+            limit,
+            states_it,
+            fastest: 0.0,
+        };
+        let r = run_episode(&sc, &cfg, &mut InProcess::default(), &mut robot).unwrap();
+        (r.summary, robot.fastest)
+    };
+    let (free, asked) = episode(f64::INFINITY, false);
+    assert!(
+        free.stopped.is_none() && free.slowed_commands == 0,
+        "{free:?}"
+    );
+    assert!(asked > 0.0);
+    let (unstated, _) = episode(asked / 2.0, false);
+    let why = unstated.stopped.unwrap_or_default();
+    assert!(why.contains("m/s"), "the robot refused nothing: {why:?}");
+    let (stated, fastest) = episode(asked / 2.0, true);
+    assert!(stated.stopped.is_none(), "{:?}", stated.stopped);
+    assert!(stated.slowed_commands > 0, "{stated:?}");
+    assert!(fastest <= asked / 2.0, "{fastest} against {}", asked / 2.0);
 }

@@ -309,6 +309,9 @@ impl tactool::robot::Robot for RealTimeClaim {
     fn grasp_stiffness(&mut self) -> Result<f64, tactool::robot::RobotError> {
         self.0.grasp_stiffness()
     }
+    fn speed_limits(&mut self) -> Result<tactool::robot::SpeedLimits, tactool::robot::RobotError> {
+        self.0.speed_limits()
+    }
     fn read(&mut self) -> Result<tactool::robot::Reading, tactool::robot::RobotError> {
         self.0.read()
     }
@@ -551,6 +554,9 @@ impl tactool::robot::Robot for BadClock {
     }
     fn grasp_stiffness(&mut self) -> Result<f64, tactool::robot::RobotError> {
         self.inner.grasp_stiffness()
+    }
+    fn speed_limits(&mut self) -> Result<tactool::robot::SpeedLimits, tactool::robot::RobotError> {
+        self.inner.speed_limits()
     }
     fn read(&mut self) -> Result<tactool::robot::Reading, tactool::robot::RobotError> {
         let mut r = self.inner.read()?;

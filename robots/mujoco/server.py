@@ -179,7 +179,8 @@ class Service(pb_grpc.RobotServicer):
                            tactile_hz=1.0 / self.r.period,
                            marker_rest=[vec2(p) for p in gel.REST],
                            reference=frame_msg(0.0, self.r.reference),
-                           grasp_stiffness=plant_mod.GRASP_STIFFNESS, has_truth=True)
+                           grasp_stiffness=plant_mod.GRASP_STIFFNESS, has_truth=True,
+                           max_speed=MAX_SPEED, max_turn=MAX_TURN)
 
     def GetState(self, request, context):
         with self.r.lock:

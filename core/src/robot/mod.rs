@@ -6,6 +6,9 @@
 mod sim_robot;
 
 pub use sim_robot::{Disturbances, SimRobot};
+pub use speed::SpeedLimits;
+
+mod speed;
 
 use crate::sim::{Grip, Truth};
 use crate::tactile::TactileFrame;
@@ -60,6 +63,9 @@ pub struct Reading {
     /// The force the gripper applies to the tool at S (W, N), where the
     /// robot reports it.
     pub wrench: Option<[f64; 2]>,
+    /// Where the gripper's command is taking it now (p_G, θ_G: the point its
+    /// driver has reached on the last command's line), where reported.
+    pub commanded: Option<([f64; 2], f64)>,
     /// Ground truth, from a simulator only.
     pub truth: Option<Truth>,
 }
@@ -81,6 +87,8 @@ pub trait Robot {
     fn tactile_reference(&mut self) -> Result<TactileFrame, RobotError>;
     /// The gripper's translational stiffness K (N/m).
     fn grasp_stiffness(&mut self) -> Result<f64, RobotError>;
+    /// The fastest a command may move and turn the gripper.
+    fn speed_limits(&mut self) -> Result<SpeedLimits, RobotError>;
     fn read(&mut self) -> Result<Reading, RobotError>;
     fn command(&mut self, c: &GripperCommand) -> Result<(), RobotError>;
     /// Lets `seconds` of the robot's time pass (a lockstep simulator steps

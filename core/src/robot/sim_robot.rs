@@ -1,7 +1,7 @@
 //! The simulator as a robot: the physics of [`crate::sim`], the pads of
 //! [`crate::tactile`], and a driver that moves the commanded pose linearly
 //! over each command's duration (as an arm driver follows a segment).
-use super::{GripperCommand, Reading, Robot, RobotError};
+use super::{GripperCommand, Reading, Robot, RobotError, SpeedLimits};
 use crate::model::Scenario;
 use crate::sim::{Push, Sim, SimConfig, Start, Truth};
 use crate::tactile::{GelModel, Noise, TactileFrame};
@@ -120,11 +120,6 @@ impl SimRobot {
         (self.frame_t, &self.frame)
     }
 
-    /// The commanded gripper position and angle (where the segment is now).
-    pub fn commanded(&self) -> ([f64; 2], f64) {
-        self.sim.commanded()
-    }
-
     /// The gripper's force on the tool as the arm reports it: the grasp
     /// spring's, with [`WRENCH_NOISE`].
     fn wrench(&mut self) -> [f64; 2] {
@@ -195,6 +190,10 @@ impl Robot for SimRobot {
         Ok(self.sim.grasp_stiffness())
     }
 
+    fn speed_limits(&mut self) -> Result<SpeedLimits, RobotError> {
+        Ok(SpeedLimits::stated(MAX_SPEED, MAX_TURN))
+    }
+
     fn read(&mut self) -> Result<Reading, RobotError> {
         let truth = self.now();
         Ok(Reading {
@@ -203,6 +202,7 @@ impl Robot for SimRobot {
             theta_g: truth.theta_g,
             frame: self.frame.clone(),
             wrench: Some(self.wrench()),
+            commanded: Some(self.sim.commanded()),
             truth: Some(truth),
         })
     }

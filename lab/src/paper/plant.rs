@@ -246,6 +246,9 @@ impl Robot for MujocoRobot {
     fn grasp_stiffness(&mut self) -> Result<f64, crate::robot::RobotError> {
         self.robot.grasp_stiffness()
     }
+    fn speed_limits(&mut self) -> Result<crate::robot::SpeedLimits, crate::robot::RobotError> {
+        self.robot.speed_limits()
+    }
     fn read(&mut self) -> Result<crate::robot::Reading, crate::robot::RobotError> {
         self.robot.read()
     }

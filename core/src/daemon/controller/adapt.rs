@@ -152,6 +152,7 @@ mod tests {
                 displacement: Vec::new(),
             },
             wrench,
+            commanded: None,
             truth: None,
         }
     }

@@ -178,6 +178,9 @@ pub struct Summary {
     /// tolerance of the goal, to the end (NaN: it did not end there; without
     /// a recovery, the time is not tracked).
     pub settled_at_s: f64,
+    /// Commands sent slower than the controller asked, to keep within the
+    /// robot's speed limits (`Info.max_speed`, `max_turn`).
+    pub slowed_commands: usize,
     /// The object's mass as estimated at the end (kg; NaN: never
     /// estimated, e.g. a robot that reports no wrench), and whether it was
     /// confident.
@@ -329,6 +332,7 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
         kind,
         stopped,
         settled_at,
+        slowed,
     } = run;
     let summary = Summary {
         controller: kind,
@@ -363,6 +367,7 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
             .fold(f64::NAN, f64::max),
         steps: log.len(),
         settled_at_s: settled_at.unwrap_or(f64::NAN),
+        slowed_commands: slowed,
         mass_estimate_kg: log.last().map_or(f64::NAN, |l| l.mass_kg),
         mass_confident: log.last().is_some_and(|l| l.mass_confident),
         stopped: stopped.map(|(_, why)| why),

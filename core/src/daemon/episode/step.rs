@@ -20,7 +20,8 @@ use crate::estimator::{
 };
 use crate::model::pivots;
 use crate::model::Scenario;
-use crate::robot::{GripperCommand, Reading, Robot};
+use crate::robot::{GripperCommand, Reading, Robot, SpeedLimits};
+use crate::sim::Grip;
 use crate::tactile::{SlipRegression, TactileFrame};
 use std::time::Instant;
 
@@ -70,6 +71,8 @@ pub(super) struct Run {
     /// Since when θ̂_O has stayed at the goal (s; `None`: it did not end
     /// there, or no recovery was asked).
     pub settled_at: Option<f64>,
+    /// Commands slowed to the robot's speed limits.
+    pub slowed: usize,
 }
 
 /// When the episode ends: after the plan and the hold, or with a
@@ -129,8 +132,8 @@ pub(super) struct Stepper<'s, 'a, 'l, 'r> {
     law: Box<dyn Controller + 'l>,
     robot: &'r mut dyn Robot,
     t_start: f64,
-    /// The last command (gripper position, angle) and when it is reached.
-    command: ([f64; 2], f64),
+    /// The last command and when it is reached.
+    command: Commands,
     command_until: f64,
     log: Vec<StepLog>,
     max_err: f64,
@@ -147,13 +150,19 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
         robot: &'r mut dyn Robot,
     ) -> anyhow::Result<Self> {
         let start = robot.read()?;
+        let limits = robot.speed_limits()?;
         Ok(Self {
             setup,
             sensing,
             law,
             robot,
             t_start: start.t,
-            command: (start.p_s, start.theta_g),
+            command: Commands {
+                last: (start.p_s, start.theta_g),
+                limits,
+                from: start.commanded.into_iter().collect(),
+                slowed: 0,
+            },
             command_until: 0.0,
             log: Vec::new(),
             max_err: 0.0,
@@ -186,6 +195,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             max_err: self.max_err,
             stopped,
             settled_at: self.sensing.end.settled_since,
+            slowed: self.command.slowed,
         })
     }
 
@@ -204,7 +214,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             estimator: self.sensing.estimator.config(),
             segment: self.sensing.segment,
             mass: s.mass,
-            command: self.command,
+            command: self.command.last,
             command_until: self.command_until,
         };
         // On a real-time robot, the command that keeps the gripper moving
@@ -216,15 +226,11 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             None
         };
         if let Some((b, ahead)) = bridge {
-            self.robot.command(&GripperCommand {
-                p_g: b.p_g,
-                theta_g: b.theta_g,
-                grip: b.grip,
-                duration: ahead,
-            })?;
-            self.command = (b.p_g, b.theta_g);
+            let ahead = self
+                .command
+                .send(self.robot, b.p_g, b.theta_g, b.grip, ahead)?;
             self.command_until = s.t + s.read_at.elapsed().as_secs_f64() + ahead;
-            tick.command = self.command;
+            tick.command = self.command.last;
             tick.command_until = self.command_until;
         }
         let a = self.law.act(self.setup, &tick);
@@ -265,12 +271,10 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
 
     /// The safe stop's command: a firm hold where the gripper was last sent.
     fn hold(&mut self) -> anyhow::Result<()> {
-        self.robot.command(&GripperCommand {
-            p_g: self.command.0,
-            theta_g: self.command.1,
-            grip: crate::sim::Grip::Firm,
-            duration: self.setup.period,
-        })?;
+        let (p_g, theta_g) = self.command.last;
+        let period = self.setup.period;
+        self.command
+            .send(self.robot, p_g, theta_g, Grip::Firm, period)?;
         Ok(())
     }
 
@@ -280,6 +284,7 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
     fn sense(&mut self) -> anyhow::Result<Result<Sensed, Stop>> {
         let reading = self.robot.read()?;
         let read_at = Instant::now();
+        self.command.read(reading.commanded);
         let period = self.setup.period;
         let ctx = &mut self.sensing;
         if let Err(fault) = ctx.clock.check(reading.t, read_at) {
@@ -365,19 +370,67 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
     /// and waits out the period.
     fn actuate(&mut self, s: &Sensed, a: &Action) -> anyhow::Result<()> {
         self.sensing.estimator.touching(a.contact);
-        self.command = (a.p_g, a.theta_g);
         let real_time = self.robot.real_time();
         let period = self.setup.period;
         let (duration, until) = command_timing(real_time, s.t, period, s.read_at.elapsed());
-        self.command_until = until;
-        self.robot.command(&GripperCommand {
-            p_g: a.p_g,
-            theta_g: a.theta_g,
-            grip: a.grip,
-            duration,
-        })?;
+        let sent = self
+            .command
+            .send(self.robot, a.p_g, a.theta_g, a.grip, duration)?;
+        self.command_until = until + (sent - duration);
         self.robot.wait(period)?;
         Ok(())
+    }
+}
+
+/// The commands sent: the last one, and the robot's speed limits with the
+/// poses its command may be at when the next one arrives.
+struct Commands {
+    last: ([f64; 2], f64),
+    limits: SpeedLimits,
+    /// Where the command was read to be at the step's start, and the
+    /// targets sent since: it moves on straight lines between them.
+    from: Vec<([f64; 2], f64)>,
+    /// Commands sent slower than asked, to keep within `limits`.
+    slowed: usize,
+}
+
+impl Commands {
+    /// A reading's commanded pose (where reported): the command is on its
+    /// line from there towards the last target (which a robot that does
+    /// not say is taken as reached).
+    fn read(&mut self, commanded: Option<([f64; 2], f64)>) {
+        self.from.clear();
+        self.from.extend(commanded);
+        self.from.push(self.last);
+    }
+
+    /// Commands the gripper to (p_G, θ_G) over `duration`, or longer where
+    /// the robot's speed limits ask (counted), and gives the duration sent.
+    fn send(
+        &mut self,
+        robot: &mut dyn Robot,
+        p_g: [f64; 2],
+        theta_g: f64,
+        grip: Grip,
+        duration: f64,
+    ) -> Result<f64, crate::robot::RobotError> {
+        let to = (p_g, theta_g);
+        let sent = self.limits.duration(&self.from, to, duration);
+        if sent > duration {
+            self.slowed += 1;
+            tracing::debug!(
+                "command slowed to the robot's speed limits: {duration:.3} → {sent:.3} s"
+            );
+        }
+        robot.command(&GripperCommand {
+            p_g,
+            theta_g,
+            grip,
+            duration: sent,
+        })?;
+        self.last = to;
+        self.from.push(to);
+        Ok(sent)
     }
 }
 

@@ -1,5 +1,5 @@
 //! A robot served over gRPC (`tactool.robot.v1.Robot`) by another process.
-use crate::robot::{GripperCommand, Reading, Robot, RobotError};
+use crate::robot::{GripperCommand, Reading, Robot, RobotError, SpeedLimits};
 use crate::sim::Truth;
 use crate::tactile::TactileFrame;
 use crate::wire::robot as wire;
@@ -146,6 +146,10 @@ impl Robot for RemoteRobot {
         Ok(self.info.grasp_stiffness)
     }
 
+    fn speed_limits(&mut self) -> Result<SpeedLimits, RobotError> {
+        Ok(SpeedLimits::stated(self.info.max_speed, self.info.max_turn))
+    }
+
     fn read(&mut self) -> Result<Reading, RobotError> {
         let mut c = self.client.clone();
         let s = self.call("GetState", c.get_state(rpb::StateRequest {}))?;
@@ -156,6 +160,10 @@ impl Robot for RemoteRobot {
             theta_g: s.theta_g,
             frame,
             wrench: s.wrench.as_ref().map(|w| [w.x, w.y]),
+            commanded: s
+                .commanded_p_g
+                .as_ref()
+                .map(|p| ([p.x, p.y], s.commanded_theta_g)),
             truth: s.truth.as_ref().map(wire::truth),
         })
     }

@@ -57,13 +57,12 @@ impl Shared {
 
     fn state(&self, robot: &mut SimRobot) -> Result<rpb::RobotState, Status> {
         let r = robot.read().map_err(status)?;
-        let (p_g, theta_g) = robot.commanded();
         Ok(rpb::RobotState {
             t: r.t,
             p_s: Some(wire::vec2(r.p_s)),
             theta_g: r.theta_g,
-            commanded_p_g: Some(wire::vec2(p_g)),
-            commanded_theta_g: theta_g,
+            commanded_p_g: r.commanded.map(|c| wire::vec2(c.0)),
+            commanded_theta_g: r.commanded.map_or(0.0, |c| c.1),
             truth: r.truth.as_ref().map(wire::truth_msg),
             tactile_t: robot.frame().0,
             wrench: r.wrench.map(wire::vec2),
@@ -88,6 +87,7 @@ impl RobotService for Service {
     async fn get_info(&self, _: Request<rpb::InfoRequest>) -> Result<Response<rpb::Info>, Status> {
         let mut r = self.0.lock()?;
         let reference = r.tactile_reference().map_err(status)?;
+        let limits = r.speed_limits().map_err(status)?;
         Ok(Response::new(rpb::Info {
             clock: match self.0.clock {
                 ClockMode::Realtime => rpb::Clock::RealTime,
@@ -98,6 +98,8 @@ impl RobotService for Service {
             reference: Some(wire::frame_msg(0.0, &reference)),
             grasp_stiffness: r.grasp_stiffness().map_err(status)?,
             has_truth: true,
+            max_speed: limits.speed,
+            max_turn: limits.turn,
         }))
     }
 
