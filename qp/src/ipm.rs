@@ -283,9 +283,10 @@ impl Solver {
         } = prep;
         let hlen = hblk.len();
         let ni = items.on.len();
+        let a_free = st.free_block(&qp.a);
         let ops = Ops {
             st,
-            a: &qp.a,
+            a_free: &a_free,
             hblk: &hblk,
             a_off: &a_off,
         };
@@ -319,8 +320,8 @@ impl Solver {
         let mut iterations = 0;
         loop {
             // Residuals at the iterate.
-            let v = ops.values(&items, &x);
             let ax = ops.ax(&x);
+            let v = ops.values_with(&items, &x, &ax);
             let mut w = y.clone();
             for (t, k) in row_item.iter().enumerate() {
                 if let Some(k) = *k {
@@ -548,9 +549,10 @@ impl Solver {
         }
         (0..nr).for_each(|t| rhs[nf + t] = -a_dp[t]);
         factor.solve(&mut rhs)?;
+        let a_free = st.free_block(&qp.a);
         let ops = Ops {
             st,
-            a: &qp.a,
+            a_free: &a_free,
             hblk: &last.hblk,
             a_off: &a_dp,
         };
@@ -641,7 +643,8 @@ fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
 /// Products with the QP's free block.
 pub(crate) struct Ops<'a> {
     pub st: &'a Structure,
-    pub a: &'a [(usize, usize, f64)],
+    /// A's free block ([`Structure::free_block`]).
+    pub a_free: &'a [(usize, usize, f64)],
     pub hblk: &'a [f64],
     /// The kept rows' constant part.
     pub a_off: &'a [f64],
@@ -667,10 +670,8 @@ impl Ops<'_> {
     /// A x over the kept rows, free columns only.
     fn ax_lin(&self, x: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; self.st.rows.len()];
-        for &(r, c, v) in self.a {
-            if let (Some(t), Some(f)) = (self.st.row_of[r], self.st.free_of[c]) {
-                out[t] += v * x[f];
-            }
+        for &(t, f, v) in self.a_free {
+            out[t] += v * x[f];
         }
         out
     }
@@ -681,10 +682,8 @@ impl Ops<'_> {
     }
     /// out −= Aᵀ w (kept rows, free columns).
     pub fn sub_atw(&self, w: &[f64], out: &mut [f64]) {
-        for &(r, c, v) in self.a {
-            if let (Some(t), Some(f)) = (self.st.row_of[r], self.st.free_of[c]) {
-                out[f] -= v * w[t];
-            }
+        for &(t, f, v) in self.a_free {
+            out[f] -= v * w[t];
         }
     }
     fn values_with(&self, it: &Items, x: &[f64], ax: &[f64]) -> Vec<f64> {

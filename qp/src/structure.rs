@@ -24,9 +24,8 @@ pub(crate) struct Structure {
     a_pat: Vec<(usize, usize)>,
     pub var_class: Vec<u8>,
     pub row_class: Vec<u8>,
-    /// Free variables; `free_of[j]` is j's index among them.
+    /// Free variables.
     pub free: Vec<usize>,
-    pub free_of: Vec<Option<usize>>,
     pub fixed: Vec<usize>,
     /// Kept rows (bounded on some side), in order; `row_of[r]` likewise.
     pub rows: Vec<usize>,
@@ -44,6 +43,9 @@ pub(crate) struct Structure {
     /// KKT value index of A triplet t when its row is kept and its column
     /// free.
     pub a_kkt: Vec<Option<usize>>,
+    /// (kept row, free column, A triplet) of A's free block: the products
+    /// with it run over these alone.
+    pub a_free: Vec<(usize, usize, usize)>,
     /// KKT value index of each kept row's diagonal.
     pub row_diag: Vec<usize>,
     pub analysis: Arc<Analysis>,
@@ -58,6 +60,14 @@ pub(crate) enum HPlace {
 }
 
 impl Structure {
+    /// A's free block, (kept row, free column, value), from `a`'s values.
+    pub fn free_block(&self, a: &[(usize, usize, f64)]) -> Vec<(usize, usize, f64)> {
+        self.a_free
+            .iter()
+            .map(|&(t, f, k)| (t, f, a[k].2))
+            .collect()
+    }
+
     pub fn matches(&self, qp: &Qp) -> bool {
         self.h_pat.len() == qp.h.len()
             && self.a_pat.len() == qp.a.len()
@@ -167,6 +177,11 @@ impl Structure {
                     _ => None,
                 })
                 .collect();
+        let a_free =
+            qp.a.iter()
+                .enumerate()
+                .filter_map(|(k, &(r, c, _))| Some((row_of[r]?, free_of[c]?, k)))
+                .collect();
         let row_diag = (0..rows.len())
             .map(|t| {
                 kr.push(nf + t);
@@ -183,7 +198,6 @@ impl Structure {
             var_class,
             row_class,
             free,
-            free_of,
             fixed,
             rows,
             row_of,
@@ -192,6 +206,7 @@ impl Structure {
             diag_of,
             h_place,
             a_kkt,
+            a_free,
             row_diag,
             analysis,
             kkt_len: kr.len(),
