@@ -50,6 +50,10 @@ pub const MAX_DURATION: f64 = 60.0;
 /// no time is refused.
 pub const MAX_SPEED: f64 = 1.0;
 pub const MAX_TURN: f64 = std::f64::consts::TAU;
+const LIMITS: SpeedLimits = SpeedLimits {
+    speed: MAX_SPEED,
+    turn: MAX_TURN,
+};
 /// The standard deviation of the wrench the robot reports (N, each axis):
 /// about what a Franka's estimated external force scatters by at rest
 /// (its joint-torque sensors, mapped through the Jacobian, about
@@ -191,7 +195,7 @@ impl Robot for SimRobot {
     }
 
     fn speed_limits(&mut self) -> Result<SpeedLimits, RobotError> {
-        Ok(SpeedLimits::stated(MAX_SPEED, MAX_TURN))
+        Ok(LIMITS)
     }
 
     fn read(&mut self) -> Result<Reading, RobotError> {
@@ -232,9 +236,7 @@ impl Robot for SimRobot {
         let from = self.sim.commanded();
         // Over at least a tick: a move asked in no time is made in one.
         let over = c.duration.max(TICK);
-        let speed = (c.p_g[0] - from.0[0]).hypot(c.p_g[1] - from.0[1]) / over;
-        let turn = (c.theta_g - from.1).abs() / over;
-        if speed > MAX_SPEED || turn > MAX_TURN {
+        if !LIMITS.allows(from, (c.p_g, c.theta_g), over) {
             return bad(format!(
                 "from p_g = [{}, {}], θ_G = {} to [{}, {}], {} in {} s: faster than {MAX_SPEED} m/s or {MAX_TURN} rad/s",
                 show(from.0[0]),

@@ -38,18 +38,27 @@ impl SpeedLimits {
         }
     }
 
+    /// The least time (s) in which the gripper may go from `from` to `to`
+    /// at the limits.
+    fn least(&self, from: ([f64; 2], f64), to: ([f64; 2], f64)) -> f64 {
+        let dist = (to.0[0] - from.0[0]).hypot(to.0[1] - from.0[1]);
+        (dist / self.speed).max((to.1 - from.1).abs() / self.turn)
+    }
+
+    /// Whether going from `from` to `to` over `duration` (s) keeps within
+    /// the limits (what a robot checks of a command).
+    pub fn allows(&self, from: ([f64; 2], f64), to: ([f64; 2], f64), duration: f64) -> bool {
+        self.least(from, to) <= duration
+    }
+
     /// The least duration ≥ `duration` (s) in which the gripper may go to
-    /// `to` from any pose in `from`: the poses its command may be at when
-    /// this one arrives (where it was read to be, and the targets sent
-    /// since; it moves on straight lines between them, so the farthest is
-    /// one of them).
+    /// `to` from any pose in `from` within [`USE`] of the limits: the poses
+    /// its command may be at when this one arrives (where it was read to
+    /// be, and the targets sent since; it moves on straight lines between
+    /// them, so the farthest is one of them).
     pub fn duration(&self, from: &[([f64; 2], f64)], to: ([f64; 2], f64), duration: f64) -> f64 {
-        from.iter().fold(duration, |d, (p, th)| {
-            let dist = (to.0[0] - p[0]).hypot(to.0[1] - p[1]);
-            let turn = (to.1 - th).abs();
-            d.max(dist / (USE * self.speed))
-                .max(turn / (USE * self.turn))
-        })
+        from.iter()
+            .fold(duration, |d, &p| d.max(self.least(p, to) / USE))
     }
 }
 
@@ -69,6 +78,16 @@ mod tests {
         // π rad in 0.1 s: at 0.9 · 2π rad/s it takes 1/1.8 s.
         let d = l.duration(&from, ([0.0, 0.0], std::f64::consts::PI), 0.1);
         assert!((d - 1.0 / 1.8).abs() < 1e-12, "{d}");
+    }
+
+    #[test]
+    fn a_robot_allows_what_its_limits_allow() {
+        let l = SpeedLimits::stated(1.0, std::f64::consts::TAU);
+        let at = ([0.0, 0.0], 0.0);
+        // 5 cm in 0.1 s is 0.5 m/s; 20 cm is 2 m/s; 1 rad in 0.1 s is 10 rad/s.
+        assert!(l.allows(at, ([0.03, 0.04], 0.0), 0.1));
+        assert!(!l.allows(at, ([0.2, 0.0], 0.0), 0.1));
+        assert!(!l.allows(at, ([0.0, 0.0], 1.0), 0.1));
     }
 
     #[test]
