@@ -849,11 +849,17 @@ fn an_rti_step_over_grpc_is_the_in_process_one() {
         rti.scheme = pb::MpcScheme::Rti as i32;
         let r = c.solve_mpc_step(rti.clone()).await.unwrap().into_inner();
         assert_eq!(
-            r.summary.unwrap().status,
-            pb::SolveStatus::IterationLimit as i32
+            r.summary.as_ref().map(|s| s.status),
+            Some(pb::SolveStatus::IterationLimit as i32)
         );
-        let stats = r.rti.expect("rti stats");
+        let stats = r.rti.clone().expect("rti stats");
         assert!(stats.fallback.is_empty(), "{}", stats.fallback);
+        // The daemon's side of the wire keeps the QP's iterations.
+        assert!(stats.qp_iterations > 0);
+        assert_eq!(
+            tactool::wire::planner::step(r.clone()).qp_iterations,
+            Some(stats.qp_iterations)
+        );
         // The same step in process.
         let sc = Scenario::r1().unwrap();
         let sol = conv.solution.clone().unwrap();
@@ -896,6 +902,8 @@ fn an_rti_step_over_grpc_is_the_in_process_one() {
             w.lambda.clear();
         }
         let r = c.solve_mpc_step(primal).await.unwrap().into_inner();
+        // A step solved in full has no QP iterations to count.
+        assert_eq!(tactool::wire::planner::step(r.clone()).qp_iterations, None);
         assert_eq!(r.summary.unwrap().status, pb::SolveStatus::Solved as i32);
         assert_eq!(r.rti.unwrap().fallback, "no warm start with multipliers");
         let mut bad = rti;

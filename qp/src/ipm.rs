@@ -1,14 +1,17 @@
 //! Mehrotra's predictor-corrector on the reduced, quasi-definite KKT system
 //!
 //! ```text
-//! [ H + Σ_B   Aᵀ_E   Aᵀ_I   ] [  Δx   ]
-//! [ A_E       0      0      ] [ −Δy_E ]  =  rhs
-//! [ A_I       0     −Σ_I⁻¹  ] [ −Δz_I ]
+//! [ H + Σ_B + A_Iᵀ Σ_I A_I   Aᵀ_E ] [  Δx   ]
+//! [ A_E                      0    ] [ −Δy_E ]  =  rhs
 //! ```
 //!
 //! where Σ = z_lo/s_lo + z_hi/s_hi of each inequality (a bounded free
 //! variable: B; a bounded row: I), the slacks s and multipliers z of every
-//! bound being eliminated.
+//! bound being eliminated, and the inequality rows condensed into the
+//! primal block (−Δz_I = Σ_I A_I Δx − g afterwards). An inequality row of
+//! an MPC's QP touches a few variables (2.4 on M2), so A_Iᵀ Σ_I A_I adds
+//! few entries, and the system has a row per free variable and per
+//! equality: 2412 on M2, against 4180 with the inequality rows kept.
 use crate::project::project;
 use crate::structure::{HPlace, Structure, FIXED};
 use crate::{Error, Qp, Settings, Solution, INFINITY};
@@ -186,6 +189,134 @@ struct Step {
     z_u: Vec<f64>,
 }
 
+impl Step {
+    fn new(nf: usize, nr: usize, ni: usize) -> Self {
+        Self {
+            x: vec![0.0; nf],
+            y: vec![0.0; nr],
+            s_l: vec![0.0; ni],
+            z_l: vec![0.0; ni],
+            s_u: vec![0.0; ni],
+            z_u: vec![0.0; ni],
+        }
+    }
+}
+
+/// A Newton step's scratch vectors.
+struct Work {
+    /// Σ of each kept row (0 on an equality).
+    sig: Vec<f64>,
+    g: Vec<f64>,
+    neg_g: Vec<f64>,
+    rhs: Vec<f64>,
+    adx: Vec<f64>,
+    dv: Vec<f64>,
+}
+
+impl Work {
+    fn new(nf: usize, nr: usize, ni: usize) -> Self {
+        Self {
+            sig: vec![0.0; nr],
+            g: vec![0.0; ni],
+            neg_g: vec![0.0; nr],
+            rhs: Vec::with_capacity(nf + nr),
+            adx: vec![0.0; nr],
+            dv: vec![0.0; ni],
+        }
+    }
+}
+
+/// The iterate's residuals: dual, equality rows, both sides' slacks.
+struct Residuals<'a> {
+    r_d: &'a [f64],
+    r_e: &'a [f64],
+    r_l: &'a [f64],
+    r_u: &'a [f64],
+}
+
+/// What a Newton step reads of the iterate.
+struct System<'a> {
+    st: &'a Structure,
+    ops: &'a Ops<'a>,
+    items: &'a Items,
+    var_item: &'a [Option<usize>],
+    row_item: &'a [Option<usize>],
+}
+
+impl System<'_> {
+    /// The Newton step to complementarity targets `rc` (s z + Δ(s z) = −rc
+    /// rearranged), with the factor at the iterate.
+    fn newton(
+        &self,
+        factor: &mut Factor,
+        r: &Residuals,
+        (rc_l, rc_u): (&[f64], &[f64]),
+        work: &mut Work,
+        s: &mut Step,
+    ) -> Result<(), Error> {
+        let (st, items) = (self.st, self.items);
+        let (nf, ni) = (st.free.len(), items.on.len());
+        for k in 0..ni {
+            let mut g = 0.0;
+            if items.has_lo(k) {
+                g += (rc_l[k] - items.z_l[k] * r.r_l[k]) / items.s_l[k];
+            }
+            if items.has_hi(k) {
+                g -= (rc_u[k] - items.z_u[k] * r.r_u[k]) / items.s_u[k];
+            }
+            work.g[k] = g;
+        }
+        let g = &work.g;
+        let rhs = &mut work.rhs;
+        rhs.clear();
+        rhs.extend((0..nf).map(|fi| -r.r_d[fi] + self.var_item[fi].map_or(0.0, |k| g[k])));
+        // A_Iᵀ g: the condensed rows' part of the right side.
+        for (n, k) in work.neg_g.iter_mut().zip(self.row_item) {
+            *n = k.map_or(0.0, |k| -g[k]);
+        }
+        self.ops.sub_atw(&work.neg_g, &mut rhs[..nf]);
+        rhs.extend(st.eq.iter().map(|&t| -r.r_e[t]));
+        factor.solve(rhs)?;
+        s.x.copy_from_slice(&rhs[..nf]);
+        self.ops.ax_lin_into(&s.x, &mut work.adx);
+        // −Δz_I = Σ A_I Δx − g of a condensed row.
+        for (t, k) in self.row_item.iter().enumerate() {
+            s.y[t] = k.map_or(0.0, |k| g[k] - work.sig[t] * work.adx[t]);
+        }
+        for (e, &t) in st.eq.iter().enumerate() {
+            s.y[t] = -rhs[nf + e];
+        }
+        Ops::values_into(items, &s.x, &work.adx, &mut work.dv);
+        let dv = &work.dv;
+        for k in 0..ni {
+            (s.s_l[k], s.z_l[k], s.s_u[k], s.z_u[k]) = (0.0, 0.0, 0.0, 0.0);
+            if items.has_lo(k) {
+                s.s_l[k] = dv[k] + r.r_l[k];
+                s.z_l[k] = (rc_l[k] - items.z_l[k] * s.s_l[k]) / items.s_l[k];
+            }
+            if items.has_hi(k) {
+                s.s_u[k] = -dv[k] + r.r_u[k];
+                s.z_u[k] = (rc_u[k] - items.z_u[k] * s.s_u[k]) / items.s_u[k];
+            }
+            // A row's Δz_lo − Δz_hi is Σ A Δx − g (−Δz_I): from Δs it
+            // would carry the solve's error times Σ once more. The side
+            // with the larger Σ takes the difference.
+            if let On::Row(t) = items.on[k] {
+                let dz = s.y[t];
+                let (lo, hi) = (items.has_lo(k), items.has_hi(k));
+                let lo_active =
+                    lo && (!hi || items.z_l[k] / items.s_l[k] >= items.z_u[k] / items.s_u[k]);
+                if lo_active {
+                    s.z_l[k] = dz + s.z_u[k];
+                } else {
+                    s.z_u[k] = s.z_l[k] - dz;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 /// The last solve's final iterate, with the factor taken there.
 struct Last {
     /// The projected H blocks (the KKT's first entries).
@@ -222,11 +353,19 @@ pub struct Solver {
     last: Option<Last>,
 }
 
-/// The start's least slack and its complementarity products (measured on
-/// M2's RTI QPs: 10 iterations mean, 13 at most; 12 and 19 with
-/// μ_0 = 1e-2; 19 and 28 with slacks from 1e-4).
-const S_MIN: f64 = 1e-2;
-const MU_0: f64 = 1e-4;
+/// The start's least slack.
+const S_MIN: f64 = 3e-3;
+
+/// The start's complementarity products μ_0 from its primal infeasibility e
+/// (the largest violation of a row or bound at the linearisation point):
+/// 5e², within [1e-4, 1e-2]. A QP whose x̂ moved far from the prediction
+/// (after a slip) needs a central start, one near its solution a small μ.
+/// On 661 QPs of closed-loop RTI runs at 20 and 50 Hz and of `bench
+/// solver`'s M2 (bench/RESULTS.md): 9.2 iterations mean and 17 at most,
+/// against 21.6 and 44 with S_MIN = 1e-2 and μ_0 = 1e-4 fixed.
+fn start_mu(e: f64) -> f64 {
+    (5.0 * e * e).clamp(1e-4, 1e-2)
+}
 
 /// Σ of a bounded row, kept off 0 and ∞ (a slack or multiplier at 0).
 fn row_sigma(s: f64) -> f64 {
@@ -281,7 +420,6 @@ impl Solver {
             q_norm,
             p_norm,
         } = prep;
-        let hlen = hblk.len();
         let ni = items.on.len();
         let a_free = st.free_block(&qp.a);
         let ops = Ops {
@@ -293,8 +431,17 @@ impl Solver {
         let mut x = vec![0.0; nf];
         let mut y = vec![0.0; nr];
         // Start at the linearisation point, slacks at least S_MIN from their
-        // bounds, every complementarity product MU_0.
+        // bounds, every complementarity product μ_0 (see `start_mu`).
         let v0 = ops.values(&items, &x);
+        let mu_0 = {
+            let ax0 = ops.ax(&x);
+            let eq = (0..nr).filter(|&t| row_item[t].is_none());
+            let e = eq.map(|t| (ax0[t] - b[t]).abs()).fold(0.0f64, f64::max);
+            let e = (0..ni).fold(e, |e, k| {
+                e.max(items.lo[k] - v0[k]).max(v0[k] - items.hi[k])
+            });
+            start_mu(e)
+        };
         for k in 0..ni {
             let (lo, hi) = (items.lo[k], items.hi[k]);
             let sl = if lo > -INFINITY {
@@ -309,26 +456,45 @@ impl Solver {
             };
             items.s_l.push(sl);
             items.s_u.push(su);
-            items.z_l.push(if sl > 0.0 { MU_0 / sl } else { 0.0 });
-            items.z_u.push(if su > 0.0 { MU_0 / su } else { 0.0 });
+            items.z_l.push(if sl > 0.0 { mu_0 / sl } else { 0.0 });
+            items.z_u.push(if su > 0.0 { mu_0 / su } else { 0.0 });
         }
         let n_comp = (0..ni)
             .map(|k| usize::from(items.has_lo(k)) + usize::from(items.has_hi(k)))
             .sum::<usize>();
+        // A_E's entries (and the equality rows' zero diagonals) stay; the
+        // primal block is assembled at each iterate from H, Σ and the
+        // condensed rows' products a_p a_q.
         let mut vals = vec![0.0; st.kkt_len];
-        let mut rhs = vec![0.0; nf + nr];
+        for (t, &(_, _, av)) in qp.a.iter().enumerate() {
+            if let Some(at) = st.a_kkt[t] {
+                vals[at] = av;
+            }
+        }
+        let cond: Vec<f64> = st
+            .cond
+            .iter()
+            .map(|&(_, p, q, _)| a_free[p].2 * a_free[q].2)
+            .collect();
+        // Every iteration's vectors, allocated once.
+        let (mut ax, mut w, mut r_e) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
+        let (mut v, mut r_l, mut r_u) = (vec![0.0; ni], vec![0.0; ni], vec![0.0; ni]);
+        let (mut rc_l, mut rc_u) = (vec![0.0; ni], vec![0.0; ni]);
+        let mut r_d = vec![0.0; nf];
+        let mut work = Work::new(nf, nr, ni);
+        let (mut aff, mut step) = (Step::new(nf, nr, ni), Step::new(nf, nr, ni));
         let mut iterations = 0;
         loop {
             // Residuals at the iterate.
-            let ax = ops.ax(&x);
-            let v = ops.values_with(&items, &x, &ax);
-            let mut w = y.clone();
+            ops.ax_into(&x, &mut ax);
+            Ops::values_into(&items, &x, &ax, &mut v);
+            w.copy_from_slice(&y);
             for (t, k) in row_item.iter().enumerate() {
                 if let Some(k) = *k {
                     w[t] = items.z_l[k] - items.z_u[k];
                 }
             }
-            let mut r_d = ops.hx(&x);
+            ops.hx_into(&x, &mut r_d);
             r_d.iter_mut().zip(&q_eff).for_each(|(r, q)| *r += q);
             ops.sub_atw(&w, &mut r_d);
             for (fi, k) in var_item.iter().enumerate() {
@@ -336,52 +502,39 @@ impl Solver {
                     r_d[fi] -= items.z_l[k] - items.z_u[k];
                 }
             }
-            let r_l: Vec<f64> = (0..ni)
-                .map(|k| {
-                    if items.has_lo(k) {
-                        v[k] - items.lo[k] - items.s_l[k]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let r_u: Vec<f64> = (0..ni)
-                .map(|k| {
-                    if items.has_hi(k) {
-                        items.hi[k] - v[k] - items.s_u[k]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
+            for k in 0..ni {
+                r_l[k] = if items.has_lo(k) {
+                    v[k] - items.lo[k] - items.s_l[k]
+                } else {
+                    0.0
+                };
+                r_u[k] = if items.has_hi(k) {
+                    items.hi[k] - v[k] - items.s_u[k]
+                } else {
+                    0.0
+                };
+            }
             let mu = mean_complementarity(&items, None, n_comp);
             let inf = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let r_e: Vec<f64> = (0..nr)
-                .map(|t| {
-                    if row_item[t].is_none() {
-                        ax[t] - b[t]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
+            for t in 0..nr {
+                r_e[t] = if row_item[t].is_none() {
+                    ax[t] - b[t]
+                } else {
+                    0.0
+                };
+            }
             let res_p = inf(&r_e).max(inf(&r_l)).max(inf(&r_u)) / p_norm;
             let converged = inf(&r_d) / q_norm <= set.tol && res_p <= set.tol && mu <= set.tol;
             // The KKT matrix at the iterate (also the tangent's, at the end).
-            vals[..hlen].copy_from_slice(&hblk);
+            for (t, k) in row_item.iter().enumerate() {
+                work.sig[t] = k.map_or(0.0, |k| row_sigma(items.sigma(k)));
+            }
+            assemble_kkt(st, &hblk, &cond, &work.sig, &mut vals);
             for (fi, k) in var_item.iter().enumerate() {
-                let (c, i) = st.diag_of[fi];
-                let at = st.comp_at[c] + i * (i + 1) / 2 + i;
-                vals[at] = hblk[at] + k.map_or(0.0, |k| items.sigma(k));
-            }
-            for (t, &(_, _, av)) in qp.a.iter().enumerate() {
-                if let Some(at) = st.a_kkt[t] {
-                    vals[at] = av;
+                if let Some(k) = *k {
+                    let (c, i) = st.diag_of[fi];
+                    vals[st.comp_at[c] + i * (i + 1) / 2 + i] += items.sigma(k);
                 }
-            }
-            // Duplicated A triplets sum in the factor, so each carries its own value.
-            for (t, &at) in st.row_diag.iter().enumerate() {
-                vals[at] = row_item[t].map_or(0.0, |k| -1.0 / row_sigma(items.sigma(k)));
             }
             factor.factor(&vals)?;
             if converged {
@@ -391,71 +544,25 @@ impl Solver {
                 return Err(Error::MaxIterations(iterations));
             }
             iterations += 1;
-            // Predictor (σ = 0), then the corrector with its second-order term.
-            let rc_aff_l: Vec<f64> = (0..ni).map(|k| -items.s_l[k] * items.z_l[k]).collect();
-            let rc_aff_u: Vec<f64> = (0..ni).map(|k| -items.s_u[k] * items.z_u[k]).collect();
-            let mut newton = |rc_l: &[f64], rc_u: &[f64]| -> Result<Step, Error> {
-                let g: Vec<f64> = (0..ni)
-                    .map(|k| {
-                        let mut g = 0.0;
-                        if items.has_lo(k) {
-                            g += (rc_l[k] - items.z_l[k] * r_l[k]) / items.s_l[k];
-                        }
-                        if items.has_hi(k) {
-                            g -= (rc_u[k] - items.z_u[k] * r_u[k]) / items.s_u[k];
-                        }
-                        g
-                    })
-                    .collect();
-                for fi in 0..nf {
-                    rhs[fi] = -r_d[fi] + var_item[fi].map_or(0.0, |k| g[k]);
-                }
-                for t in 0..nr {
-                    rhs[nf + t] = match row_item[t] {
-                        None => -r_e[t],
-                        Some(k) => g[k] / row_sigma(items.sigma(k)),
-                    };
-                }
-                factor.solve(&mut rhs)?;
-                let dx = rhs[..nf].to_vec();
-                let dy: Vec<f64> = (0..nr).map(|t| -rhs[nf + t]).collect();
-                let dv = ops.values_lin(&items, &dx);
-                let mut s = Step {
-                    x: dx,
-                    y: dy,
-                    s_l: vec![0.0; ni],
-                    z_l: vec![0.0; ni],
-                    s_u: vec![0.0; ni],
-                    z_u: vec![0.0; ni],
-                };
-                for k in 0..ni {
-                    if items.has_lo(k) {
-                        s.s_l[k] = dv[k] + r_l[k];
-                        s.z_l[k] = (rc_l[k] - items.z_l[k] * s.s_l[k]) / items.s_l[k];
-                    }
-                    if items.has_hi(k) {
-                        s.s_u[k] = -dv[k] + r_u[k];
-                        s.z_u[k] = (rc_u[k] - items.z_u[k] * s.s_u[k]) / items.s_u[k];
-                    }
-                    // A row's Δz_lo − Δz_hi is the solve's own (−Δz_I): from
-                    // Δs it would carry the solve's error times Σ, which is
-                    // huge on an active row. The side with the larger Σ
-                    // takes the difference.
-                    if let On::Row(t) = items.on[k] {
-                        let dz = s.y[t];
-                        let (lo, hi) = (items.has_lo(k), items.has_hi(k));
-                        let lo_active = lo
-                            && (!hi || items.z_l[k] / items.s_l[k] >= items.z_u[k] / items.s_u[k]);
-                        if lo_active {
-                            s.z_l[k] = dz + s.z_u[k];
-                        } else {
-                            s.z_u[k] = s.z_l[k] - dz;
-                        }
-                    }
-                }
-                Ok(s)
+            let residuals = Residuals {
+                r_d: &r_d,
+                r_e: &r_e,
+                r_l: &r_l,
+                r_u: &r_u,
             };
-            let aff = newton(&rc_aff_l, &rc_aff_u)?;
+            let sys = System {
+                st,
+                ops: &ops,
+                items: &items,
+                var_item: &var_item,
+                row_item: &row_item,
+            };
+            // Predictor (σ = 0), then the corrector with its second-order term.
+            for k in 0..ni {
+                rc_l[k] = -items.s_l[k] * items.z_l[k];
+                rc_u[k] = -items.s_u[k] * items.z_u[k];
+            }
+            sys.newton(factor, &residuals, (&rc_l, &rc_u), &mut work, &mut aff)?;
             let a_aff = max_step(&items, &aff, 1.0);
             let mu_aff = mean_complementarity(&items, Some((&aff, a_aff)), n_comp);
             let sigma = if mu > 0.0 {
@@ -463,25 +570,19 @@ impl Solver {
             } else {
                 0.0
             };
-            let rc_l: Vec<f64> = (0..ni)
-                .map(|k| {
-                    if items.has_lo(k) {
-                        sigma * mu - items.s_l[k] * items.z_l[k] - aff.s_l[k] * aff.z_l[k]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let rc_u: Vec<f64> = (0..ni)
-                .map(|k| {
-                    if items.has_hi(k) {
-                        sigma * mu - items.s_u[k] * items.z_u[k] - aff.s_u[k] * aff.z_u[k]
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let step = newton(&rc_l, &rc_u)?;
+            for k in 0..ni {
+                rc_l[k] = if items.has_lo(k) {
+                    sigma * mu - items.s_l[k] * items.z_l[k] - aff.s_l[k] * aff.z_l[k]
+                } else {
+                    0.0
+                };
+                rc_u[k] = if items.has_hi(k) {
+                    sigma * mu - items.s_u[k] * items.z_u[k] - aff.s_u[k] * aff.z_u[k]
+                } else {
+                    0.0
+                };
+            }
+            sys.newton(factor, &residuals, (&rc_l, &rc_u), &mut work, &mut step)?;
             let alpha = max_step(&items, &step, set.to_boundary);
             if alpha.is_nan() || alpha <= 1e-12 {
                 return Err(Error::Stalled(iterations));
@@ -532,7 +633,8 @@ impl Solver {
         for (k, &j) in st.fixed.iter().enumerate() {
             dp[j] = qp.x_lo[j] - last.p[k];
         }
-        let mut rhs = vec![0.0; nf + nr];
+        let ne = st.eq.len();
+        let mut rhs = vec![0.0; nf + ne];
         for (fi, &j) in st.free.iter().enumerate() {
             rhs[fi] = -(qp.q[j] - last.q[j]);
         }
@@ -547,8 +649,6 @@ impl Solver {
                 a_dp[t] += v * dp[c];
             }
         }
-        (0..nr).for_each(|t| rhs[nf + t] = -a_dp[t]);
-        factor.solve(&mut rhs)?;
         let a_free = st.free_block(&qp.a);
         let ops = Ops {
             st,
@@ -556,9 +656,23 @@ impl Solver {
             hblk: &last.hblk,
             a_off: &a_dp,
         };
+        // A condensed row's right side −A_f Δp enters as −A_Iᵀ Σ A_f Δp.
+        let w: Vec<f64> = (0..nr)
+            .map(|t| last.row_item[t].map_or(0.0, |k| row_sigma(last.items.sigma(k)) * a_dp[t]))
+            .collect();
+        ops.sub_atw(&w, &mut rhs[..nf]);
+        for (e, &t) in st.eq.iter().enumerate() {
+            rhs[nf + e] = -a_dp[t];
+        }
+        factor.solve(&mut rhs)?;
         let dx = rhs[..nf].to_vec();
         let x: Vec<f64> = last.x.iter().zip(&dx).map(|(a, d)| a + d).collect();
-        let y: Vec<f64> = (0..nr).map(|t| last.y[t] - rhs[nf + t]).collect();
+        // Only the equality rows' y is the solution's (an inequality row's
+        // multiplier is its z_lo − z_hi, moved below).
+        let mut y = last.y.clone();
+        for (e, &t) in st.eq.iter().enumerate() {
+            y[t] -= rhs[nf + e];
+        }
         // Δv includes the fixed columns' move (a_off = A_f Δp).
         let dv = ops.values(&last.items, &dx);
         let mut items = last.items.clone();
@@ -595,6 +709,17 @@ impl Solver {
             primal_violation: primal,
             dual_violation: dual,
         })
+    }
+}
+
+/// The KKT's primal block at Σ of the kept rows `sig` (0 on equalities),
+/// but for the bounded variables' Σ: H's blocks plus the condensed rows'
+/// A_Iᵀ Σ A_I (`cond`: each of `Structure::cond`'s products a_p a_q).
+fn assemble_kkt(st: &Structure, hblk: &[f64], cond: &[f64], sig: &[f64], vals: &mut [f64]) {
+    vals[..hblk.len()].copy_from_slice(hblk);
+    vals[st.cross_at..st.cross_end].fill(0.0);
+    for (&(t, _, _, at), &aa) in st.cond.iter().zip(cond) {
+        vals[at] += sig[t] * aa;
     }
 }
 
@@ -651,8 +776,9 @@ pub(crate) struct Ops<'a> {
 }
 
 impl Ops<'_> {
-    pub fn hx(&self, x: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; x.len()];
+    /// out = H x (H's projected free block).
+    fn hx_into(&self, x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
         for (c, comp) in self.st.comps.iter().enumerate() {
             let at = self.st.comp_at[c];
             for (li, &i) in comp.iter().enumerate() {
@@ -665,41 +791,43 @@ impl Ops<'_> {
                 }
             }
         }
-        out
     }
-    /// A x over the kept rows, free columns only.
-    fn ax_lin(&self, x: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; self.st.rows.len()];
+    /// out = A x over the kept rows, free columns only.
+    fn ax_lin_into(&self, x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
         for &(t, f, v) in self.a_free {
             out[t] += v * x[f];
         }
-        out
     }
-    pub fn ax(&self, x: &[f64]) -> Vec<f64> {
-        let mut out = self.ax_lin(x);
+    /// out = A x with the fixed columns' part.
+    fn ax_into(&self, x: &[f64], out: &mut [f64]) {
+        self.ax_lin_into(x, out);
         out.iter_mut().zip(self.a_off).for_each(|(o, c)| *o += c);
+    }
+    fn ax(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.st.rows.len()];
+        self.ax_into(x, &mut out);
         out
     }
     /// out −= Aᵀ w (kept rows, free columns).
-    pub fn sub_atw(&self, w: &[f64], out: &mut [f64]) {
+    fn sub_atw(&self, w: &[f64], out: &mut [f64]) {
         for &(t, f, v) in self.a_free {
             out[f] -= v * w[t];
         }
     }
-    fn values_with(&self, it: &Items, x: &[f64], ax: &[f64]) -> Vec<f64> {
-        it.on
-            .iter()
-            .map(|on| match *on {
+    /// Each inequality's value, from x and A x.
+    fn values_into(it: &Items, x: &[f64], ax: &[f64], out: &mut [f64]) {
+        for (o, on) in out.iter_mut().zip(&it.on) {
+            *o = match *on {
                 On::Var(fi) => x[fi],
                 On::Row(t) => ax[t],
-            })
-            .collect()
+            };
+        }
     }
     fn values(&self, it: &Items, x: &[f64]) -> Vec<f64> {
-        self.values_with(it, x, &self.ax(x))
-    }
-    fn values_lin(&self, it: &Items, dx: &[f64]) -> Vec<f64> {
-        self.values_with(it, dx, &self.ax_lin(dx))
+        let mut out = vec![0.0; it.on.len()];
+        Self::values_into(it, x, &self.ax(x), &mut out);
+        out
     }
 
     /// The interior point's iterate as the QP's solution.

@@ -40,14 +40,24 @@ pub(crate) struct Structure {
     /// Per H triplet: where it lands (component and local row, col), or
     /// the free and fixed indices when it couples a free to a fixed one.
     pub h_place: Vec<HPlace>,
-    /// KKT value index of A triplet t when its row is kept and its column
-    /// free.
+    /// KKT value index of A triplet t when its row is a kept equality and
+    /// its column free.
     pub a_kkt: Vec<Option<usize>>,
     /// (kept row, free column, A triplet) of A's free block: the products
     /// with it run over these alone.
     pub a_free: Vec<(usize, usize, usize)>,
-    /// KKT value index of each kept row's diagonal.
-    pub row_diag: Vec<usize>,
+    /// The kept equality rows (kept-row numbers), in order: the KKT's rows
+    /// after the free variables'.
+    pub eq: Vec<usize>,
+    /// The inequality rows condensed into the primal block: (kept row,
+    /// entries p and q of `a_free`, KKT value index) of each product
+    /// σ a_p a_q that lands in it (ordered pairs with column p ≥ column q,
+    /// so that duplicates sum as they should).
+    pub cond: Vec<(usize, usize, usize, usize)>,
+    /// KKT values from here to `cross_end` are primal-block entries that only
+    /// the condensation fills (pairs across H's components).
+    pub cross_at: usize,
+    pub cross_end: usize,
     pub analysis: Arc<Analysis>,
     pub kkt_len: usize,
 }
@@ -166,32 +176,70 @@ impl Structure {
                     (None, None) => HPlace::None,
                 })
                 .collect();
-        let a_kkt =
-            qp.a.iter()
-                .map(|&(r, c, _)| match (row_of[r], free_of[c]) {
-                    (Some(t), Some(f)) => {
-                        kr.push(nf + t);
-                        kc.push(f);
-                        Some(kr.len() - 1)
-                    }
-                    _ => None,
-                })
-                .collect();
-        let a_free =
+        let a_free: Vec<(usize, usize, usize)> =
             qp.a.iter()
                 .enumerate()
                 .filter_map(|(k, &(r, c, _))| Some((row_of[r]?, free_of[c]?, k)))
                 .collect();
-        let row_diag = (0..rows.len())
-            .map(|t| {
-                kr.push(nf + t);
-                kc.push(nf + t);
-                kr.len() - 1
-            })
-            .collect();
+        // The inequality rows' products σ a_p a_q: inside a component they
+        // land on its block, across two they get an entry of their own.
+        let is_eq = |t: usize| row_class[rows[t]] == FIXED;
+        let mut of_row: Vec<Vec<usize>> = vec![Vec::new(); rows.len()];
+        for (p, &(t, _, _)) in a_free.iter().enumerate() {
+            if !is_eq(t) {
+                of_row[t].push(p);
+            }
+        }
+        let cross_at = kr.len();
+        let mut cross = std::collections::HashMap::new();
+        let mut cond = Vec::new();
+        for (t, entries) in of_row.iter().enumerate() {
+            for &p in entries {
+                for &q in entries {
+                    let (fp, fq) = (a_free[p].1, a_free[q].1);
+                    if fp < fq {
+                        continue;
+                    }
+                    let ((cp, ip), (cq, iq)) = (diag_of[fp], diag_of[fq]);
+                    let at = if cp == cq {
+                        let (i, j) = (ip.max(iq), ip.min(iq));
+                        comp_at[cp] + i * (i + 1) / 2 + j
+                    } else {
+                        *cross.entry((fp, fq)).or_insert_with(|| {
+                            kr.push(fp);
+                            kc.push(fq);
+                            kr.len() - 1
+                        })
+                    };
+                    cond.push((t, p, q, at));
+                }
+            }
+        }
+        let cross_end = kr.len();
+        let eq: Vec<usize> = (0..rows.len()).filter(|&t| is_eq(t)).collect();
+        let mut eq_of = vec![None; rows.len()];
+        eq.iter().enumerate().for_each(|(e, &t)| eq_of[t] = Some(e));
+        let a_kkt =
+            qp.a.iter()
+                .map(
+                    |&(r, c, _)| match (row_of[r].and_then(|t| eq_of[t]), free_of[c]) {
+                        (Some(e), Some(f)) => {
+                            kr.push(nf + e);
+                            kc.push(f);
+                            Some(kr.len() - 1)
+                        }
+                        _ => None,
+                    },
+                )
+                .collect();
+        // The equality rows' diagonals (0, regularised in the factor).
+        for e in 0..eq.len() {
+            kr.push(nf + e);
+            kc.push(nf + e);
+        }
         let mut signs = vec![1i8; nf];
-        signs.resize(nf + rows.len(), -1);
-        let analysis = Arc::new(Analysis::new(nf + rows.len(), &kr, &kc, &signs)?);
+        signs.resize(nf + eq.len(), -1);
+        let analysis = Arc::new(Analysis::new(nf + eq.len(), &kr, &kc, &signs)?);
         Ok(Self {
             h_pat: qp.h.iter().map(|t| (t.0, t.1)).collect(),
             a_pat: qp.a.iter().map(|t| (t.0, t.1)).collect(),
@@ -207,7 +255,10 @@ impl Structure {
             h_place,
             a_kkt,
             a_free,
-            row_diag,
+            eq,
+            cond,
+            cross_at,
+            cross_end,
             analysis,
             kkt_len: kr.len(),
         })

@@ -34,6 +34,33 @@ fn a_halfplane_projects_the_origin_onto_its_edge() {
     close(&s.y, &[-1.0], 1e-7);
 }
 
+/// The same half-plane x0 + x1 ≥ 2 with its row's x0 entry given twice
+/// (0.25 + 0.75) and once more across a third variable with no curvature
+/// coupling, so each lands in a different H component: the condensed row
+/// must sum the duplicates before squaring them (x = (1, 1, 0), y = −1).
+#[test]
+fn a_row_given_as_duplicate_triplets_is_the_row_of_their_sum() {
+    let qp = Qp {
+        n: 3,
+        h: vec![(0, 0, 1.0), (1, 1, 1.0), (2, 2, 1.0)],
+        q: vec![0.0; 3],
+        a: vec![
+            (0, 0, 0.25),
+            (0, 1, 1.0),
+            (0, 0, 0.75),
+            (0, 2, 0.5),
+            (0, 2, -0.5),
+        ],
+        a_lo: vec![2.0],
+        a_hi: vec![INF],
+        x_lo: vec![-INF; 3],
+        x_hi: vec![INF; 3],
+    };
+    let s = solver().solve(&qp).unwrap();
+    close(&s.x, &[1.0, 1.0, 0.0], 1e-7);
+    close(&s.y, &[-1.0], 1e-7);
+}
+
 /// min ½ Σ (x_i − c_i)² on a box: x = clamp(c), z = the clipped gradient.
 #[test]
 fn a_box_clamps_the_unconstrained_minimum() {

@@ -365,7 +365,7 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
         println!("{}", serde_json::to_string(&r.summary)?);
     } else {
         println!(
-            "{:?} loop: {} — θ_O {:.2}° (goal {:.2}°), estimator error ≤ {:.2}°, MPC median {:.1} ms at {:.1} Hz, {} steps{}",
+            "{:?} loop: {} — θ_O {:.2}° (goal {:.2}°), estimator error ≤ {:.2}°, MPC median {:.1} ms at {:.1} Hz{}, {} steps{}",
             r.summary.controller,
             if r.summary.success { "success" } else { "FAILED" },
             r.summary.final_theta_o.to_degrees(),
@@ -373,6 +373,14 @@ pub fn report(sc: &Scenario, r: &EpisodeResult, o: &OutputArgs) -> anyhow::Resul
             r.summary.max_estimator_error_deg,
             r.summary.mpc_median_ms,
             r.summary.mpc_rate_hz,
+            if r.summary.mpc_qp_iterations_max > 0 {
+                format!(
+                    " (QP iterations median {}, max {})",
+                    r.summary.mpc_qp_iterations_p50, r.summary.mpc_qp_iterations_max
+                )
+            } else {
+                String::new()
+            },
             r.summary.steps,
             r.summary.failure.as_ref().map(|f| format!(": {f}")).unwrap_or_default()
         );

@@ -77,7 +77,18 @@ pub struct Step {
     pub multipliers: Multipliers,
     pub solve_ms: f64,
     pub iterations: u32,
+    /// The QP's interior-point iterations of a real-time iteration (None:
+    /// a full solve, or one that fell back to it).
+    pub qp_iterations: Option<u32>,
     pub solved: bool,
+}
+
+/// A real-time iteration's QP iterations, unless it fell back to the full
+/// solve.
+fn qp_iterations(r: &crate::model::rti::RtiStats) -> Option<u32> {
+    r.fallback
+        .is_none()
+        .then(|| r.qp_iterations.min(u32::MAX as usize) as u32)
 }
 
 /// Solves in this process (the model directly) with this KKT solver.
@@ -136,6 +147,7 @@ impl Planner for InProcess {
             multipliers: r.multipliers,
             solve_ms: r.solve_ms,
             iterations: r.iterations,
+            qp_iterations: r.rti.as_ref().and_then(qp_iterations),
         })
     }
 }

@@ -671,6 +671,10 @@ pub fn step(r: pb::MpcResponse) -> Step {
         },
         solve_ms: s.solve_ms,
         iterations: s.iterations,
+        qp_iterations: r
+            .rti
+            .filter(|r| r.fallback.is_empty())
+            .map(|r| r.qp_iterations),
         solved: [pb::SolveStatus::Solved, pb::SolveStatus::IterationLimit]
             .iter()
             .any(|&st| s.status == st as i32),

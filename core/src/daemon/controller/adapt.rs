@@ -96,14 +96,23 @@ impl Adapt {
     }
 
     /// The step's action through the gate: its cap first set from the
-    /// force the robot reports, raised a step's worth while probing.
+    /// force the robot reports and a knot's rise, then raised a period's
+    /// worth each step while probing. So the cap at time t into tracking is
+    /// the reported force plus `force_rate` × (t + dt) at any control rate:
+    /// with a period's rise first, a 50 Hz loop's first command carried a
+    /// fifth of a 10 Hz loop's, and the MPC, whose forces start from the
+    /// state that command left, then asked no more (believed 15 g: 0 of 5
+    /// at 50 Hz against 5 of 5 at 10 Hz, `bench paper --cells mass:0.015`).
     pub(super) fn gate(&mut self, s: &Setup, tick: &Tick, a: Action) -> Action {
         let Some(measured) = tick.reading.wrench.filter(|_| self.phase != Phase::Open) else {
             return a;
         };
-        let cap = self.cap.get_or_insert_with(|| norm(measured));
+        let rate = s.control.command.force_rate;
+        let cap = self
+            .cap
+            .get_or_insert_with(|| norm(measured) + rate * (s.sc.dt - s.period).max(0.0));
         if self.phase == Phase::Probing {
-            *cap += s.control.command.force_rate * s.period;
+            *cap += rate * s.period;
         }
         self.limit(s, a)
     }
@@ -244,5 +253,43 @@ mod tests {
         let t = tick(&bare, &e, 0.0, None);
         g.observe(&s, &t);
         assert_eq!(g.gate(&s, &t, asked).w_g, asked.w_g);
+    }
+
+    /// The same command at 50 Hz (R1's knots are 0.1 s): the first cap is
+    /// the reported 0.3 N and a knot's rise, 0.4 N, as at 10 Hz; then it
+    /// rises 1 N/s × 0.02 s a step: 0.42, 0.44 N. Five steps later it is
+    /// 0.5 N, where the 10 Hz loop's second step has it.
+    #[test]
+    fn the_gates_rise_in_time_does_not_depend_on_the_control_rate() {
+        let sc = Scenario::r1().unwrap().with_object_mass(1.0).unwrap();
+        let plan = Trajectory {
+            theta_o: vec![0.0],
+            theta_t: vec![0.0],
+            theta_g: vec![0.0],
+            w_g: vec![[0.0; 2]],
+            w_e: vec![[0.0; 2]],
+            w_to: vec![[0.0; 2]],
+        };
+        let s = Setup {
+            sc: &sc,
+            plan: &plan,
+            plan_x: &[],
+            layout: Layout::new(sc.horizon),
+            k_grasp: 500.0,
+            period: 0.02,
+            budget: None,
+            control: ControllerConfig::default(),
+        };
+        assert!((sc.dt - 0.1).abs() < 1e-12);
+        let e = EstimatorConfig::for_scenario(&sc);
+        let r = reading(Some([0.0, 0.3]));
+        let asked = Action::pivot([0.1, 0.3], 0.0, [0.0, 5.8], 0);
+        let mut g = Adapt::new(&s);
+        let t = tick(&r, &e, 0.0, None);
+        for want in [0.4, 0.42, 0.44, 0.46, 0.48, 0.5] {
+            g.observe(&s, &t);
+            let a = g.gate(&s, &t, asked);
+            assert!((a.w_g[1] - want).abs() < 1e-12, "{:?}", a.w_g);
+        }
     }
 }

@@ -251,6 +251,8 @@ pub struct MpcStats {
     pub latency_ms: Vec<f64>,
     pub misses: usize,
     pub late: usize,
+    /// QP iterations of the applied real-time iterations.
+    pub qp_iterations: Vec<u32>,
 }
 
 impl MpcStats {

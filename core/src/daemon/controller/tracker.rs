@@ -67,6 +67,7 @@ impl Tracker {
         match answer {
             Ok(step) if !late && s.usable(&step) => {
                 self.stats.solve_ms.push(step.solve_ms);
+                self.stats.qp_iterations.extend(step.qp_iterations);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));
                 self.warm_knot = knot;
                 Taken::Applied {

@@ -178,6 +178,10 @@ pub struct Summary {
     /// tolerance of the goal, to the end (NaN: it did not end there; without
     /// a recovery, the time is not tracked).
     pub settled_at_s: f64,
+    /// QP iterations of the applied real-time iterations (`mpc.scheme =
+    /// "rti"`), median and largest (NaN and 0 without one).
+    pub mpc_qp_iterations_p50: f64,
+    pub mpc_qp_iterations_max: u32,
     /// Commands sent slower than the controller asked, to keep within the
     /// robot's speed limits (`Info.max_speed`, `max_turn`).
     pub slowed_commands: usize,
@@ -360,6 +364,14 @@ fn result(sc: &Scenario, cfg: &EpisodeConfig, run: step::Run, truth: Vec<Truth>)
         mpc_latency_p95_ms: crate::stats::percentile(&stats.latency_ms, 0.95),
         mpc_misses: stats.misses,
         mpc_late: stats.late,
+        mpc_qp_iterations_p50: crate::stats::median(
+            &stats
+                .qp_iterations
+                .iter()
+                .map(|&i| f64::from(i))
+                .collect::<Vec<_>>(),
+        ),
+        mpc_qp_iterations_max: stats.qp_iterations.iter().copied().max().unwrap_or(0),
         max_age_knots: log
             .iter()
             .map(|l| l.age_knots)
