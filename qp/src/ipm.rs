@@ -432,9 +432,10 @@ impl Solver {
         let mut y = vec![0.0; nr];
         // Start at the linearisation point, slacks at least S_MIN from their
         // bounds, every complementarity product μ_0 (see `start_mu`).
-        let v0 = ops.values(&items, &x);
+        let ax0 = ops.ax(&x);
+        let mut v0 = vec![0.0; ni];
+        Ops::values_into(&items, &x, &ax0, &mut v0);
         let mu_0 = {
-            let ax0 = ops.ax(&x);
             let eq = (0..nr).filter(|&t| row_item[t].is_none());
             let e = eq.map(|t| (ax0[t] - b[t]).abs()).fold(0.0f64, f64::max);
             let e = (0..ni).fold(e, |e, k| {

@@ -190,6 +190,32 @@ mod tests {
         }
     }
 
+    /// A plan of one knot at rest: the gate reads none of it.
+    fn one_knot() -> Trajectory {
+        Trajectory {
+            theta_o: vec![0.0],
+            theta_t: vec![0.0],
+            theta_g: vec![0.0],
+            w_g: vec![[0.0; 2]],
+            w_e: vec![[0.0; 2]],
+            w_to: vec![[0.0; 2]],
+        }
+    }
+
+    /// The default controller on `sc` at this control period (s).
+    fn setup<'a>(sc: &'a Scenario, plan: &'a Trajectory, period: f64) -> Setup<'a> {
+        Setup {
+            sc,
+            plan,
+            plan_x: &[],
+            layout: Layout::new(sc.horizon),
+            k_grasp: 500.0,
+            period,
+            budget: None,
+            control: ControllerConfig::default(),
+        }
+    }
+
     /// Believing 1 kg: a 5.8 N command (along +y, θ_G = 0) against a
     /// reported 0.3 N. While probing, the cap rises 1 N/s × 0.1 s a step:
     /// 0.4 N, then 0.5 N; the gripper is sent (5.8 − cap) / K less far up.
@@ -198,24 +224,8 @@ mod tests {
     #[test]
     fn the_gate_probes_up_holds_once_the_object_turns_and_opens_when_confident() {
         let sc = Scenario::r1().unwrap().with_object_mass(1.0).unwrap();
-        let plan = Trajectory {
-            theta_o: vec![0.0],
-            theta_t: vec![0.0],
-            theta_g: vec![0.0],
-            w_g: vec![[0.0; 2]],
-            w_e: vec![[0.0; 2]],
-            w_to: vec![[0.0; 2]],
-        };
-        let s = Setup {
-            sc: &sc,
-            plan: &plan,
-            plan_x: &[],
-            layout: Layout::new(sc.horizon),
-            k_grasp: 500.0,
-            period: 0.1,
-            budget: None,
-            control: ControllerConfig::default(),
-        };
+        let plan = one_knot();
+        let s = setup(&sc, &plan, 0.1);
         let e = EstimatorConfig::for_scenario(&sc);
         let r = reading(Some([0.0, 0.3]));
         let asked = Action::pivot([0.1, 0.3], 0.0, [0.0, 5.8], 0);
@@ -262,24 +272,8 @@ mod tests {
     #[test]
     fn the_gates_rise_in_time_does_not_depend_on_the_control_rate() {
         let sc = Scenario::r1().unwrap().with_object_mass(1.0).unwrap();
-        let plan = Trajectory {
-            theta_o: vec![0.0],
-            theta_t: vec![0.0],
-            theta_g: vec![0.0],
-            w_g: vec![[0.0; 2]],
-            w_e: vec![[0.0; 2]],
-            w_to: vec![[0.0; 2]],
-        };
-        let s = Setup {
-            sc: &sc,
-            plan: &plan,
-            plan_x: &[],
-            layout: Layout::new(sc.horizon),
-            k_grasp: 500.0,
-            period: 0.02,
-            budget: None,
-            control: ControllerConfig::default(),
-        };
+        let plan = one_knot();
+        let s = setup(&sc, &plan, 0.02);
         assert!((sc.dt - 0.1).abs() < 1e-12);
         let e = EstimatorConfig::for_scenario(&sc);
         let r = reading(Some([0.0, 0.3]));
