@@ -26,9 +26,17 @@ pub struct Analysis {
     pub(crate) map: Vec<usize>,
     /// σ_k ∈ {−1, 0, +1} of permuted column k.
     pub(crate) sign: Vec<f64>,
-    pub(crate) etree: Vec<usize>,
-    /// Column pointers of L (strictly lower part).
+    /// Column pointers of L (strictly lower part) and each column's rows,
+    /// ascending.
     pub(crate) lp: Vec<usize>,
+    pub(crate) li: Vec<usize>,
+    /// Row k of L: columns `rc[rp[k]..rp[k + 1]]`, ascending (an order in
+    /// which each column comes after every column that updates it), and
+    /// where each entry sits in `li`: `rq`. The numeric factor needs no
+    /// elimination-tree walk.
+    pub(crate) rp: Vec<usize>,
+    pub(crate) rc: Vec<usize>,
+    pub(crate) rq: Vec<usize>,
     pub(crate) ordering: Ordering,
 }
 
@@ -79,6 +87,7 @@ impl Analysis {
             lp.push(next);
         }
         let sign = perm.iter().map(|&i| f64::from(signs[i].signum())).collect();
+        let Rows { li, rp, rc, rq } = rows_of_l(&s, &lp);
         Ok(Self {
             n,
             perm,
@@ -86,8 +95,11 @@ impl Analysis {
             ai: s.ai,
             map: s.map,
             sign,
-            etree: s.etree,
             lp,
+            li,
+            rp,
+            rc,
+            rq,
             ordering,
         })
     }
@@ -192,6 +204,50 @@ fn elimination_tree(n: usize, ap: &[usize], ai: &[usize]) -> (Vec<usize>, Vec<us
         }
     }
     (etree, lnz)
+}
+
+/// L's row indices and rows ([`Analysis`]'s `li`, `rp`, `rc`, `rq`).
+struct Rows {
+    li: Vec<usize>,
+    rp: Vec<usize>,
+    rc: Vec<usize>,
+    rq: Vec<usize>,
+}
+
+/// Row k's columns are the elimination-tree reach of column k's upper
+/// entries; column c's rows fill in increasing k.
+fn rows_of_l(s: &Structure, lp: &[usize]) -> Rows {
+    let n = s.etree.len();
+    let nl = lp.last().copied().unwrap_or(0);
+    let mut li = vec![0usize; nl];
+    let (mut rp, mut rc, mut rq) = (
+        Vec::with_capacity(n + 1),
+        Vec::with_capacity(nl),
+        Vec::with_capacity(nl),
+    );
+    let mut next = lp[..n].to_vec();
+    let mut mark = vec![NONE; n];
+    rp.push(0);
+    for k in 0..n {
+        let start = rc.len();
+        mark[k] = k;
+        for &i in &s.ai[s.ap[k]..s.ap[k + 1]] {
+            let mut j = i;
+            while j != NONE && mark[j] != k {
+                mark[j] = k;
+                rc.push(j);
+                j = s.etree[j];
+            }
+        }
+        rc[start..].sort_unstable();
+        for &c in &rc[start..] {
+            li[next[c]] = k;
+            rq.push(next[c]);
+            next[c] += 1;
+        }
+        rp.push(rc.len());
+    }
+    Rows { li, rp, rc, rq }
 }
 
 /// AMD on the pattern (the natural structure's upper CSC is a valid input:

@@ -1,6 +1,6 @@
 //! The numeric phase: LDLᵀ of the regularised matrix, inertia, solves with
 //! iterative refinement against the unregularised matrix.
-use crate::analysis::{Analysis, NONE};
+use crate::analysis::Analysis;
 use crate::{Error, Settings};
 use std::sync::Arc;
 
@@ -29,17 +29,12 @@ pub struct Factor {
     settings: Settings,
     /// Permuted upper values of A (unregularised).
     ax: Vec<f64>,
-    li: Vec<usize>,
     lx: Vec<f64>,
     dinv: Vec<f64>,
     inertia: Option<Inertia>,
     norm_inf: f64,
     // Workspaces.
     y: Vec<f64>,
-    used: Vec<bool>,
-    next: Vec<usize>,
-    stack: Vec<usize>,
-    pattern: Vec<usize>,
     x: Vec<f64>,
     r: Vec<f64>,
     dx: Vec<f64>,
@@ -52,16 +47,11 @@ impl Factor {
         let nl = analysis.factor_nonzeros();
         Ok(Self {
             ax: vec![0.0; analysis.ai.len()],
-            li: vec![0; nl],
             lx: vec![0.0; nl],
             dinv: vec![0.0; n],
             inertia: None,
             norm_inf: 0.0,
             y: vec![0.0; n],
-            used: vec![false; n],
-            next: vec![0; n],
-            stack: Vec::with_capacity(n),
-            pattern: Vec::with_capacity(n),
             x: vec![0.0; n],
             r: vec![0.0; n],
             dx: vec![0.0; n],
@@ -105,47 +95,27 @@ impl Factor {
         let tiny = self.settings.pivot_tol;
         let eps = self.settings.static_reg;
         let mut inertia = Inertia::default();
-        let n = a.n;
-        for k in 0..n {
-            self.next[k] = a.lp[k];
-        }
-        // Up-looking: row k of L from the elimination-tree reach of column
-        // k of the upper triangle, then the pivot d_k.
-        for k in 0..n {
-            self.pattern.clear();
-            let mut d = 0.0;
-            for p in a.ap[k]..a.ap[k + 1] {
-                let i = a.ai[p];
-                if i == k {
-                    d = self.ax[p];
-                    continue;
-                }
-                self.y[i] = self.ax[p];
-                let mut j = i;
-                while j != NONE && j < k && !self.used[j] {
-                    self.used[j] = true;
-                    self.stack.push(j);
-                    j = a.etree[j];
-                }
-                while let Some(j) = self.stack.pop() {
-                    self.pattern.push(j);
-                }
+        let Self {
+            ax, lx, dinv, y, ..
+        } = self;
+        // Up-looking: row k of L by a sparse triangular solve with column k
+        // of the upper triangle (its diagonal last), in the order of row k's
+        // pattern, then the pivot d_k.
+        for k in 0..a.n {
+            let diag = a.ap[k + 1] - 1;
+            for p in a.ap[k]..diag {
+                y[a.ai[p]] = ax[p];
             }
-            d += a.sign[k] * eps;
-            for idx in (0..self.pattern.len()).rev() {
-                let c = self.pattern[idx];
-                let yc = self.y[c];
-                let end = self.next[c];
-                for q in a.lp[c]..end {
-                    self.y[self.li[q]] -= self.lx[q] * yc;
+            let mut d = ax[diag] + a.sign[k] * eps;
+            for idx in a.rp[k]..a.rp[k + 1] {
+                let (c, at) = (a.rc[idx], a.rq[idx]);
+                let yc = std::mem::take(&mut y[c]);
+                for q in a.lp[c]..at {
+                    y[a.li[q]] -= lx[q] * yc;
                 }
-                let l = yc * self.dinv[c];
-                self.li[end] = k;
-                self.lx[end] = l;
+                let l = yc * dinv[c];
+                lx[at] = l;
                 d -= yc * l;
-                self.next[c] += 1;
-                self.y[c] = 0.0;
-                self.used[c] = false;
             }
             if !d.is_finite() {
                 return Err(Error::NotFinite {
@@ -164,7 +134,7 @@ impl Factor {
             } else {
                 inertia.negative += 1;
             }
-            self.dinv[k] = 1.0 / d;
+            dinv[k] = 1.0 / d;
         }
         self.inertia = Some(inertia);
         Ok(inertia)
@@ -251,7 +221,7 @@ impl Factor {
         for i in 0..a.n {
             let xi = x[i];
             for q in a.lp[i]..a.lp[i + 1] {
-                x[self.li[q]] -= self.lx[q] * xi;
+                x[a.li[q]] -= self.lx[q] * xi;
             }
         }
         for (xi, d) in x.iter_mut().zip(&self.dinv) {
@@ -260,7 +230,7 @@ impl Factor {
         for i in (0..a.n).rev() {
             let mut s = x[i];
             for q in a.lp[i]..a.lp[i + 1] {
-                s -= self.lx[q] * x[self.li[q]];
+                s -= self.lx[q] * x[a.li[q]];
             }
             x[i] = s;
         }
@@ -281,9 +251,11 @@ impl Factor {
         }
     }
 
-    fn row_norm_inf(&self) -> f64 {
+    /// ‖A‖∞ (the refinement's scale), summed in the `r` workspace.
+    fn row_norm_inf(&mut self) -> f64 {
         let a = &self.a;
-        let mut rows = vec![0.0f64; a.n];
+        let rows = &mut self.r;
+        rows.fill(0.0);
         for j in 0..a.n {
             for p in a.ap[j]..a.ap[j + 1] {
                 let i = a.ai[p];
@@ -294,6 +266,6 @@ impl Factor {
                 }
             }
         }
-        rows.into_iter().fold(0.0, f64::max)
+        rows.iter().fold(0.0, |m, &v| m.max(v))
     }
 }

@@ -4,7 +4,8 @@
 //! triangle, duplicates summed), then refactored with new values many times.
 //! - [`Analysis`]: once per pattern — an AMD fill-reducing ordering (or the
 //!   natural one when it fills less), the elimination tree, the factor's
-//!   column counts, and where each triplet lands.
+//!   structure (each column's rows and each row's columns: the numeric
+//!   phase walks no tree), and where each triplet lands.
 //! - [`Factor`]: per matrix — an up-looking LDLᵀ without pivoting of the
 //!   *quasi-definite* matrix `A + diag(σ_i ε)`, where σ_i = +1 on primal rows
 //!   and −1 on constraint rows (the [`Analysis`]'s signs). A quasi-definite

@@ -92,10 +92,12 @@ impl Prep {
             }
         }
         let mut projected = 0;
+        let mut dense = Vec::new();
         for (c, comp) in st.comps.iter().enumerate() {
             let k = comp.len();
             let at = st.comp_at[c];
-            let mut dense = vec![0.0; k * k];
+            dense.clear();
+            dense.resize(k * k, 0.0);
             for i in 0..k {
                 for j in 0..=i {
                     let v = hblk[at + i * (i + 1) / 2 + j];
@@ -392,9 +394,12 @@ impl Solver {
             let s = Structure::new(qp)?;
             self.factor = Some(Factor::new(
                 s.analysis.clone(),
+                // One back-solve leaves 1e-14..1e-17 (relative) on M2's
+                // QPs: a refinement towards 1e-14 took a second one in half
+                // the solves and changed no iteration count.
                 kkt::Settings {
                     max_refine: 1,
-                    refine_tol: 1e-14,
+                    refine_tol: 1e-12,
                     ..kkt::Settings::default()
                 },
             )?);

@@ -110,16 +110,19 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Self {
-            tol: 1e-8,
-            max_iter: 60,
-            min_curvature: 1e-8,
-            to_boundary: 0.995,
-        }
+        Self::DEFAULT
     }
 }
 
 impl Settings {
+    /// The defaults, for a `const` that changes one field.
+    pub const DEFAULT: Self = Self {
+        tol: 1e-8,
+        max_iter: 60,
+        min_curvature: 1e-8,
+        to_boundary: 0.995,
+    };
+
     pub fn validate(&self) -> Result<(), Error> {
         let bad = |field, value| Err(Error::Setting { field, value });
         if !(self.tol > 0.0 && self.tol < 1.0) {

@@ -220,9 +220,13 @@ impl Limit {
 
     /// Every value of `vs` (field `field[i]`).
     pub fn check_all(&self, field: &str, vs: &[f64]) -> Result<(), OutOfRange> {
-        vs.iter()
-            .enumerate()
-            .try_for_each(|(i, &v)| self.check(&format!("{field}[{i}]"), v).map(|_| ()))
+        // The field's name is formatted only for the value that fails (an
+        // MPC step checks a warm start of 1449 values).
+        let within = |v: f64| v.is_finite() && v >= self.lo && v <= self.hi;
+        match vs.iter().position(|&v| !within(v)) {
+            Some(i) => self.check(&format!("{field}[{i}]"), vs[i]).map(|_| ()),
+            None => Ok(()),
+        }
     }
 
     /// "[lo, hi] unit".
@@ -318,6 +322,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("tool.tip[1] = -1.5"), "{e}");
+        // The first bad value is named, NaN included; the range's ends pass.
+        let e = ANGLE
+            .check_all("reference", &[0.0, f64::NAN, 1e9])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("reference[1] = NaN: must be a finite number"),
+            "{e}"
+        );
+        assert!(ANGLE.check_all("reference", &[ANGLE.lo, ANGLE.hi]).is_ok());
     }
 
     #[test]

@@ -80,6 +80,15 @@ thread_local! {
     static QP: RefCell<Option<qp::Solver>> = const { RefCell::new(None) };
 }
 
+/// The QP is one SQP iteration's model of the NLP: solving it past 1e-6
+/// (scaled residuals and μ) buys nothing the linearisation keeps. On M2
+/// (`bench solver`) 7.5 iterations a QP on average against 10.2 at the
+/// crate's 1e-8, θ_O as close to the converged steps.
+const QP_SETTINGS: qp::Settings = qp::Settings {
+    tol: 1e-6,
+    ..qp::Settings::DEFAULT
+};
+
 /// x̂ this close to the predicted state (rad) is reached by the tangent of
 /// the QP solved at the prediction; farther, the QP is solved at x̂ alone.
 /// In the closed loop x̂ is always farther, and its tangent always left the
@@ -233,7 +242,7 @@ fn with_qp<T>(f: impl FnOnce(&mut qp::Solver) -> Result<T, qp::Error>) -> Result
         let mut cell = cell.borrow_mut();
         let s = match &mut *cell {
             Some(s) => s,
-            slot @ None => slot.insert(qp::Solver::new(qp::Settings::default())?),
+            slot @ None => slot.insert(qp::Solver::new(QP_SETTINGS)?),
         };
         f(s)
     })
