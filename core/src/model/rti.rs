@@ -139,20 +139,8 @@ pub fn step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
             "the model is not finite at the warm start",
         );
     };
-    // x̂ enters as x_0's value, the grasp target moves with it.
     let x_hat = step.x_hat.to_array();
-    let shift = (step.x_hat.theta_t - step.x_hat.theta_g) - (predicted.theta_t - predicted.theta_g);
-    let to_x_hat = |qp: &mut qp::Qp| {
-        for (i, v) in x_hat.iter().enumerate() {
-            qp.x_lo[i] = v - x_bar[i];
-            qp.x_hi[i] = v - x_bar[i];
-        }
-        for k in 1..layout.knots {
-            // ∂/∂θ_T of w (θ_T − θ_G − s̄)² moves by −2w Δs̄, ∂/∂θ_G by +2w Δs̄.
-            qp.q[NZ * k + var::THETA_T] -= 2.0 * step.grasp_weight * shift;
-            qp.q[NZ * k + var::THETA_G] += 2.0 * step.grasp_weight * shift;
-        }
-    };
+    let to_x_hat = |qp: &mut qp::Qp| move_to(qp, x_bar, &predicted, step, layout.knots);
     let off = x_hat
         .iter()
         .zip(predicted.to_array())
@@ -236,6 +224,22 @@ pub fn step(step: &MpcStep, opts: &SolveOptions) -> Result<Report, ModelError> {
     })
 }
 
+/// The QP linearised with x̂ = `predicted` made the QP of `step`'s own x̂:
+/// x̂ enters as x_0's value, and the grasp target s̄ = θ̂_T − θ̂_G moves with
+/// it (the module's doc).
+fn move_to(qp: &mut qp::Qp, x_bar: &[f64], predicted: &State, step: &MpcStep, knots: usize) {
+    for (i, v) in step.x_hat.to_array().iter().enumerate() {
+        qp.x_lo[i] = v - x_bar[i];
+        qp.x_hi[i] = v - x_bar[i];
+    }
+    let shift = (step.x_hat.theta_t - step.x_hat.theta_g) - (predicted.theta_t - predicted.theta_g);
+    for k in 1..knots {
+        // ∂/∂θ_T of w (θ_T − θ_G − s̄)² moves by −2w Δs̄, ∂/∂θ_G by +2w Δs̄.
+        qp.q[NZ * k + var::THETA_T] -= 2.0 * step.grasp_weight * shift;
+        qp.q[NZ * k + var::THETA_G] += 2.0 * step.grasp_weight * shift;
+    }
+}
+
 /// This thread's QP solver (made on first use).
 fn with_qp<T>(f: impl FnOnce(&mut qp::Solver) -> Result<T, qp::Error>) -> Result<T, qp::Error> {
     QP.with(|cell| {
@@ -270,4 +274,71 @@ fn fallback(
         fallback: Some(why.to_owned()),
     });
     Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::mpc::reference_from_plan;
+    use crate::model::plan::plan;
+    use crate::model::Scenario;
+
+    /// The QP at the predicted state moved to x̂ is the QP linearised with
+    /// x̂ itself (a second route: the NLP's own bounds and gradient at x̂),
+    /// entry for entry, the grasp term on.
+    #[test]
+    fn the_qp_moved_to_x_hat_is_the_qp_at_x_hat() {
+        let sc = Scenario::r1().unwrap();
+        let p = plan(&sc, &SolveOptions::default()).unwrap().report;
+        let layout = Layout::new(sc.horizon);
+        let x_bar = WarmStart::shifted(layout, &p.x, None, 30).0.x;
+        let reference = reference_from_plan(&p.trajectory.theta_o, 30, sc.horizon);
+        let predicted = p.trajectory.state(31);
+        let at = |x_hat: State| MpcStep {
+            scenario: &sc,
+            x_hat,
+            reference: &reference,
+            warm: None,
+            grasp_weight: 0.3,
+        };
+        // The tool slipped 4° in the grasp, the object turned 1°.
+        let x_hat = State {
+            theta_o: predicted.theta_o + 1f64.to_radians(),
+            theta_t: predicted.theta_t + 4f64.to_radians(),
+            ..predicted
+        };
+        let lambda: Vec<f64> = (0..step_nlp(&at(x_hat)).num_constraints())
+            .map(|i| 0.1 * ((i % 7) as f64 - 3.0))
+            .collect();
+        let direct = linearize(&step_nlp(&at(x_hat)), &x_bar, &lambda).unwrap();
+        let mut moved = linearize(&step_nlp(&at(predicted)), &x_bar, &lambda).unwrap();
+        assert!(
+            max_gap(&moved.q, &direct.q) > 1e-3,
+            "the grasp target must move q for this test to test it"
+        );
+        move_to(&mut moved, &x_bar, &predicted, &at(x_hat), layout.knots);
+        assert_eq!(
+            (moved.h.len(), moved.a.len()),
+            (direct.h.len(), direct.a.len())
+        );
+        let third = |t: &[(usize, usize, f64)]| t.iter().map(|e| e.2).collect::<Vec<_>>();
+        for (what, a, b) in [
+            ("q", moved.q.clone(), direct.q.clone()),
+            ("h", third(&moved.h), third(&direct.h)),
+            ("a", third(&moved.a), third(&direct.a)),
+            ("a_lo", moved.a_lo.clone(), direct.a_lo.clone()),
+            ("a_hi", moved.a_hi.clone(), direct.a_hi.clone()),
+            ("x_lo", moved.x_lo.clone(), direct.x_lo.clone()),
+            ("x_hi", moved.x_hi.clone(), direct.x_hi.clone()),
+        ] {
+            assert!(max_gap(&a, &b) < 1e-12, "{what}: {}", max_gap(&a, &b));
+        }
+    }
+
+    fn max_gap(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).fold(
+            0.0f64,
+            |m, (x, y)| if x == y { m } else { m.max((x - y).abs()) },
+        )
+    }
 }
