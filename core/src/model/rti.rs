@@ -83,7 +83,7 @@ thread_local! {
 /// The QP is one SQP iteration's model of the NLP: solving it past 1e-6
 /// (scaled residuals and μ) buys nothing the linearisation keeps. On M2
 /// (`bench solver`) 7.5 iterations a QP on average against 10.2 at the
-/// crate's 1e-8, θ_O as close to the converged steps.
+/// crate's 1e-8, θ_O within 0.033° of the converged steps against 0.024°.
 const QP_SETTINGS: qp::Settings = qp::Settings {
     tol: 1e-6,
     ..qp::Settings::DEFAULT
