@@ -80,20 +80,28 @@ impl Analysis {
         } else {
             (natural, identity, Ordering::Natural)
         };
+        // Only the chosen ordering's rows (the other's fill may be large).
+        let mut pattern = RowPattern {
+            rp: vec![0],
+            rc: Vec::new(),
+        };
+        elimination_tree(n, &s.ap, &s.ai, Some(&mut pattern));
+        let Structure { ap, ai, map, lnz } = s;
+        let RowPattern { rp, rc } = pattern;
         let mut lp = Vec::with_capacity(n + 1);
         lp.push(0usize);
-        for &c in &s.lnz {
+        for &c in &lnz {
             let next = lp[lp.len() - 1] + c;
             lp.push(next);
         }
         let sign = perm.iter().map(|&i| f64::from(signs[i].signum())).collect();
-        let Rows { li, rp, rc, rq } = rows_of_l(&s, &lp);
+        let Rows { li, rq, rc } = rows_of_l(&rp, rc, &lp);
         Ok(Self {
             n,
             perm,
-            ap: s.ap,
-            ai: s.ai,
-            map: s.map,
+            ap,
+            ai,
+            map,
             sign,
             lp,
             li,
@@ -125,7 +133,6 @@ struct Structure {
     ap: Vec<usize>,
     ai: Vec<usize>,
     map: Vec<usize>,
-    etree: Vec<usize>,
     lnz: Vec<usize>,
 }
 
@@ -168,14 +175,8 @@ impl Structure {
         for c in 0..n {
             ap[c + 1] = ap[c + 1].max(ap[c]);
         }
-        let (etree, lnz) = elimination_tree(n, &ap, &ai);
-        Self {
-            ap,
-            ai,
-            map,
-            etree,
-            lnz,
-        }
+        let lnz = elimination_tree(n, &ap, &ai, None);
+        Self { ap, ai, map, lnz }
     }
 
     fn fill(&self) -> usize {
@@ -183,9 +184,21 @@ impl Structure {
     }
 }
 
-/// The elimination tree and the column counts of L of an upper CSC matrix
-/// (Liu's algorithm, as in QDLDL).
-fn elimination_tree(n: usize, ap: &[usize], ai: &[usize]) -> (Vec<usize>, Vec<usize>) {
+/// Row j of L: columns `rc[rp[j]..rp[j + 1]]`, unordered.
+struct RowPattern {
+    rp: Vec<usize>,
+    rc: Vec<usize>,
+}
+
+/// The column counts of L of an upper CSC matrix, and, given `rows`, its
+/// rows' columns (Liu's algorithm, as in QDLDL: row j's columns are the
+/// elimination tree's reach from column j's entries).
+fn elimination_tree(
+    n: usize,
+    ap: &[usize],
+    ai: &[usize],
+    mut rows: Option<&mut RowPattern>,
+) -> Vec<usize> {
     let mut etree = vec![NONE; n];
     let mut lnz = vec![0usize; n];
     let mut mark = vec![NONE; n];
@@ -198,56 +211,44 @@ fn elimination_tree(n: usize, ap: &[usize], ai: &[usize]) -> (Vec<usize>, Vec<us
                     etree[i] = j;
                 }
                 lnz[i] += 1;
+                if let Some(rows) = rows.as_deref_mut() {
+                    rows.rc.push(i);
+                }
                 mark[i] = j;
                 i = etree[i];
             }
         }
+        if let Some(rows) = rows.as_deref_mut() {
+            rows.rp.push(rows.rc.len());
+        }
     }
-    (etree, lnz)
+    lnz
 }
 
-/// L's row indices and rows ([`Analysis`]'s `li`, `rp`, `rc`, `rq`).
+/// L's row indices, its rows' columns sorted, and where each sits in `li`
+/// ([`Analysis`]'s `li`, `rc`, `rq`).
 struct Rows {
     li: Vec<usize>,
-    rp: Vec<usize>,
     rc: Vec<usize>,
     rq: Vec<usize>,
 }
 
-/// Row k's columns are the elimination-tree reach of column k's upper
-/// entries; column c's rows fill in increasing k.
-fn rows_of_l(s: &Structure, lp: &[usize]) -> Rows {
-    let n = s.etree.len();
-    let nl = lp.last().copied().unwrap_or(0);
-    let mut li = vec![0usize; nl];
-    let (mut rp, mut rc, mut rq) = (
-        Vec::with_capacity(n + 1),
-        Vec::with_capacity(nl),
-        Vec::with_capacity(nl),
-    );
+/// The structure's rows sorted, and column c's rows placed in increasing k.
+fn rows_of_l(rp: &[usize], mut rc: Vec<usize>, lp: &[usize]) -> Rows {
+    let n = rp.len() - 1;
+    let mut li = vec![0usize; rc.len()];
+    let mut rq = Vec::with_capacity(rc.len());
     let mut next = lp[..n].to_vec();
-    let mut mark = vec![NONE; n];
-    rp.push(0);
     for k in 0..n {
-        let start = rc.len();
-        mark[k] = k;
-        for &i in &s.ai[s.ap[k]..s.ap[k + 1]] {
-            let mut j = i;
-            while j != NONE && mark[j] != k {
-                mark[j] = k;
-                rc.push(j);
-                j = s.etree[j];
-            }
-        }
-        rc[start..].sort_unstable();
-        for &c in &rc[start..] {
+        let row = &mut rc[rp[k]..rp[k + 1]];
+        row.sort_unstable();
+        for &c in row.iter() {
             li[next[c]] = k;
             rq.push(next[c]);
             next[c] += 1;
         }
-        rp.push(rc.len());
     }
-    Rows { li, rp, rc, rq }
+    Rows { li, rc, rq }
 }
 
 /// AMD on the pattern (the natural structure's upper CSC is a valid input:

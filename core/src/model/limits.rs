@@ -205,25 +205,29 @@ pub const ALL: [Limit; 13] = [
 impl Limit {
     /// `field = v` if `v` is within the range; the error names the field.
     pub fn check(&self, field: &str, v: f64) -> Result<f64, OutOfRange> {
+        if self.admits(v) {
+            return Ok(v);
+        }
         if !v.is_finite() {
             return Err(invalid(field, show(v), "must be a finite number"));
         }
-        if v < self.lo || v > self.hi {
-            return Err(invalid(
-                field,
-                show(v),
-                &format!("must be in {}", self.range()),
-            ));
-        }
-        Ok(v)
+        Err(invalid(
+            field,
+            show(v),
+            &format!("must be in {}", self.range()),
+        ))
+    }
+
+    /// `v` is finite and within the range.
+    fn admits(&self, v: f64) -> bool {
+        v.is_finite() && v >= self.lo && v <= self.hi
     }
 
     /// Every value of `vs` (field `field[i]`).
     pub fn check_all(&self, field: &str, vs: &[f64]) -> Result<(), OutOfRange> {
         // The field's name is formatted only for the value that fails (an
         // MPC step checks a warm start of 1449 values).
-        let within = |v: f64| v.is_finite() && v >= self.lo && v <= self.hi;
-        match vs.iter().position(|&v| !within(v)) {
+        match vs.iter().position(|&v| !self.admits(v)) {
             Some(i) => self.check(&format!("{field}[{i}]"), vs[i]).map(|_| ()),
             None => Ok(()),
         }
