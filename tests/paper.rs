@@ -512,6 +512,40 @@ fn one_trial_of_the_contact_at_knot_40_and_of_a_believed_1000_g_the_default_loop
     assert!(paper.mass_estimate_kg.is_nan());
 }
 
+/// The default loop at 50 Hz with real-time iterations, believed 1000 g:
+/// each answer's command fades in over the knot to the next step. Sent at
+/// once, as a 10 Hz loop sends it, each step turned the gripper up to 2°
+/// within one 20 ms tick, the tool slipped in the grasp (θ_S to 9°) and B
+/// was lost within 1.5 s. The grasp now stays within 3° of the pads' rest.
+#[test]
+fn at_50_hz_with_real_time_iterations_a_believed_1000_g_succeeds_without_slipping_the_grasp() {
+    let sc = Scenario::r1().unwrap();
+    let mut p = Protocol::new(CONTACT_FORCE, 1).unwrap();
+    p.control.mpc.rate_hz = Some(50.0);
+    p.control.mpc.scheme = tactool::model::rti::Scheme::Rti;
+    let mut planner = InProcess::default();
+    let o = run_trial(
+        &cell("mass:1.0"),
+        0,
+        ControllerKind::Closed,
+        &sc,
+        &p,
+        &mut planner,
+    );
+    assert!(o.success, "{:?}", o.failure);
+    let e = o.episode.expect("the episode ran");
+    let theta_s = e
+        .log
+        .iter()
+        .map(|l| l.theta_s_true.abs())
+        .fold(0.0, f64::max);
+    assert!(
+        theta_s.to_degrees() < 3.0,
+        "θ_S reached {}°",
+        theta_s.to_degrees()
+    );
+}
+
 #[test]
 fn bench_paper_json_has_the_papers_keys_and_the_cells_asked_for() {
     let episodes = std::env::temp_dir().join(format!("tactool-episodes-{}", std::process::id()));

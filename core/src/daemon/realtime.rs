@@ -47,6 +47,9 @@ pub struct Job {
 /// An answer of the solver thread.
 pub struct Answer {
     pub knot: usize,
+    /// The object's mass the step was solved on (the force gate opens on
+    /// an answer solved on the estimate, `controller::adapt`).
+    pub mass: f64,
     pub latency: Duration,
     pub result: anyhow::Result<Step>,
 }
@@ -60,8 +63,9 @@ pub fn solver_thread(
     answers: Sender<Answer>,
 ) {
     for (job, posted) in jobs {
+        let scenario = job.segment.as_ref().unwrap_or(sc);
         let step = MpcStep {
-            scenario: job.segment.as_ref().unwrap_or(sc),
+            scenario,
             x_hat: job.x_hat,
             reference: &job.reference,
             warm: job.warm,
@@ -70,6 +74,7 @@ pub fn solver_thread(
         let result = super::planner::mpc_step(planner, step, job.budget, job.nearest);
         let answer = Answer {
             knot: job.knot,
+            mass: scenario.object.mass,
             latency: posted.elapsed(),
             result,
         };

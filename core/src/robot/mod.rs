@@ -3,8 +3,10 @@
 //! process ([`SimRobot`]) and a robot served over gRPC by another process
 //! (`service::robot::RemoteRobot`: `tactool mock-robot`, or a hardware
 //! driver).
+mod history;
 mod sim_robot;
 
+pub use history::EncoderHistory;
 pub use sim_robot::{Disturbances, SimRobot};
 pub use speed::SpeedLimits;
 
@@ -58,8 +60,10 @@ pub struct Reading {
     /// is, not where it was commanded) and the gripper angle θ_G.
     pub p_s: [f64; 2],
     pub theta_g: f64,
-    /// The newest tactile frame.
+    /// The newest tactile frame and when the pads took it (robot clock, s;
+    /// at most `t`).
     pub frame: TactileFrame,
+    pub frame_t: f64,
     /// The force the gripper applies to the tool at S (W, N), where the
     /// robot reports it.
     pub wrench: Option<[f64; 2]>,

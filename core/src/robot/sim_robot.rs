@@ -205,6 +205,7 @@ impl Robot for SimRobot {
             p_s: truth.p_s,
             theta_g: truth.theta_g,
             frame: self.frame.clone(),
+            frame_t: self.frame_t,
             wrench: Some(self.wrench()),
             commanded: Some(self.sim.commanded()),
             truth: Some(truth),

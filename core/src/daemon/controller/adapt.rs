@@ -19,6 +19,13 @@ enum Phase {
     /// It turned: no more force than turned it, until the estimate is
     /// confident.
     Measuring,
+    /// Confident, but the answer in use was solved on the mass before it:
+    /// its force stays within the cap until an answer solved on the
+    /// estimate is applied. A loop faster than its steps gets the estimate
+    /// between them: at 50 Hz the gate opened on the last step's force,
+    /// planned for the believed 1000 g (4.2 N), and threw the 100 g box
+    /// (`bench paper --cells mass:1.0 --rate 50`: 0 of 5).
+    Confident,
     /// Confident (or nothing to gate): the MPC's force as it is.
     Open,
 }
@@ -69,7 +76,9 @@ impl Adapt {
                         Err(e) => tracing::warn!("the estimated mass is not used: {e}"),
                     }
                 }
-                self.phase = Phase::Open;
+                if self.phase != Phase::Open {
+                    self.phase = Phase::Confident;
+                }
             }
             None if self.phase == Phase::Probing => {
                 let turned = tick.theta_o - s.sc.start.theta_o >= MassConfig::default().min_turn;
@@ -78,6 +87,15 @@ impl Adapt {
                 }
             }
             None => {}
+        }
+    }
+
+    /// An MPC answer solved on an object of `mass` (kg) is applied: one on
+    /// the mass the MPC now steps with opens a confident gate.
+    pub(super) fn applied(&mut self, s: &Setup, mass: f64) {
+        let used = self.believed.as_ref().unwrap_or(s.sc).object.mass;
+        if self.phase == Phase::Confident && mass == used {
+            self.phase = Phase::Open;
         }
     }
 
@@ -160,6 +178,7 @@ mod tests {
                 rest: Vec::new(),
                 displacement: Vec::new(),
             },
+            frame_t: 0.0,
             wrench,
             commanded: None,
             truth: None,
@@ -219,10 +238,11 @@ mod tests {
     /// Believing 1 kg: a 5.8 N command (along +y, θ_G = 0) against a
     /// reported 0.3 N. While probing, the cap rises 1 N/s × 0.1 s a step:
     /// 0.4 N, then 0.5 N; the gripper is sent (5.8 − cap) / K less far up.
-    /// Once the object turns (2°) the cap holds; a confident 100 g opens the
-    /// gate and becomes the mass the MPC steps with.
+    /// Once the object turns (2°) the cap holds; a confident 100 g becomes
+    /// the mass the MPC steps with, and opens the gate once an answer
+    /// solved on it is applied (not one solved on the believed 1 kg).
     #[test]
-    fn the_gate_probes_up_holds_once_the_object_turns_and_opens_when_confident() {
+    fn the_gate_probes_up_holds_once_the_object_turns_and_opens_on_an_answer_for_the_estimate() {
         let sc = Scenario::r1().unwrap().with_object_mass(1.0).unwrap();
         let plan = one_knot();
         let s = setup(&sc, &plan, 0.1);
@@ -254,9 +274,19 @@ mod tests {
             ..unsure
         };
         let a = step(&mut g, 3f64.to_radians(), Some(sure));
-        assert_eq!(a.w_g, asked.w_g);
+        assert!((a.w_g[1] - 0.5).abs() < 1e-12, "still held: {:?}", a.w_g);
         let used = g.scenario(&s, 0, 0.0).expect("the estimate is used");
         assert_eq!(used.object.mass, 0.1);
+        g.applied(&s, 1.0);
+        let a = step(&mut g, 3f64.to_radians(), Some(sure));
+        assert!(
+            (a.w_g[1] - 0.5).abs() < 1e-12,
+            "an answer for 1 kg: {:?}",
+            a.w_g
+        );
+        g.applied(&s, 0.1);
+        let a = step(&mut g, 3f64.to_radians(), Some(sure));
+        assert_eq!(a.w_g, asked.w_g);
         // Without a wrench nothing is gated.
         let bare = reading(None);
         let mut g = Adapt::new(&s);

@@ -103,7 +103,7 @@ impl AsyncMpc {
             let ms = a.latency.as_secs_f64() * 1e3;
             t.stats.latency_ms.push(ms);
             rt.latency_ms = ms;
-            match t.take(s, a.result, a.latency, a.knot) {
+            match t.take(s, a.result, a.latency, a.knot, a.mass) {
                 Taken::Applied { trajectory, .. } => {
                     self.newest = Some((a.knot, trajectory));
                     self.consecutive_misses = 0;

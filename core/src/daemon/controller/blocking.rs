@@ -22,6 +22,8 @@ pub(super) struct Blocking {
     offset: [f64; 2],
     /// How long the steps took, asked to answered (s).
     waits: Vec<f64>,
+    /// The last command sent, through the force gate ([`Blocking::sent`]).
+    sent: Option<Action>,
 }
 
 /// One solved step of the blocking loop.
@@ -35,6 +37,9 @@ struct Solved {
     /// It stepped from x̂, not from the nearest holdable state
     /// (`mpc.nearest`).
     from_x_hat: bool,
+    /// The command sent before it, which its own fade in from
+    /// ([`Blocking::fade`]).
+    before: Option<Action>,
 }
 
 impl Solved {
@@ -57,13 +62,34 @@ impl Solved {
 }
 
 impl Blocking {
-    /// [`Action::toward`], the gripper moved by the integral action's offset.
-    fn toward(&self, s: &Setup, x: State, w_g: [f64; 2], ref_knot: usize) -> Action {
-        let a = Action::toward(s, x, w_g, ref_knot);
+    /// An answer's command `elapsed` s into tracking, faded in from the
+    /// command before the answer over the time to the next step (its
+    /// commands reach the answer's own when the next is asked). A loop at
+    /// the knot rate takes each answer's command at once, as before; a loop
+    /// faster than its steps did too and then crept along the answer: each
+    /// step's first command turned the gripper up to 2° within one 20 ms
+    /// tick at 50 Hz, the tool slipped in the grasp (R1, believed 1000 g:
+    /// θ_S 2° → 9° in 0.4 s) and B was lost (`bench paper --cells mass:1.0
+    /// --rate 50`).
+    fn fade(s: &Setup, last: &Solved, elapsed: f64, a: Action) -> Action {
+        let pace = s.control.mpc.every_knots * s.sc.dt;
+        let Some(before) = last.before.filter(|_| pace > s.period) else {
+            return a;
+        };
+        // The share of the way the command reached by the next tick has.
+        let f = ((elapsed - last.at + s.period) / pace).clamp(0.0, 1.0);
+        let mix = |x: f64, y: f64| x + f * (y - x);
         Action {
-            p_g: add(a.p_g, self.offset),
+            p_g: [mix(before.p_g[0], a.p_g[0]), mix(before.p_g[1], a.p_g[1])],
+            theta_g: mix(before.theta_g, a.theta_g),
+            w_g: [mix(before.w_g[0], a.w_g[0]), mix(before.w_g[1], a.w_g[1])],
             ..a
         }
+    }
+
+    /// [`Action::toward`], the gripper moved by the integral action's offset.
+    fn toward(&self, s: &Setup, x: State, w_g: [f64; 2], ref_knot: usize) -> Action {
+        offset_toward(self.offset, s, x, w_g, ref_knot)
     }
 
     /// Between the blocking loop's steps (a loop faster than
@@ -74,6 +100,7 @@ impl Blocking {
     /// knot off); `None` when a step is due. No age bound: the next step is
     /// due long before.
     pub(super) fn between(&mut self, s: &Setup, stats: &MpcStats, elapsed: f64) -> Option<Action> {
+        let offset = self.offset;
         let last = self.solved.as_mut()?;
         if s.mpc_due(elapsed - last.at) {
             return None;
@@ -81,10 +108,11 @@ impl Blocking {
         let j = s.lead_knots().max(1) as f64 + last.knots_at(elapsed, s.sc.dt);
         last.target = j;
         let (x, w) = interpolate(&last.trajectory, j);
-        Some(Action {
+        let a = Action {
             rt: stats.counted(RealTimeLog::default()),
-            ..self.toward(s, x, w, s.knot(elapsed))
-        })
+            ..offset_toward(offset, s, x, w, s.knot(elapsed))
+        };
+        Some(Self::fade(s, last, elapsed, a))
     }
 
     /// What [`Controller::bridge`](super::Controller::bridge) sends in the blocking
@@ -167,38 +195,42 @@ impl Blocking {
         let answer = mpc_step(planner, step, s.budget, nearest);
         let waited = asked.elapsed();
         self.waits.push(waited.as_secs_f64());
-        let (command, solve_ms, iterations, rt) = match t.take(s, answer, waited, stamp) {
-            Taken::Applied {
-                trajectory,
-                solve_ms,
-                iterations,
-            } => {
-                let lead = s.lead_knots().clamp(1, trajectory.knots() - 1);
-                let w = trajectory.w_g[s.force_knot(0, lead)];
-                t.held_force = w;
-                let command = self.toward(s, trajectory.state(lead), w, k);
-                self.solved = Some(Solved {
-                    at: elapsed,
-                    target: lead as f64,
+        let (command, solve_ms, iterations, rt) =
+            match t.take(s, answer, waited, stamp, scenario.object.mass) {
+                Taken::Applied {
                     trajectory,
-                    from_x_hat: !nearest,
-                });
-                (command, solve_ms, iterations, RealTimeLog::default())
-            }
-            Taken::Missed {
-                solve_ms,
-                iterations,
-                unreachable,
-            } => {
-                self.solved = None;
-                let rt = RealTimeLog {
-                    holding: true,
-                    planner_failed: unreachable,
-                    ..RealTimeLog::default()
-                };
-                (t.hold(s, tick, k), solve_ms, iterations, rt)
-            }
-        };
+                    solve_ms,
+                    iterations,
+                } => {
+                    let lead = s.lead_knots().clamp(1, trajectory.knots() - 1);
+                    let w = trajectory.w_g[s.force_knot(0, lead)];
+                    t.held_force = w;
+                    let solved = Solved {
+                        at: elapsed,
+                        target: lead as f64,
+                        trajectory,
+                        from_x_hat: !nearest,
+                        before: self.sent,
+                    };
+                    let command = self.toward(s, solved.trajectory.state(lead), w, k);
+                    let command = Self::fade(s, &solved, elapsed, command);
+                    self.solved = Some(solved);
+                    (command, solve_ms, iterations, RealTimeLog::default())
+                }
+                Taken::Missed {
+                    solve_ms,
+                    iterations,
+                    unreachable,
+                } => {
+                    self.solved = None;
+                    let rt = RealTimeLog {
+                        holding: true,
+                        planner_failed: unreachable,
+                        ..RealTimeLog::default()
+                    };
+                    (t.hold(s, tick, k), solve_ms, iterations, rt)
+                }
+            };
         Action {
             solve_ms,
             iterations,
@@ -206,6 +238,21 @@ impl Blocking {
             rt: t.stats.counted(rt),
             ..command
         }
+    }
+
+    /// The command sent, as the robot got it (through the force gate): the
+    /// next answer fades in from it.
+    pub(super) fn sent(&mut self, a: Action) {
+        self.sent = Some(a);
+    }
+}
+
+/// [`Action::toward`], the gripper moved by the integral action's `offset`.
+fn offset_toward(offset: [f64; 2], s: &Setup, x: State, w_g: [f64; 2], k: usize) -> Action {
+    let a = Action::toward(s, x, w_g, k);
+    Action {
+        p_g: add(a.p_g, offset),
+        ..a
     }
 }
 
@@ -263,6 +310,7 @@ mod tests {
             target: 4.0,
             trajectory: rising,
             from_x_hat: true,
+            before: None,
         };
         let theta_o = answer.theta_o_at(0.249, 0.1).to_degrees();
         assert!((theta_o - 0.25).abs() < 1e-9, "{theta_o}°");
@@ -306,9 +354,11 @@ mod tests {
                 target: 4.0,
                 trajectory: ramp(),
                 from_x_hat: true,
+                before: None,
             }),
             offset: [0.0; 2],
             waits: vec![0.03, 0.05, 0.04],
+            sent: None,
         }
     }
 
@@ -337,6 +387,43 @@ mod tests {
         // Before any step has been timed there is nothing to go by.
         tracker.waits.clear();
         assert!(tracker.bridge(&s, 0.6, 0.6).is_none());
+    }
+
+    /// At 50 Hz, one step a knot: an answer asked at 0.5 s after a command
+    /// to θ_G = 0° with no force takes over from it over the 0.1 s to the
+    /// next step. Between, at 0.52 s, its own command would be knot 4.2
+    /// (θ_G 4.2°, force (0.1, 0.2)); reached at 0.54 s, 40 % of the way:
+    /// 1.68°, (0.04, 0.08). At 0.58 s (reached at 0.6 s) all of its knot
+    /// 4.8. At 10 Hz the step's command is the answer's own, knot 4.
+    #[test]
+    fn a_faster_loop_fades_each_answer_in_over_the_knot() {
+        let (sc, plan) = (Scenario::r1().unwrap(), ramp());
+        let s = setup(&sc, &plan, 0.02);
+        let before = Action::pivot([0.0; 2], 0.0, [0.0; 2], 0);
+        let mut tracker = answered_at(0.5);
+        if let Some(solved) = tracker.solved.as_mut() {
+            solved.before = Some(before);
+        }
+        let a = tracker
+            .between(&s, &MpcStats::default(), 0.52)
+            .expect("between");
+        assert_theta_g(&a, 0.4 * 4.2);
+        let (x, w) = interpolate(&ramp(), 4.2);
+        let own = Action::toward(&s, x, w, 0);
+        let faded =
+            |got: [f64; 2], own: [f64; 2]| (0..2).all(|i| (got[i] - 0.4 * own[i]).abs() < 1e-12);
+        assert!(faded(a.w_g, w), "{:?}", a.w_g);
+        assert!(faded(a.p_g, own.p_g), "{:?}", a.p_g);
+        let own = Action::toward(&s, ramp().state(4), [0.1, 0.2], 0);
+        let a = tracker
+            .between(&s, &MpcStats::default(), 0.58)
+            .expect("between");
+        assert_theta_g(&a, 4.8);
+        let s10 = setup(&sc, &plan, 0.1);
+        let solved = tracker.solved.as_ref().expect("an answer");
+        let a = Blocking::fade(&s10, solved, 0.5, own);
+        assert_theta_g(&a, 4.0);
+        assert_eq!(a.p_g, own.p_g);
     }
 
     /// At 20 Hz (a 50 ms period) steps of 150 ms: the answer asked at 0.5 s

@@ -101,7 +101,11 @@ impl Controller for ClosedLoop<'_> {
             Phase::Tracking { since } => {
                 self.tracker.adapt.observe(s, tick);
                 let a = self.mpc.act(&mut self.tracker, s, tick, since);
-                self.tracker.adapt.gate(s, tick, a)
+                let a = self.tracker.adapt.gate(s, tick, a);
+                if let MpcLoop::Blocking(_, b) = &mut self.mpc {
+                    b.sent(a);
+                }
+                a
             }
         }
     }

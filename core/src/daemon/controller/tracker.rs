@@ -53,8 +53,9 @@ impl Tracker {
     }
 
     /// Both loops' rule for an answer to the step asked for knot `knot`,
-    /// `latency` after it was asked: solved, in time and of this layout's
-    /// sizes, it is applied (the next warm start, its time counted);
+    /// `latency` after it was asked, solved on an object of `mass` (kg):
+    /// solved, in time and of this layout's sizes, it is applied (the next
+    /// warm start, its time counted, the force gate told its mass);
     /// otherwise it is a miss (counted, the next step from the plan).
     pub(super) fn take(
         &mut self,
@@ -62,10 +63,12 @@ impl Tracker {
         answer: anyhow::Result<Step>,
         latency: Duration,
         knot: usize,
+        mass: f64,
     ) -> Taken {
         let late = s.late(latency);
         match answer {
             Ok(step) if !late && s.usable(&step) => {
+                self.adapt.applied(s, mass);
                 self.stats.solve_ms.push(step.solve_ms);
                 self.stats.qp_iterations.extend(step.qp_iterations);
                 self.warm = Some(WarmStart::at(step.x, Some(step.multipliers)));

@@ -13,7 +13,7 @@ use super::verdict::{Cause, CauseKind, Verdict};
 use crate::estimator::{EstimatorConfig, MassConfig, MassEstimator, SlidingEstimator};
 use crate::model::transcription::Layout;
 use crate::model::Scenario;
-use crate::robot::Robot;
+use crate::robot::{EncoderHistory, Robot};
 use crate::sim::Truth;
 use crate::tactile::{calibration_run, Calibration, GelModel, SlipRegression};
 use serde::Serialize;
@@ -302,6 +302,7 @@ pub fn run_episode_with(
             .estimator
             .mass
             .then(|| MassEstimator::new(MassConfig::default())),
+        poses: EncoderHistory::default(),
     };
     let run = if asynchronous {
         let (job_tx, job_rx) = mpsc::channel();

@@ -20,7 +20,7 @@ use crate::estimator::{
 };
 use crate::model::pivots;
 use crate::model::Scenario;
-use crate::robot::{GripperCommand, Reading, Robot, SpeedLimits};
+use crate::robot::{EncoderHistory, GripperCommand, Reading, Robot, SpeedLimits};
 use crate::sim::Grip;
 use crate::tactile::{SlipRegression, TactileFrame};
 use std::time::Instant;
@@ -37,6 +37,9 @@ pub(super) struct Sensing<'a> {
     pub segment: usize,
     /// The object's mass from the robot's wrench (`estimator.mass`).
     pub mass: Option<MassEstimator>,
+    /// The encoders' recent poses: the estimator pairs a frame's θ_S with
+    /// the pose at the frame's time.
+    pub poses: EncoderHistory,
 }
 
 /// One step's sensing: the reading and what the loop derives from it.
@@ -302,7 +305,16 @@ impl<'s, 'a, 'l, 'r> Stepper<'s, 'a, 'l, 'r> {
             theta_g: reading.theta_g,
             theta_s,
         };
-        let update = ctx.estimator.update(obs);
+        ctx.poses.push(reading.t, reading.p_s, reading.theta_g);
+        let (p_s, theta_g) = ctx
+            .poses
+            .at(reading.frame_t)
+            .unwrap_or((reading.p_s, reading.theta_g));
+        let update = ctx.estimator.update(Observation {
+            p_s,
+            theta_g,
+            theta_s,
+        });
         // A hand-over: the estimator fits the next pivot's circle.
         let sc = self.setup.sc;
         let segment = pivots::segment_tracked(sc.pivots(), ctx.segment, update.theta_o);

@@ -106,7 +106,7 @@ impl RemoteRobot {
     }
 
     /// The streamed frame of time `t` or later.
-    fn frame_since(&self, t: f64) -> Result<TactileFrame, RobotError> {
+    fn frame_since(&self, t: f64) -> Result<(f64, TactileFrame), RobotError> {
         let until = Instant::now() + self.timeout;
         loop {
             let newest = self
@@ -115,7 +115,7 @@ impl RemoteRobot {
                 .map_err(|_| RobotError::Protocol("tactile stream reader panicked".into()))?
                 .clone();
             match newest {
-                Some(f) if f.t >= t => return wire::frame(&f, &self.rest),
+                Some(f) if f.t >= t => return Ok((f.t, wire::frame(&f, &self.rest)?)),
                 _ if Instant::now() > until => {
                     return Err(RobotError::Protocol(format!(
                         "no tactile frame of t = {t:.3} s within {:?}",
@@ -153,12 +153,13 @@ impl Robot for RemoteRobot {
     fn read(&mut self) -> Result<Reading, RobotError> {
         let mut c = self.client.clone();
         let s = self.call("GetState", c.get_state(rpb::StateRequest {}))?;
-        let frame = self.frame_since(s.tactile_t)?;
+        let (frame_t, frame) = self.frame_since(s.tactile_t)?;
         Ok(Reading {
             t: s.t,
             p_s: wire::arr(&s.p_s),
             theta_g: s.theta_g,
             frame,
+            frame_t,
             wrench: s.wrench.as_ref().map(|w| [w.x, w.y]),
             commanded: s
                 .commanded_p_g
