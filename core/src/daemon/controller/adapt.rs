@@ -17,7 +17,7 @@ enum Phase {
     /// began, until it does.
     Probing,
     /// It turned: no more force than turned it, until the estimate is
-    /// confident.
+    /// confident, or until it is back on its face (probing again).
     Measuring,
     /// Confident, but the answer in use was solved on the mass before it:
     /// its force stays within the cap until an answer solved on the
@@ -80,10 +80,14 @@ impl Adapt {
                     self.phase = Phase::Confident;
                 }
             }
-            None if self.phase == Phase::Probing => {
+            None if matches!(self.phase, Phase::Probing | Phase::Measuring) => {
                 let turned = tick.theta_o - s.sc.start.theta_o >= MassConfig::default().min_turn;
-                if tick.estimate_valid && turned {
-                    self.phase = Phase::Measuring;
+                if tick.estimate_valid {
+                    self.phase = if turned {
+                        Phase::Measuring
+                    } else {
+                        Phase::Probing
+                    };
                 }
             }
             None => {}
@@ -293,6 +297,40 @@ mod tests {
         let t = tick(&bare, &e, 0.0, None);
         g.observe(&s, &t);
         assert_eq!(g.gate(&s, &t, asked).w_g, asked.w_g);
+    }
+
+    /// The object turns 2° (a bump as the tool lands on B after a slip) and
+    /// falls back onto its face: the cap held at 0.4 N rises again, 1 N/s ×
+    /// 0.1 s a step, to 0.5 N, and integral action resumes. Held instead, the
+    /// force that had not turned the box stayed the cap while the gripper
+    /// turned and the tool slid in the grasp (`bench realtime --rate 50`).
+    #[test]
+    fn an_object_back_on_its_face_is_probed_again() {
+        let sc = Scenario::r1().unwrap().with_object_mass(1.0).unwrap();
+        let plan = one_knot();
+        let s = setup(&sc, &plan, 0.1);
+        let e = EstimatorConfig::for_scenario(&sc);
+        let r = reading(Some([0.0, 0.3]));
+        let asked = Action::pivot([0.1, 0.3], 0.0, [0.0, 5.8], 0);
+        let mut g = Adapt::new(&s);
+        let mut step = |theta_o: f64| {
+            let t = tick(&r, &e, theta_o, None);
+            g.observe(&s, &t);
+            (g.gate(&s, &t, asked).w_g[1], g.integrating())
+        };
+        let got: Vec<_> = [
+            0.0,
+            2f64.to_radians(),
+            2f64.to_radians(),
+            0.1f64.to_radians(),
+        ]
+        .into_iter()
+        .map(&mut step)
+        .collect();
+        let want = [(0.4, true), (0.4, false), (0.4, false), (0.5, true)];
+        for ((c, i), (wc, wi)) in got.into_iter().zip(want) {
+            assert!((c - wc).abs() < 1e-12 && i == wi, "{c} N, integrating {i}");
+        }
     }
 
     /// The same command at 50 Hz (R1's knots are 0.1 s): the first cap is
