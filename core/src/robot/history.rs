@@ -4,7 +4,7 @@
 //! frame period. θ_S from that frame belongs with the pose the gripper had
 //! then: paired with the current pose instead, a turn of the gripper within
 //! the period shows as a jump of the estimated θ_O (`bench/RESULTS.md`,
-//! "The frame's time").
+//! "At 50 Hz").
 use std::collections::VecDeque;
 
 /// Readings kept: a frame is at most a few control periods old.

@@ -69,7 +69,7 @@ impl Adapt {
         }
         match tick.mass.filter(|m| m.confident) {
             Some(m) => {
-                let used = self.believed.as_ref().unwrap_or(s.sc).object.mass;
+                let used = self.stepped(s).object.mass;
                 if (m.kg - used).abs() > REPLAN_SHARE * used {
                     match s.sc.with_object_mass(m.kg) {
                         Ok(sc) => self.believed = Some(sc),
@@ -97,8 +97,7 @@ impl Adapt {
     /// An MPC answer solved on an object of `mass` (kg) is applied: one on
     /// the mass the MPC now steps with opens a confident gate.
     pub(super) fn applied(&mut self, s: &Setup, mass: f64) {
-        let used = self.believed.as_ref().unwrap_or(s.sc).object.mass;
-        if self.phase == Phase::Confident && mass == used {
+        if self.phase == Phase::Confident && mass == self.stepped(s).object.mass {
             self.phase = Phase::Open;
         }
     }
@@ -106,9 +105,14 @@ impl Adapt {
     /// The scenario an MPC step from θ_O solves on pivot segment `current`
     /// (`None`: the planner's, as it is).
     pub(super) fn scenario(&self, s: &Setup, current: usize, theta_o: f64) -> Option<Scenario> {
-        let base = self.believed.as_ref().unwrap_or(s.sc);
-        s.segment(base, current, theta_o)
+        s.segment(self.stepped(s), current, theta_o)
             .or_else(|| self.believed.clone())
+    }
+
+    /// The scenario the MPC steps with: the planner's, or it with the
+    /// estimated mass.
+    fn stepped<'a>(&'a self, s: &'a Setup) -> &'a Scenario {
+        self.believed.as_ref().unwrap_or(s.sc)
     }
 
     /// Whether integral action may add to the push: not while the gate holds

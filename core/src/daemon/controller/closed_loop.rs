@@ -43,6 +43,14 @@ impl MpcLoop<'_> {
         }
     }
 
+    /// The command sent, through the force gate (the blocking loop fades
+    /// its next answer in from it; the asynchronous needs nothing).
+    fn sent(&mut self, a: Action) {
+        if let Self::Blocking(_, b) = self {
+            b.sent(a);
+        }
+    }
+
     /// [`Controller::bridge`] while tracking (the blocking loop only: the
     /// asynchronous never waits).
     fn bridge(&self, s: &Setup, tick: &Tick, since: f64) -> Option<(Action, f64)> {
@@ -102,9 +110,7 @@ impl Controller for ClosedLoop<'_> {
                 self.tracker.adapt.observe(s, tick);
                 let a = self.mpc.act(&mut self.tracker, s, tick, since);
                 let a = self.tracker.adapt.gate(s, tick, a);
-                if let MpcLoop::Blocking(_, b) = &mut self.mpc {
-                    b.sent(a);
-                }
+                self.mpc.sent(a);
                 a
             }
         }
