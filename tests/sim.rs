@@ -15,17 +15,23 @@ use tactool::service::client::GrpcPlanner;
 use tactool::sim::Push;
 
 fn episode(controller: Controller, slip_deg: f64, seed: u64) -> EpisodeResult {
-    let sc = Scenario::r1().unwrap();
     let cfg = EpisodeConfig {
         controller,
         seed,
         ..EpisodeConfig::paper()
     };
+    on_r1(&cfg, slip_deg)
+}
+
+/// An episode of `cfg` on R1 in process, the tool slipped `slip_deg` before
+/// contact, the robot seeded as the episode.
+fn on_r1(cfg: &EpisodeConfig, slip_deg: f64) -> EpisodeResult {
+    let sc = Scenario::r1().unwrap();
     run(
         &sc,
-        &cfg,
+        cfg,
         &mut InProcess::default(),
-        &mut robot(&sc, slip_deg, seed),
+        &mut robot(&sc, slip_deg, cfg.seed),
     )
     .unwrap()
 }
@@ -155,6 +161,29 @@ fn after_a_slip_the_other_way_the_closed_loop_hands_over_only_with_the_face_on_b
     let closed = episode(Controller::Closed, -10.0, 1);
     assert!(closed.summary.success, "{:?}", closed.summary.failure);
     assert_hands_over_pressing_on_b(&closed);
+}
+
+/// The re-approach moves at most a knot's way a knot, whatever the loop's
+/// rate: from the stand-off 1 cm back along the tool's axis, at 1 mm a knot
+/// of 0.1 s, the tool's face reaches B no sooner than 1 s after the start.
+/// A 50 Hz loop that moved a knot's way at every step reached it at 0.3 s,
+/// 5 mm along the face from B, and its estimate of θ_O started 2.6° off.
+#[test]
+fn at_50_hz_the_re_approach_after_a_slip_is_as_slow_as_at_the_knot_rate() {
+    let mut control = ControllerConfig::default();
+    control.mpc.rate_hz = Some(50.0);
+    control.mpc.scheme = tactool::model::rti::Scheme::Rti;
+    let cfg = EpisodeConfig {
+        controller: Controller::Closed,
+        seed: 1,
+        control,
+        ..EpisodeConfig::paper()
+    };
+    let r = on_r1(&cfg, 10.0);
+    assert!(r.summary.success, "{:?}", r.summary.failure);
+    let touched = r.truth.iter().find(|t| t.contact_b).expect("B touched");
+    assert!(touched.t >= 1.0, "B touched at {} s", touched.t);
+    assert_hands_over_pressing_on_b(&r);
 }
 
 /// At the first tracking step the plant's B is touched, and it stays within
@@ -642,16 +671,9 @@ fn at_twice_the_knot_rate_the_mpc_solves_once_per_knot_and_the_loop_interpolates
     // R1's knots are 0.1 s; the loop commands every 0.05 s. A step is solved
     // at every other control step, and the steps between command from the
     // newest answer (no solve, no hold).
-    let sc = Scenario::r1().unwrap();
     let mut cfg = EpisodeConfig::paper();
     cfg.control.mpc.rate_hz = Some(20.0);
-    let r = run(
-        &sc,
-        &cfg,
-        &mut InProcess::default(),
-        &mut robot(&sc, 10.0, 1),
-    )
-    .unwrap();
+    let r = on_r1(&cfg, 10.0);
     assert!(r.summary.success, "{:?}", r.summary.failure);
     let tracking: Vec<_> = r.log.iter().filter(|l| l.contact).collect();
     let solves = tracking.iter().filter(|l| l.iterations > 0).count();

@@ -95,7 +95,13 @@ impl Controller for ClosedLoop<'_> {
             // Only the approach grips firmly: the plan and the MPC assume a
             // pivoting grasp.
             Phase::Approaching(ref mut approach) => Action {
-                p_g: approach.next(tick.estimator, tick.theta_o, tick.command.0, &tick.obs),
+                p_g: approach.next(
+                    tick.estimator,
+                    tick.theta_o,
+                    tick.command.0,
+                    &tick.obs,
+                    s.period / s.sc.dt,
+                ),
                 theta_g: tick.command.1,
                 w_g: [0.0; 2],
                 grip: Grip::Firm,
