@@ -17,7 +17,8 @@ pub struct Inertia {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Refinement {
     pub steps: usize,
-    /// ‖b − Ax‖∞ / (‖A‖∞‖x‖∞ + ‖b‖∞) of the returned x.
+    /// ‖b − Ax‖∞ / (‖A‖∞‖x‖∞ + ‖b‖∞) of the returned x (NaN without
+    /// [`Settings::check_residual`](crate::Settings::check_residual)).
     pub residual: f64,
 }
 
@@ -91,7 +92,9 @@ impl Factor {
         self.inertia = None;
         let a = Arc::clone(&self.a);
         self.load(values)?;
-        self.norm_inf = self.row_norm_inf();
+        if self.settings.check_residual {
+            self.norm_inf = self.row_norm_inf();
+        }
         let tiny = self.settings.pivot_tol;
         let eps = self.settings.static_reg;
         let mut inertia = Inertia::default();
@@ -103,15 +106,19 @@ impl Factor {
         // pattern, then the pivot d_k.
         for k in 0..a.n {
             let diag = a.ap[k + 1] - 1;
-            for p in a.ap[k]..diag {
-                y[a.ai[p]] = ax[p];
+            // Zipped slices, not indices: no bounds check on li, lx and ai
+            // in the loops that are the factor's time (6 % fewer
+            // instructions here, 15 % in the solves; callgrind on M2's RTI).
+            for (&i, &v) in a.ai[a.ap[k]..diag].iter().zip(&ax[a.ap[k]..diag]) {
+                y[i] = v;
             }
             let mut d = ax[diag] + a.sign[k] * eps;
-            for idx in a.rp[k]..a.rp[k + 1] {
-                let (c, at) = (a.rc[idx], a.rq[idx]);
+            let row = a.rp[k]..a.rp[k + 1];
+            for (&c, &at) in a.rc[row.clone()].iter().zip(&a.rq[row]) {
                 let yc = std::mem::take(&mut y[c]);
-                for q in a.lp[c]..at {
-                    y[a.li[q]] -= lx[q] * yc;
+                let col = a.lp[c]..at;
+                for (&i, &l) in a.li[col.clone()].iter().zip(&lx[col]) {
+                    y[i] -= l * yc;
                 }
                 let l = yc * dinv[c];
                 lx[at] = l;
@@ -171,9 +178,17 @@ impl Factor {
             x[k] = rhs[i];
         }
         self.ldl_solve(&mut x);
-        let mut out = Refinement::default();
+        let mut out = Refinement {
+            steps: 0,
+            residual: f64::NAN,
+        };
         let mut best = f64::INFINITY;
-        for step in 0..=self.settings.max_refine {
+        let checks = if self.settings.check_residual {
+            self.settings.max_refine + 1
+        } else {
+            0
+        };
+        for step in 0..checks {
             // r = P b − (P A Pᵀ) x
             for (k, &i) in a.perm.iter().enumerate() {
                 r[k] = rhs[i];
@@ -197,7 +212,7 @@ impl Factor {
                 steps: step,
                 residual: rel,
             };
-            if rel <= self.settings.refine_tol || step == self.settings.max_refine {
+            if rel <= self.settings.refine_tol || step + 1 == checks {
                 break;
             }
             dx.copy_from_slice(&r);
@@ -220,18 +235,20 @@ impl Factor {
         let a = &self.a;
         for i in 0..a.n {
             let xi = x[i];
-            for q in a.lp[i]..a.lp[i + 1] {
-                x[a.li[q]] -= self.lx[q] * xi;
+            let col = a.lp[i]..a.lp[i + 1];
+            for (&r, &l) in a.li[col.clone()].iter().zip(&self.lx[col]) {
+                x[r] -= l * xi;
             }
         }
         for (xi, d) in x.iter_mut().zip(&self.dinv) {
             *xi *= d;
         }
         for i in (0..a.n).rev() {
-            let mut s = x[i];
-            for q in a.lp[i]..a.lp[i + 1] {
-                s -= self.lx[q] * x[a.li[q]];
-            }
+            let col = a.lp[i]..a.lp[i + 1];
+            let s = a.li[col.clone()]
+                .iter()
+                .zip(&self.lx[col])
+                .fold(x[i], |s, (&r, &l)| s - l * x[r]);
             x[i] = s;
         }
     }

@@ -37,6 +37,12 @@ pub struct Settings {
     pub pivot_tol: f64,
     /// At most this many refinement steps per solve (default 10).
     pub max_refine: usize,
+    /// Whether a solve computes its residual at all (default true): without
+    /// it there is no refinement and [`Refinement::residual`] is NaN. For a
+    /// caller that recomputes its own residuals from scratch each time (an
+    /// interior point's iterations), the check costs as much as the
+    /// triangular solves and changes nothing.
+    pub check_residual: bool,
     /// Refinement stops once ‖b − Ax‖∞ ≤ `refine_tol` · (‖A‖∞‖x‖∞ + ‖b‖∞)
     /// (default 1e-15).
     pub refine_tol: f64,
@@ -49,6 +55,7 @@ impl Default for Settings {
             pivot_tol: 1e-14,
             max_refine: 10,
             refine_tol: 1e-15,
+            check_residual: true,
         }
     }
 }

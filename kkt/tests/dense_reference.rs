@@ -224,6 +224,46 @@ fn solutions_match_dense_elimination() {
     }
 }
 
+/// Without the residual check a solve is the factor's own back-solve: the
+/// x a checked solve allowed no refinement step returns, bit for bit, and
+/// no residual (NaN); still near dense elimination's.
+#[test]
+fn without_the_residual_check_a_solve_is_one_back_solve() {
+    let mut rng = Rng(23);
+    let with = |check_residual: bool| Settings {
+        check_residual,
+        max_refine: 0,
+        ..Settings::default()
+    };
+    for case in 0..20 {
+        let (nx, m) = (5 + rng.below(30), 1 + rng.below(15));
+        let k = kkt(&mut rng, nx, m.min(nx), 2.0, 1e-6);
+        let b: Vec<f64> = (0..k.n).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let solve = |check: bool| {
+            let an = Analysis::new(k.n, &k.rows, &k.cols, &k.signs).expect("analysis");
+            let mut f = Factor::new(Arc::new(an), with(check)).expect("factor");
+            f.factor(&k.vals).expect("numeric");
+            let mut x = b.clone();
+            let info = f.solve(&mut x).expect("solve");
+            (x, info)
+        };
+        let ((unchecked, info), (checked, _)) = (solve(false), solve(true));
+        assert!(info.steps == 0 && info.residual.is_nan(), "{info:?}");
+        assert_eq!(unchecked, checked, "case {case}");
+        let want = dense_solve(&k.dense, &b);
+        let scale = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        let err = unchecked
+            .iter()
+            .zip(&want)
+            .fold(0.0f64, |m, (g, w)| m.max((g - w).abs()));
+        assert!(
+            err / scale <= 1e-5,
+            "case {case}: relative error {}",
+            err / scale
+        );
+    }
+}
+
 #[test]
 fn inertia_matches_eigenvalues_also_when_indefinite() {
     let mut rng = Rng(11);

@@ -396,10 +396,12 @@ impl Solver {
                 s.analysis.clone(),
                 // One back-solve leaves 1e-14..1e-17 (relative) on M2's
                 // QPs: a refinement towards 1e-14 took a second one in half
-                // the solves and changed no iteration count.
+                // the solves and changed no iteration count. Each iteration
+                // computes its residuals anew, so the solve's own check
+                // (one product with the KKT matrix, as dear as the solve)
+                // is left out too.
                 kkt::Settings {
-                    max_refine: 1,
-                    refine_tol: 1e-12,
+                    check_residual: false,
                     ..kkt::Settings::default()
                 },
             )?);
