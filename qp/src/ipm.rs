@@ -44,6 +44,7 @@ impl Items {
     pub fn has_hi(&self, k: usize) -> bool {
         self.hi[k] < INFINITY
     }
+    #[inline]
     fn sigma(&self, k: usize) -> f64 {
         let mut s = 0.0;
         if self.has_lo(k) {
@@ -737,18 +738,23 @@ fn mean_complementarity(it: &Items, step: Option<(&Step, f64)>, n: usize) -> f64
     if n == 0 {
         return 0.0;
     }
-    let (d, a) = match step {
-        Some((d, a)) => (Some(d), a),
-        None => (None, 0.0),
+    let k = it.on.len();
+    let (s_l, z_l, s_u, z_u) = (&it.s_l[..k], &it.z_l[..k], &it.s_u[..k], &it.z_u[..k]);
+    let sum = match step {
+        None => (0..k)
+            .map(|i| s_l[i] * z_l[i] + s_u[i] * z_u[i])
+            .sum::<f64>(),
+        Some((d, a)) => {
+            let (ds_l, dz_l, ds_u, dz_u) = (&d.s_l[..k], &d.z_l[..k], &d.s_u[..k], &d.z_u[..k]);
+            (0..k)
+                .map(|i| {
+                    (s_l[i] + a * ds_l[i]) * (z_l[i] + a * dz_l[i])
+                        + (s_u[i] + a * ds_u[i]) * (z_u[i] + a * dz_u[i])
+                })
+                .sum::<f64>()
+        }
     };
-    (0..it.on.len())
-        .map(|k| {
-            let at = |v: f64, of: fn(&Step) -> &[f64]| v + d.map_or(0.0, |d| a * of(d)[k]);
-            at(it.s_l[k], |d| &d.s_l) * at(it.z_l[k], |d| &d.z_l)
-                + at(it.s_u[k], |d| &d.s_u) * at(it.z_u[k], |d| &d.z_u)
-        })
-        .sum::<f64>()
-        / n as f64
+    sum / n as f64
 }
 
 /// The largest α ≤ 1 with s + αΔs ≥ (1 − τ)s and likewise z, times τ's
@@ -760,14 +766,19 @@ fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
             a = a.min(-tau * v / dv);
         }
     };
-    for k in 0..it.on.len() {
-        if it.has_lo(k) {
-            limit(it.s_l[k], d.s_l[k]);
-            limit(it.z_l[k], d.z_l[k]);
+    // Every slice cut to the items' count: no bounds check in the loop.
+    let k = it.on.len();
+    let (lo, hi) = (&it.lo[..k], &it.hi[..k]);
+    let (s_l, z_l, s_u, z_u) = (&it.s_l[..k], &it.z_l[..k], &it.s_u[..k], &it.z_u[..k]);
+    let (ds_l, dz_l, ds_u, dz_u) = (&d.s_l[..k], &d.z_l[..k], &d.s_u[..k], &d.z_u[..k]);
+    for i in 0..k {
+        if lo[i] > -INFINITY {
+            limit(s_l[i], ds_l[i]);
+            limit(z_l[i], dz_l[i]);
         }
-        if it.has_hi(k) {
-            limit(it.s_u[k], d.s_u[k]);
-            limit(it.z_u[k], d.z_u[k]);
+        if hi[i] < INFINITY {
+            limit(s_u[i], ds_u[i]);
+            limit(z_u[i], dz_u[i]);
         }
     }
     a
