@@ -44,7 +44,6 @@ impl Items {
     pub fn has_hi(&self, k: usize) -> bool {
         self.hi[k] < INFINITY
     }
-    #[inline]
     fn sigma(&self, k: usize) -> f64 {
         let mut s = 0.0;
         if self.has_lo(k) {
@@ -768,15 +767,14 @@ fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
     };
     // Every slice cut to the items' count: no bounds check in the loop.
     let k = it.on.len();
-    let (lo, hi) = (&it.lo[..k], &it.hi[..k]);
     let (s_l, z_l, s_u, z_u) = (&it.s_l[..k], &it.z_l[..k], &it.s_u[..k], &it.z_u[..k]);
     let (ds_l, dz_l, ds_u, dz_u) = (&d.s_l[..k], &d.z_l[..k], &d.s_u[..k], &d.z_u[..k]);
     for i in 0..k {
-        if lo[i] > -INFINITY {
+        if it.has_lo(i) {
             limit(s_l[i], ds_l[i]);
             limit(z_l[i], dz_l[i]);
         }
-        if hi[i] < INFINITY {
+        if it.has_hi(i) {
             limit(s_u[i], ds_u[i]);
             limit(z_u[i], dz_u[i]);
         }

@@ -100,7 +100,7 @@ impl Controller for ClosedLoop<'_> {
                     tick.theta_o,
                     tick.command.0,
                     &tick.obs,
-                    s.period / s.sc.dt,
+                    s.per_step(1.0),
                 ),
                 theta_g: tick.command.1,
                 w_g: [0.0; 2],

@@ -70,6 +70,12 @@ impl Setup<'_> {
         since_last >= self.control.mpc.every_knots * self.sc.dt - self.period / 2.0
     }
 
+    /// A limit of `per_knot` a knot as one control step's share of it: a
+    /// loop faster than the knots moves as fast, not farther, each step.
+    fn per_step(&self, per_knot: f64) -> f64 {
+        per_knot * self.period / self.sc.dt
+    }
+
     /// Which knot's force a command carries: the present one's (MODEL.md:
     /// f_0 with x_1), or with `command.lead_force` the lead's, whose
     /// state it is sent to.

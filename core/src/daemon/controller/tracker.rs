@@ -124,7 +124,7 @@ impl Tracker {
     /// contact for 1.5 s).
     pub(super) fn hold(&self, s: &Setup, tick: &Tick, k: usize) -> Action {
         let target = x_hat(tick).theta_t - (s.plan.theta_t[k] - s.plan.theta_g[k]);
-        let max_turn = s.sc.rate[2] * s.period / s.sc.dt;
+        let max_turn = s.per_step(s.sc.rate[2]);
         let turn = (target - tick.command.1).clamp(-max_turn, max_turn);
         Action::pivot(tick.command.0, tick.command.1 + turn, self.held_force, k)
     }
