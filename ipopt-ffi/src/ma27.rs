@@ -278,8 +278,20 @@ fn factor(ikeep: &[Fint], values: &[f64]) -> Result<(Fint, Factored), String> {
         .ok_or("ma27bd: the analysis is gone (stale IKEEP)")?;
     if slot.factor.is_none() {
         slot.factor = Some(
-            Factor::new(Arc::clone(&slot.analysis), Settings::default())
-                .map_err(|e| e.to_string())?,
+            // Ipopt refines each solve against the whole primal-dual
+            // system itself (at least one step, PDFullSpaceSolver): the
+            // factor's own residual check and refinement on top cost a
+            // back-solve and a product each and changed no iterate that
+            // matters (R1: the same 32 iterations and objective, 0.85× the
+            // instructions; `bench library`: the same 170 plans).
+            Factor::new(
+                Arc::clone(&slot.analysis),
+                Settings {
+                    check_residual: false,
+                    ..Settings::default()
+                },
+            )
+            .map_err(|e| e.to_string())?,
         );
     }
     let f = slot.factor.as_mut().ok_or("ma27bd: no factor")?;

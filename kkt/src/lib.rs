@@ -11,7 +11,9 @@
 //!   and −1 on constraint rows (the [`Analysis`]'s signs). A quasi-definite
 //!   matrix has an LDLᵀ for every symmetric ordering, so the ordering can be
 //!   chosen for sparsity alone. The regularisation is undone by iterative
-//!   refinement against `A` itself in [`Factor::solve`].
+//!   refinement against `A` itself in [`Factor::solve`], unless the caller
+//!   refines against its own system ([`Settings::check_residual`]: Ipopt
+//!   and the `qp` crate both do).
 //! - The inertia is read off D (Sylvester's law): exact for the regularised
 //!   matrix, and so for `A` whenever no eigenvalue of `A` is within ε of 0.
 //!   Pivots below the tolerance are reported as zero eigenvalues (singular).
@@ -40,7 +42,8 @@ pub struct Settings {
     /// Whether a solve computes its residual at all (default true): without
     /// it there is no refinement and [`Refinement::residual`] is NaN. For a
     /// caller that recomputes its own residuals from scratch each time (an
-    /// interior point's iterations), the check costs as much as the
+    /// interior point's iterations; Ipopt's refinement of each solve against
+    /// its whole primal-dual system), the check costs as much as the
     /// triangular solves and changes nothing.
     pub check_residual: bool,
     /// Refinement stops once ‖b − Ax‖∞ ≤ `refine_tol` · (‖A‖∞‖x‖∞ + ‖b‖∞)

@@ -6,7 +6,7 @@
 //! w_G = (g_x, g_y) gripper force on the tool (frame G),
 //! w_E = (e_x, e_y) table force on the object at A (frame W),
 //! w_TO = (t_x, t_y) tool force on the object at B (frame T).
-use super::geometry::{cross, rot, rot_c};
+use super::geometry::{cross, rot, turn, turn_c};
 use super::scenario::Scenario;
 use crate::nlp::{Block, Scalar};
 
@@ -68,13 +68,14 @@ impl Block<NZ> for KnotStatics {
 
     fn eval<D: Scalar>(&self, z: &[D; NZ], out: &mut [D]) {
         let [th_o, th_t, th_g, gx, gy, ex, ey, tx, ty] = *z;
-        let f_to = rot(th_t, [tx, ty]);
+        let (sc_o, sc_t) = (th_o.sin_cos(), th_t.sin_cos());
+        let f_to = turn(sc_t, [tx, ty]);
         let f_g = rot(th_g, [gx, gy]);
-        let r_b = rot_c(th_o, self.r_b_o); // p_B - p_A
-        let r_o = rot_c(th_o, self.r_o_o); // p_O - p_A
-        let s_b = rot_c(th_t, self.r_b_t); // p_B - p_S
-        let s_t = rot_c(th_t, self.r_t_t); // p_T - p_S
-                                           // Object: force balance and moment about A (gravity (0, -m_O g) at p_O).
+        let r_b = turn_c(sc_o, self.r_b_o); // p_B - p_A
+        let r_o = turn_c(sc_o, self.r_o_o); // p_O - p_A
+        let s_b = turn_c(sc_t, self.r_b_t); // p_B - p_S
+        let s_t = turn_c(sc_t, self.r_t_t); // p_T - p_S
+                                            // Object: force balance and moment about A (gravity (0, -m_O g) at p_O).
         out[0] = ex + f_to[0];
         out[1] = ey + f_to[1] - self.m_o_g;
         out[2] = cross(r_b, f_to) - r_o[0] * self.m_o_g;

@@ -3,13 +3,22 @@ use crate::nlp::Scalar;
 
 /// `R(a) v`.
 pub fn rot<D: Scalar>(a: D, v: [D; 2]) -> [D; 2] {
-    let (s, c) = a.sin_cos();
-    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+    turn(a.sin_cos(), v)
 }
 
 /// `R(a) v` for a constant vector `v`.
 pub fn rot_c<D: Scalar>(a: D, v: [f64; 2]) -> [D; 2] {
-    let (s, c) = a.sin_cos();
+    turn_c(a.sin_cos(), v)
+}
+
+/// `R(a) v` from `(sin a, cos a)`: vectors turned by one angle share its
+/// sine and cosine (a dual number's are dear).
+pub fn turn<D: Scalar>((s, c): (D, D), v: [D; 2]) -> [D; 2] {
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// [`turn`] of a constant vector.
+pub fn turn_c<D: Scalar>((s, c): (D, D), v: [f64; 2]) -> [D; 2] {
     [c * v[0] - s * v[1], s * v[0] + c * v[1]]
 }
 

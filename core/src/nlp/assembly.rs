@@ -2,15 +2,18 @@
 use super::derivatives::{block_hessian, block_jacobian};
 use super::Block;
 use ipopt_ffi::Problem;
+use std::sync::Arc;
 
 /// One placed block: which global variables it reads.
 struct Item<B, const NV: usize> {
     block: B,
     vars: [usize; NV],
-    /// Structural non-zeros of the local Jacobian `(output, local var)`.
-    jac_nz: Vec<(usize, usize)>,
+    /// Structural non-zeros of the local Jacobian `(output, local var)`
+    /// (shared by the items of one structure: an MPC step builds its NLP
+    /// anew, and copying them was a third of that).
+    jac_nz: Arc<[(usize, usize)]>,
     /// Structural non-zeros `(i, j)`, `i >= j`, of the local Hessian.
-    hess_nz: Vec<(usize, usize)>,
+    hess_nz: Arc<[(usize, usize)]>,
     /// Hessian columns that have a non-zero (one dual pass each).
     hess_cols: [bool; NV],
 }
@@ -59,8 +62,8 @@ fn place<B: Block<NV>, const NV: usize>(
             Some(prev) if prev.block.same_structure(&block) => Item {
                 block,
                 vars,
-                jac_nz: prev.jac_nz.clone(),
-                hess_nz: prev.hess_nz.clone(),
+                jac_nz: Arc::clone(&prev.jac_nz),
+                hess_nz: Arc::clone(&prev.hess_nz),
                 hess_cols: prev.hess_cols,
             },
             _ => Item::probe(block, vars),
@@ -106,7 +109,7 @@ impl<B: Block<NV>, const NV: usize> Item<B, NV> {
             block,
             vars,
             jac_nz,
-            hess_nz,
+            hess_nz: hess_nz.into(),
             hess_cols,
         }
     }
@@ -141,7 +144,7 @@ impl<B: Block<NV>, const NV: usize> AnyGroup for Group<B, NV> {
         let mut at = 0;
         for it in &self.items {
             block_jacobian(&it.block, &gather(x, &it.vars), &mut jac);
-            for &(r, c) in &it.jac_nz {
+            for &(r, c) in it.jac_nz.iter() {
                 vals[at] = jac[r * NV + c];
                 at += 1;
             }
@@ -170,7 +173,7 @@ impl<B: Block<NV>, const NV: usize> AnyGroup for Group<B, NV> {
                 &weights[self.row0 + k * self.nc..][..self.nc]
             };
             block_hessian(&it.block, &gather(x, &it.vars), w, &it.hess_cols, &mut hess);
-            for &(i, j) in &it.hess_nz {
+            for &(i, j) in it.hess_nz.iter() {
                 vals[at] = hess[i * NV + j];
                 at += 1;
             }

@@ -5,7 +5,7 @@
 //! A *block* is a small function of a few variables (a knot's statics and
 //! cones, the rate limit between two knots, a knot's cost). Evaluated with
 //! `f64` it gives values, with `DualSVec64` a Jacobian in one pass, with
-//! `HyperDualSVec64<NV, 1>` one Hessian column per pass.
+//! `HyperDualSVec64<NV, N>` up to four Hessian columns per pass.
 mod assembly;
 mod derivatives;
 pub mod sqp;
