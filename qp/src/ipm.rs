@@ -12,9 +12,9 @@
 //! an MPC's QP touches a few variables (2.4 on M2), so A_Iᵀ Σ_I A_I adds
 //! few entries, and the system has a row per free variable and per
 //! equality: 2412 on M2, against 4180 with the inequality rows kept.
-use crate::project::project;
-use crate::structure::{HPlace, Structure, FIXED};
-use crate::{Error, Qp, Settings, Solution, INFINITY};
+use crate::project::{project, Scratch};
+use crate::structure::{Compressed, HPlace, Structure, FIXED};
+use crate::{Error, Qp, Settings, Solution, INFINITY, MAX_COMPONENT};
 use kkt::Factor;
 
 /// Where an inequality lives: a free variable or a kept row.
@@ -35,6 +35,11 @@ pub(crate) struct Items {
     z_l: Vec<f64>,
     s_u: Vec<f64>,
     z_u: Vec<f64>,
+    /// 1/s of each side at the iterate (0 without a bound): the Newton
+    /// steps and Σ multiply by these instead of dividing, one division a
+    /// side per iteration instead of seven.
+    inv_l: Vec<f64>,
+    inv_u: Vec<f64>,
 }
 
 impl Items {
@@ -45,14 +50,25 @@ impl Items {
         self.hi[k] < INFINITY
     }
     fn sigma(&self, k: usize) -> f64 {
-        let mut s = 0.0;
-        if self.has_lo(k) {
-            s += self.z_l[k] / self.s_l[k];
+        self.z_l[k] * self.inv_l[k] + self.z_u[k] * self.inv_u[k]
+    }
+    /// The inverse slacks at the iterate.
+    fn invert(&mut self) {
+        let k = self.on.len();
+        self.inv_l.resize(k, 0.0);
+        self.inv_u.resize(k, 0.0);
+        for i in 0..k {
+            self.inv_l[i] = if self.has_lo(i) {
+                1.0 / self.s_l[i]
+            } else {
+                0.0
+            };
+            self.inv_u[i] = if self.has_hi(i) {
+                1.0 / self.s_u[i]
+            } else {
+                0.0
+            };
         }
-        if self.has_hi(k) {
-            s += self.z_u[k] / self.s_u[k];
-        }
-        s
     }
 }
 
@@ -92,7 +108,7 @@ impl Prep {
             }
         }
         let mut projected = 0;
-        let mut dense = Vec::new();
+        let (mut dense, mut scratch) = (Vec::new(), Scratch::default());
         for (c, comp) in st.comps.iter().enumerate() {
             let k = comp.len();
             let at = st.comp_at[c];
@@ -105,7 +121,7 @@ impl Prep {
                     dense[j * k + i] = v;
                 }
             }
-            if project(&mut dense, k, min_curvature) {
+            if project(&mut dense, k, min_curvature, &mut scratch) {
                 projected += 1;
                 for i in 0..k {
                     for j in 0..=i {
@@ -258,15 +274,16 @@ impl System<'_> {
     ) -> Result<(), Error> {
         let (st, items) = (self.st, self.items);
         let (nf, ni) = (st.free.len(), items.on.len());
-        for k in 0..ni {
-            let mut g = 0.0;
-            if items.has_lo(k) {
-                g += (rc_l[k] - items.z_l[k] * r.r_l[k]) / items.s_l[k];
-            }
-            if items.has_hi(k) {
-                g -= (rc_u[k] - items.z_u[k] * r.r_u[k]) / items.s_u[k];
-            }
-            work.g[k] = g;
+        // A side without a bound has rc = r = z = 1/s = 0: no branches.
+        let (z_l, z_u, inv_l, inv_u) = (
+            &items.z_l[..ni],
+            &items.z_u[..ni],
+            &items.inv_l[..ni],
+            &items.inv_u[..ni],
+        );
+        let (rc_l, rc_u, r_l, r_u) = (&rc_l[..ni], &rc_u[..ni], &r.r_l[..ni], &r.r_u[..ni]);
+        for (k, g) in work.g[..ni].iter_mut().enumerate() {
+            *g = (rc_l[k] - z_l[k] * r_l[k]) * inv_l[k] - (rc_u[k] - z_u[k] * r_u[k]) * inv_u[k];
         }
         let g = &work.g;
         let rhs = &mut work.rhs;
@@ -291,23 +308,17 @@ impl System<'_> {
         Ops::values_into(items, &s.x, &work.adx, &mut work.dv);
         let dv = &work.dv;
         for k in 0..ni {
-            (s.s_l[k], s.z_l[k], s.s_u[k], s.z_u[k]) = (0.0, 0.0, 0.0, 0.0);
-            if items.has_lo(k) {
-                s.s_l[k] = dv[k] + r.r_l[k];
-                s.z_l[k] = (rc_l[k] - items.z_l[k] * s.s_l[k]) / items.s_l[k];
-            }
-            if items.has_hi(k) {
-                s.s_u[k] = -dv[k] + r.r_u[k];
-                s.z_u[k] = (rc_u[k] - items.z_u[k] * s.s_u[k]) / items.s_u[k];
-            }
+            s.s_l[k] = if items.has_lo(k) { dv[k] + r_l[k] } else { 0.0 };
+            s.s_u[k] = if items.has_hi(k) { r_u[k] - dv[k] } else { 0.0 };
+            s.z_l[k] = (rc_l[k] - z_l[k] * s.s_l[k]) * inv_l[k];
+            s.z_u[k] = (rc_u[k] - z_u[k] * s.s_u[k]) * inv_u[k];
             // A row's Δz_lo − Δz_hi is Σ A Δx − g (−Δz_I): from Δs it
             // would carry the solve's error times Σ once more. The side
             // with the larger Σ takes the difference.
             if let On::Row(t) = items.on[k] {
                 let dz = s.y[t];
                 let (lo, hi) = (items.has_lo(k), items.has_hi(k));
-                let lo_active =
-                    lo && (!hi || items.z_l[k] / items.s_l[k] >= items.z_u[k] / items.s_u[k]);
+                let lo_active = lo && (!hi || z_l[k] * inv_l[k] >= z_u[k] * inv_u[k]);
                 if lo_active {
                     s.z_l[k] = dz + s.z_u[k];
                 } else {
@@ -428,7 +439,7 @@ impl Solver {
             p_norm,
         } = prep;
         let ni = items.on.len();
-        let a_free = st.free_block(&qp.a);
+        let a_free = FreeA::new(st, &qp.a);
         let ops = Ops {
             st,
             a_free: &a_free,
@@ -482,7 +493,7 @@ impl Solver {
         let cond: Vec<f64> = st
             .cond
             .iter()
-            .map(|&(_, p, q, _)| a_free[p].2 * a_free[q].2)
+            .map(|&(_, p, q, _)| a_free.vals[p] * a_free.vals[q])
             .collect();
         // Every iteration's vectors, allocated once.
         let (mut ax, mut w, mut r_e) = (vec![0.0; nr], vec![0.0; nr], vec![0.0; nr]);
@@ -534,6 +545,7 @@ impl Solver {
             let res_p = inf(&r_e).max(inf(&r_l)).max(inf(&r_u)) / p_norm;
             let converged = inf(&r_d) / q_norm <= set.tol && res_p <= set.tol && mu <= set.tol;
             // The KKT matrix at the iterate (also the tangent's, at the end).
+            items.invert();
             for (t, k) in row_item.iter().enumerate() {
                 work.sig[t] = k.map_or(0.0, |k| row_sigma(items.sigma(k)));
             }
@@ -657,7 +669,7 @@ impl Solver {
                 a_dp[t] += v * dp[c];
             }
         }
-        let a_free = st.free_block(&qp.a);
+        let a_free = FreeA::new(st, &qp.a);
         let ops = Ops {
             st,
             a_free: &a_free,
@@ -760,9 +772,11 @@ fn mean_complementarity(it: &Items, step: Option<(&Step, f64)>, n: usize) -> f64
 /// fraction (τ = 1: to the boundary).
 fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
     let mut a = 1.0f64;
+    // α dv < −τ v (dv < 0, v ≥ 0) is −τ v / dv < α: the division only
+    // where the bound cuts α.
     let mut limit = |v: f64, dv: f64| {
-        if dv < 0.0 {
-            a = a.min(-tau * v / dv);
+        if a * dv < -tau * v {
+            a = -tau * v / dv;
         }
     };
     // Every slice cut to the items' count: no bounds check in the loop.
@@ -782,11 +796,38 @@ fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
     a
 }
 
+/// A's free block's values, in each of the structure's orders.
+pub(crate) struct FreeA {
+    /// In `Structure::a_free`'s order.
+    pub vals: Vec<f64>,
+    by_row: Vec<f64>,
+    by_col: Vec<f64>,
+}
+
+impl FreeA {
+    fn new(st: &Structure, a: &[(usize, usize, f64)]) -> Self {
+        let vals = st.free_block(a);
+        Self {
+            by_row: st.by_row.values(&vals),
+            by_col: st.by_col.values(&vals),
+            vals,
+        }
+    }
+}
+
+/// Σ of `vals[i] · x[idx[i]]` over one line of a [`Compressed`].
+fn line_dot(c: &Compressed, vals: &[f64], line: usize, x: &[f64]) -> f64 {
+    let r = c.ptr[line]..c.ptr[line + 1];
+    c.idx[r.clone()]
+        .iter()
+        .zip(&vals[r])
+        .fold(0.0, |s, (&j, &v)| s + v * x[j])
+}
+
 /// Products with the QP's free block.
 pub(crate) struct Ops<'a> {
     pub st: &'a Structure,
-    /// A's free block ([`Structure::free_block`]).
-    pub a_free: &'a [(usize, usize, f64)],
+    pub a_free: &'a FreeA,
     pub hblk: &'a [f64],
     /// The kept rows' constant part.
     pub a_off: &'a [f64],
@@ -795,25 +836,33 @@ pub(crate) struct Ops<'a> {
 impl Ops<'_> {
     /// out = H x (H's projected free block).
     fn hx_into(&self, x: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
+        // Every free variable is in one component: each block's product is
+        // summed on the stack and written once (MAX_COMPONENT bounds it).
+        let (mut xs, mut ys) = ([0.0; MAX_COMPONENT], [0.0; MAX_COMPONENT]);
         for (c, comp) in self.st.comps.iter().enumerate() {
-            let at = self.st.comp_at[c];
-            for (li, &i) in comp.iter().enumerate() {
-                for (lj, &j) in comp[..=li].iter().enumerate() {
-                    let h = self.hblk[at + li * (li + 1) / 2 + lj];
-                    out[i] += h * x[j];
-                    if i != j {
-                        out[j] += h * x[i];
-                    }
+            let k = comp.len();
+            let (xs, ys) = (&mut xs[..k], &mut ys[..k]);
+            comp.iter().zip(xs.iter_mut()).for_each(|(&i, v)| *v = x[i]);
+            ys.fill(0.0);
+            let mut h = self.hblk[self.st.comp_at[c]..].iter();
+            for li in 0..k {
+                let mut acc = 0.0;
+                for (lj, &hv) in (0..li).zip(h.by_ref()) {
+                    acc += hv * xs[lj];
+                    ys[lj] += hv * xs[li];
+                }
+                if let Some(&d) = h.next() {
+                    ys[li] += acc + d * xs[li];
                 }
             }
+            comp.iter().zip(ys.iter()).for_each(|(&i, v)| out[i] = *v);
         }
     }
     /// out = A x over the kept rows, free columns only.
     fn ax_lin_into(&self, x: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-        for &(t, f, v) in self.a_free {
-            out[t] += v * x[f];
+        let (c, v) = (&self.st.by_row, &self.a_free.by_row);
+        for (t, o) in out.iter_mut().enumerate() {
+            *o = line_dot(c, v, t, x);
         }
     }
     /// out = A x with the fixed columns' part.
@@ -828,8 +877,9 @@ impl Ops<'_> {
     }
     /// out −= Aᵀ w (kept rows, free columns).
     fn sub_atw(&self, w: &[f64], out: &mut [f64]) {
-        for &(t, f, v) in self.a_free {
-            out[f] -= v * w[t];
+        let (c, v) = (&self.st.by_col, &self.a_free.by_col);
+        for (f, o) in out.iter_mut().enumerate() {
+            *o -= line_dot(c, v, f, w);
         }
     }
     /// Each inequality's value, from x and A x.

@@ -4,12 +4,14 @@
 /// V max(Λ, δ) Vᵀ. Returns whether an eigenvalue was raised. A Cholesky
 /// that keeps every pivot ≥ δ proves there is nothing to do (the usual case
 /// for a convex block), before the cyclic Jacobi sweeps.
-pub(crate) fn project(a: &mut [f64], k: usize, delta: f64) -> bool {
-    if cholesky_holds(a, k, delta) {
+pub(crate) fn project(a: &mut [f64], k: usize, delta: f64, scratch: &mut Scratch) -> bool {
+    if cholesky_holds(a, k, delta, &mut scratch.l) {
         return false;
     }
-    let mut m = a.to_vec();
-    let mut v = vec![0.0; k * k];
+    let Scratch { m, v, lambda, .. } = scratch;
+    m.clear();
+    m.extend_from_slice(a);
+    zeroed(v, k * k);
     (0..k).for_each(|i| v[i * k + i] = 1.0);
     let scale = m
         .iter()
@@ -52,7 +54,8 @@ pub(crate) fn project(a: &mut [f64], k: usize, delta: f64) -> bool {
             }
         }
     }
-    let lambda: Vec<f64> = (0..k).map(|i| m[i * k + i].max(delta)).collect();
+    lambda.clear();
+    lambda.extend((0..k).map(|i| m[i * k + i].max(delta)));
     for i in 0..k {
         for j in 0..k {
             a[i * k + j] = (0..k)
@@ -63,9 +66,24 @@ pub(crate) fn project(a: &mut [f64], k: usize, delta: f64) -> bool {
     true
 }
 
+/// Work space that one QP's projections share (a block's allocations were
+/// a thousand a solve).
+#[derive(Default)]
+pub(crate) struct Scratch {
+    l: Vec<f64>,
+    m: Vec<f64>,
+    v: Vec<f64>,
+    lambda: Vec<f64>,
+}
+
+fn zeroed(v: &mut Vec<f64>, n: usize) {
+    v.clear();
+    v.resize(n, 0.0);
+}
+
 /// Whether `a` = LLᵀ with every pivot at least δ.
-fn cholesky_holds(a: &[f64], k: usize, delta: f64) -> bool {
-    let mut l = vec![0.0; k * k];
+fn cholesky_holds(a: &[f64], k: usize, delta: f64, l: &mut Vec<f64>) -> bool {
+    zeroed(l, k * k);
     for j in 0..k {
         let d = a[j * k + j] - (0..j).map(|e| l[j * k + e] * l[j * k + e]).sum::<f64>();
         if d.is_nan() || d < delta {
@@ -88,7 +106,7 @@ mod tests {
     #[test]
     fn a_convex_block_is_left_alone() {
         let mut a = vec![2.0, 1.0, 1.0, 2.0];
-        assert!(!project(&mut a, 2, 1e-8));
+        assert!(!project(&mut a, 2, 1e-8, &mut Scratch::default()));
         assert_eq!(a, vec![2.0, 1.0, 1.0, 2.0]);
     }
 
@@ -99,7 +117,7 @@ mod tests {
         // worked by hand: diagonal (1 + δ)/2, off-diagonal (1 − δ)/2.
         let d = 1e-3;
         let mut a = vec![0.0, 1.0, 1.0, 0.0];
-        assert!(project(&mut a, 2, d));
+        assert!(project(&mut a, 2, d, &mut Scratch::default()));
         let want = [
             (1.0 + d) / 2.0,
             (1.0 - d) / 2.0,

@@ -43,9 +43,15 @@ pub(crate) struct Structure {
     /// KKT value index of A triplet t when its row is a kept equality and
     /// its column free.
     pub a_kkt: Vec<Option<usize>>,
-    /// (kept row, free column, A triplet) of A's free block: the products
-    /// with it run over these alone.
+    /// (kept row, free column, A triplet) of A's free block.
     pub a_free: Vec<(usize, usize, usize)>,
+    /// The same block compressed by kept row (for A x) and by free column
+    /// (for Aᵀw): each product sums into a register. Over the triplets,
+    /// each entry's read-modify-write waited on the one before it in the
+    /// same row; those two stores were the step's hottest instructions
+    /// under `perf` on M2's RTI steps.
+    pub by_row: Compressed,
+    pub by_col: Compressed,
     /// The kept equality rows (kept-row numbers), in order: the KKT's rows
     /// after the free variables'.
     pub eq: Vec<usize>,
@@ -62,6 +68,38 @@ pub(crate) struct Structure {
     pub kkt_len: usize,
 }
 
+/// A sparse matrix's entries grouped by one index (its "lines"): line i's
+/// entries are `ptr[i]..ptr[i + 1]`, each with the other index `idx` and
+/// its place `src` in `a_free` (where its value comes from).
+pub(crate) struct Compressed {
+    pub ptr: Vec<usize>,
+    pub idx: Vec<usize>,
+    pub src: Vec<usize>,
+}
+
+impl Compressed {
+    /// Groups `entries` (line, other index) by line, keeping their order
+    /// within a line.
+    fn new(lines: usize, entries: impl Iterator<Item = (usize, usize)> + Clone) -> Self {
+        let mut ptr = vec![0; lines + 1];
+        entries.clone().for_each(|(l, _)| ptr[l + 1] += 1);
+        (0..lines).for_each(|l| ptr[l + 1] += ptr[l]);
+        let nnz = ptr[lines];
+        let (mut idx, mut src, mut next) = (vec![0; nnz], vec![0; nnz], ptr.clone());
+        for (p, (l, o)) in entries.enumerate() {
+            idx[next[l]] = o;
+            src[next[l]] = p;
+            next[l] += 1;
+        }
+        Self { ptr, idx, src }
+    }
+
+    /// The values in this order, from `a_free`'s.
+    pub fn values(&self, free: &[f64]) -> Vec<f64> {
+        self.src.iter().map(|&p| free[p]).collect()
+    }
+}
+
 #[derive(Clone, Copy)]
 pub(crate) enum HPlace {
     Block { comp: usize, i: usize, j: usize },
@@ -70,12 +108,9 @@ pub(crate) enum HPlace {
 }
 
 impl Structure {
-    /// A's free block, (kept row, free column, value), from `a`'s values.
-    pub fn free_block(&self, a: &[(usize, usize, f64)]) -> Vec<(usize, usize, f64)> {
-        self.a_free
-            .iter()
-            .map(|&(t, f, k)| (t, f, a[k].2))
-            .collect()
+    /// The values of A's free block, in `a_free`'s order, from `a`'s.
+    pub fn free_block(&self, a: &[(usize, usize, f64)]) -> Vec<f64> {
+        self.a_free.iter().map(|&(_, _, k)| a[k].2).collect()
     }
 
     pub fn matches(&self, qp: &Qp) -> bool {
@@ -240,6 +275,8 @@ impl Structure {
         let mut signs = vec![1i8; nf];
         signs.resize(nf + eq.len(), -1);
         let analysis = Arc::new(Analysis::new(nf + eq.len(), &kr, &kc, &signs)?);
+        let by_row = Compressed::new(rows.len(), a_free.iter().map(|&(t, f, _)| (t, f)));
+        let by_col = Compressed::new(nf, a_free.iter().map(|&(t, f, _)| (f, t)));
         Ok(Self {
             h_pat: qp.h.iter().map(|t| (t.0, t.1)).collect(),
             a_pat: qp.a.iter().map(|t| (t.0, t.1)).collect(),
@@ -255,6 +292,8 @@ impl Structure {
             h_place,
             a_kkt,
             a_free,
+            by_row,
+            by_col,
             eq,
             cond,
             cross_at,
@@ -262,5 +301,28 @@ impl Structure {
             analysis,
             kkt_len: kr.len(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Compressed;
+
+    /// Entries (row, col) of [[1, 0, 2], [0, 3, 0], [4, 0, 5]] in an order
+    /// that is neither row- nor column-major: each line lists its entries
+    /// in their order, each with its other index and its place.
+    #[test]
+    fn entries_grouped_by_line_keep_their_order() {
+        let entries = [(2, 2), (0, 0), (1, 1), (2, 0), (0, 2)];
+        let rows = Compressed::new(3, entries.iter().copied());
+        assert_eq!(rows.ptr, [0, 2, 3, 5]);
+        assert_eq!(rows.idx, [0, 2, 1, 2, 0]);
+        assert_eq!(rows.src, [1, 4, 2, 0, 3]);
+        let cols = Compressed::new(3, entries.iter().map(|&(r, c)| (c, r)));
+        assert_eq!(cols.ptr, [0, 2, 3, 5]);
+        assert_eq!(cols.idx, [0, 2, 1, 2, 0]);
+        assert_eq!(cols.src, [1, 3, 2, 0, 4]);
+        let vals = [5.0, 1.0, 3.0, 4.0, 2.0];
+        assert_eq!(rows.values(&vals), [1.0, 2.0, 3.0, 5.0, 4.0]);
     }
 }
