@@ -336,6 +336,8 @@ struct Last {
     hblk: Vec<f64>,
     h: Vec<(usize, usize, f64)>,
     a: Vec<(usize, usize, f64)>,
+    /// A's free block's values (the tangent's A is `a`: checked).
+    a_free: FreeA,
     q: Vec<f64>,
     /// Values of the fixed variables, in `Structure::fixed` order.
     p: Vec<f64>,
@@ -621,6 +623,7 @@ impl Solver {
             hblk,
             h: qp.h.clone(),
             a: qp.a.clone(),
+            a_free,
             q: qp.q.clone(),
             p,
             x,
@@ -669,10 +672,9 @@ impl Solver {
                 a_dp[t] += v * dp[c];
             }
         }
-        let a_free = FreeA::new(st, &qp.a);
         let ops = Ops {
             st,
-            a_free: &a_free,
+            a_free: &last.a_free,
             hblk: &last.hblk,
             a_off: &a_dp,
         };

@@ -14,7 +14,7 @@ struct Item<B, const NV: usize> {
     jac_nz: Arc<[(usize, usize)]>,
     /// Structural non-zeros `(i, j)`, `i >= j`, of the local Hessian.
     hess_nz: Arc<[(usize, usize)]>,
-    /// Hessian columns that have a non-zero (one dual pass each).
+    /// Hessian columns that have a non-zero (the ones the passes compute).
     hess_cols: [bool; NV],
 }
 
