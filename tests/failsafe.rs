@@ -49,6 +49,37 @@ fn finished(child: &mut Child, limit: Duration) -> (Option<i32>, serde_json::Val
     (code, v)
 }
 
+/// Waits until the robot's clock reaches `at` (s) while `daemon` runs: the
+/// fault then falls into tracking whatever this machine's speed (in lockstep
+/// the daemon alone moves the robot's time; the episode settles at about
+/// 7 s of it).
+fn run_until(robot: &Server, daemon: &mut Child, at: f64) {
+    let t0 = Instant::now();
+    let mut watch = loop {
+        match RemoteRobot::connect(&robot.url()) {
+            Ok(r) => break r,
+            Err(e) if t0.elapsed() > Duration::from_secs(10) => panic!("the robot: {e}"),
+            Err(_) => std::thread::sleep(Duration::from_millis(50)),
+        }
+    };
+    loop {
+        assert!(
+            matches!(daemon.try_wait(), Ok(None)),
+            "the episode ended before the fault (robot time {at} s)"
+        );
+        let t = watch.read().expect("the robot answers").t;
+        if t >= at {
+            return;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "robot time {t} s after {:?}: the episode does not advance",
+            t0.elapsed()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
 /// Starts an episode, lets it run into tracking, applies `fault`; the
 /// daemon's exit code and summary.
 fn episode_with_fault(
@@ -57,13 +88,8 @@ fn episode_with_fault(
     fault: impl FnOnce(),
 ) -> (Option<i32>, serde_json::Value) {
     let mut d = daemon(planner, robot);
-    // The plan, the approach and a few seconds of tracking (lockstep: the
-    // episode's 17 s of robot time take longer than this here).
-    std::thread::sleep(Duration::from_secs(4));
-    assert!(
-        matches!(d.try_wait(), Ok(None)),
-        "the episode ended before the fault"
-    );
+    // The plan, the approach and 2 s of tracking.
+    run_until(robot, &mut d, 2.0);
     fault();
     finished(&mut d, EXIT_WITHIN)
 }
@@ -255,19 +281,15 @@ fn chaos_every_fault_at_a_random_instant_ends_with_a_named_cause() {
     ];
     let mut pids = Vec::new();
     for fault in faults {
-        // From after the plan (about 0.3 s here) into tracking.
-        let at = Duration::from_secs_f64(1.0 + 2.5 * uniform());
-        eprintln!("chaos: {fault:?} at {at:?}");
+        // An instant of tracking, in the robot's time (s).
+        let at = 1.0 + 4.0 * uniform();
+        eprintln!("chaos: {fault:?} at robot time {at:.3} s");
         let planner = Server::start(&["--workers", "1"]);
         let robot = Server::mock_robot(&["--clock", "lockstep"]);
         pids.push(planner.pid());
         pids.extend(planner.workers());
         let mut d = daemon(&planner, &robot);
-        std::thread::sleep(at);
-        assert!(
-            matches!(d.try_wait(), Ok(None)),
-            "{fault:?}: ended before the fault"
-        );
+        run_until(&robot, &mut d, at);
         match fault {
             Fault::FreezePlanner => planner.signal(Signal::STOP),
             Fault::KillPlanner => planner.signal(Signal::KILL),
