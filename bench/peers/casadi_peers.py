@@ -11,7 +11,12 @@ knot). The same NLP goes to Ipopt, so both peers solve the same problem as
 tactool (the caller compares objectives).
 
 Usage: casadi_peers.py --solver ipopt|fatrop [--runs R] [--steps 40]
-                       [--horizons 80,160,320,640]
+                       [--horizons 80,160,320,640] [--serve]
+
+With --serve it builds its solvers, prints `ready`, then runs one round of
+every case for each line read on stdin and prints that round's solves as
+one JSON line (`tactool bench solver` interleaves its rounds with ours, so
+that both meet the same machine); it ends at end of input.
 """
 import argparse
 import json
@@ -276,6 +281,22 @@ def mpc_cases(ocp, planned, steps):
     return m1, out
 
 
+def record(r):
+    """What a round reports of one solve."""
+    return {k: r[k] for k in ("ms", "iterations", "objective", "ok", "status")}
+
+
+def one_round(ocps, horizons, steps):
+    """One solve of R1 and M1, `steps` of M2, one of R1 at each of `horizons`:
+    each case's solves, recorded."""
+    pl = plan(ocps[160])
+    m1, m2 = mpc_cases(ocps[160], pl, steps)
+    cases = {"R1": [pl], "M1": [m1], "M2": m2}
+    for n in horizons:
+        cases[f"R1 N={n}"] = [plan(ocps[n])]
+    return {name: [record(r) for r in rs] for name, rs in cases.items()}
+
+
 def summary(results, first=1):
     """Medians over all solves; the objectives of the first run's `first`."""
     return dict(
@@ -294,22 +315,22 @@ def main():
     ap.add_argument("--runs", type=int, default=5)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--horizons", default="80,160,320,640")
+    ap.add_argument("--serve", action="store_true",
+                    help="one round per line on stdin, one JSON line each")
     a = ap.parse_args()
     if a.runs < 1 or a.steps < 1:
         ap.error("--runs and --steps must be at least 1")
-    cases = {}
-    ocp = Ocp(R1, 160, a.solver)
-    plans, m1s, m2s = [], [], []
-    for _ in range(a.runs):
-        pl = plan(ocp)
-        m1, m2 = mpc_cases(ocp, pl, a.steps)
-        plans.append(pl); m1s.append(m1); m2s += m2
-    cases["R1"] = summary(plans)
-    cases["M1"] = summary(m1s)
-    cases["M2"] = summary(m2s, first=a.steps)
-    for n in (int(h) for h in a.horizons.split(",") if h):
-        o = ocp if n == 160 else Ocp(R1, n, a.solver)
-        cases[f"R1 N={n}"] = summary([plan(o) for _ in range(a.runs)])
+    horizons = [int(h) for h in a.horizons.split(",") if h]
+    ocps = {n: Ocp(R1, n, a.solver) for n in {160, *horizons}}
+    if a.serve:
+        print("ready", flush=True)
+        for _ in sys.stdin:
+            print(json.dumps({"cases": one_round(ocps, horizons, a.steps)}), flush=True)
+        return
+    rounds = [one_round(ocps, horizons, a.steps) for _ in range(a.runs)]
+    firsts = {"M2": a.steps}
+    cases = {name: summary([r for rd in rounds for r in rd[name]], first=firsts.get(name, 1))
+             for name in rounds[0]}
     json.dump({"solver": a.solver, "casadi": ca.__version__, "cases": cases}, sys.stdout)
     print()
 

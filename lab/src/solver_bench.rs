@@ -1,6 +1,8 @@
 //! `bench solver`: R1, M1, M2 and R1 at other horizons, with MUMPS and
-//! with our LDLᵀ, beside the CasADi peers (`bench/peers/`), in one run.
-//! Build with `--release`; timings belong here, not in tests.
+//! with our LDLᵀ, beside the CasADi peers (`bench/peers/`), in one run:
+//! round by round, ours then the peers', each peer one process that builds
+//! its solvers once. Build with `--release`; timings belong here, not in
+//! tests.
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
 use crate::model::{Outcome, Report, Scenario, SolveOptions};
@@ -154,79 +156,73 @@ impl RtiRow {
     }
 }
 
-/// A case's name, its reports, and how many of them the first run made.
-type NamedCase = (String, Vec<Report>, usize);
+/// A case's name and its reports.
+type NamedCase = (String, Vec<Report>);
 
-/// Our solves of every case with one linear solver, and M2 in RTI beside
-/// its converged steps.
-fn ours(
+/// One round of our cases with one linear solver: each case's reports in
+/// order (R1, M1, M2's steps, R1 at the other horizons), and M2's steps in
+/// RTI from the same plan.
+fn our_round(
     sc: &Scenario,
     a: &SolverBench,
     opts: &SolveOptions,
-    progress: &mut Progress,
-) -> anyhow::Result<(Vec<NamedCase>, RtiRow)> {
+) -> anyhow::Result<(Vec<NamedCase>, Vec<Report>)> {
     let ls = opts.linear_solver;
-    let (mut r1, mut m1, mut m2) = (Vec::new(), Vec::new(), Vec::new());
-    let mut m2_rti = Vec::new();
     let rti_opts = SolveOptions {
         scheme: crate::model::rti::Scheme::Rti,
         ..opts.clone()
     };
-    for _ in 0..a.runs {
-        let p = plan(sc, opts)?.report;
-        anyhow::ensure!(
-            p.outcome == Outcome::Solved,
-            "R1 plan not solved with {ls}: {}",
-            p.ipopt_status
-        );
-        let m1_m2 = |o: &SolveOptions| {
-            run_cases(
-                sc,
-                &p.trajectory,
-                &p.x,
-                crate::model::mpc::M1_KNOT,
-                crate::model::mpc::M1_SLIP_DEG.to_radians(),
-                a.steps,
-                o,
-            )
-        };
-        let (cases, rti) = (m1_m2(opts)?, m1_m2(&rti_opts)?);
-        r1.push(p);
-        m1.push(cases.m1);
-        m2.extend(cases.m2);
-        m2_rti.extend(rti.m2);
-        progress.step(&format!("R1, M1, M2 with {ls}"));
-    }
-    let rti = RtiRow::of(&m2_rti, &m2);
+    let p = plan(sc, opts)?.report;
+    anyhow::ensure!(
+        p.outcome == Outcome::Solved,
+        "R1 plan not solved with {ls}: {}",
+        p.ipopt_status
+    );
+    let m1_m2 = |o: &SolveOptions| {
+        run_cases(
+            sc,
+            &p.trajectory,
+            &p.x,
+            crate::model::mpc::M1_KNOT,
+            crate::model::mpc::M1_SLIP_DEG.to_radians(),
+            a.steps,
+            o,
+        )
+    };
+    let (cases, rti) = (m1_m2(opts)?, m1_m2(&rti_opts)?);
     let mut out = vec![
-        ("R1".to_owned(), r1, 1),
-        ("M1".to_owned(), m1, 1),
-        ("M2".to_owned(), m2, a.steps),
+        ("R1".to_owned(), vec![p]),
+        ("M1".to_owned(), vec![cases.m1]),
+        ("M2".to_owned(), cases.m2),
     ];
     for &n in &a.horizons {
         let sc_n = sc.clone().with_horizon(n)?;
-        let mut reps = Vec::new();
-        for _ in 0..a.runs {
-            reps.push(plan(&sc_n, opts)?.report);
-        }
-        progress.step(&format!("R1 N={n} with {ls}"));
-        out.push((format!("R1 N={n}"), reps, 1));
+        out.push((format!("R1 N={n}"), vec![plan(&sc_n, opts)?.report]));
     }
-    Ok((out, rti))
+    Ok((out, rti.m2))
+}
+
+/// How many of a case's solves one round makes (M2: one a step).
+fn first_round(case: &str, steps: usize) -> usize {
+    if case == "M2" {
+        steps
+    } else {
+        1
+    }
+}
+
+/// One solve as a peer reports it.
+#[derive(Debug, serde::Deserialize)]
+struct PeerSolve {
+    ms: f64,
+    iterations: f64,
+    objective: f64,
+    ok: bool,
 }
 
 #[derive(Debug, serde::Deserialize)]
-struct PeerCase {
-    median_ms: f64,
-    median_iterations: f64,
-    objectives: Vec<f64>,
-    solved: bool,
-    solves: usize,
-}
-
-#[derive(Debug, serde::Deserialize)]
-struct PeerOutput {
-    cases: BTreeMap<String, PeerCase>,
+struct PeerRound {
+    cases: BTreeMap<String, Vec<PeerSolve>>,
 }
 
 /// `bench/peers/casadi_peers.py` of this source tree, or of the working
@@ -243,89 +239,183 @@ fn peer_script() -> Option<PathBuf> {
     .find(|p| p.exists())
 }
 
-fn peer(solver: &str, a: &SolverBench) -> Result<BTreeMap<String, Timing>, String> {
-    let script = peer_script().ok_or("bench/peers/casadi_peers.py not found")?;
-    let horizons: Vec<String> = a.horizons.iter().map(|n| n.to_string()).collect();
-    let out = std::process::Command::new("python3")
-        .arg(&script)
-        .args(["--solver", solver, "--runs", &a.runs.to_string()])
-        .args(["--steps", &a.steps.to_string()])
-        .args(["--horizons", &horizons.join(",")])
-        .output()
-        .map_err(|e| format!("python3: {e}"))?;
-    if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        let last = err.lines().last().unwrap_or("").trim();
-        return Err(format!(
-            "{} failed ({last}; `pip install casadi`?)",
-            script.display()
-        ));
+/// A peer script in `--serve` mode: its solvers built once, one round of
+/// every case per request, so that its rounds alternate with ours.
+struct Peer {
+    label: String,
+    child: std::process::Child,
+    stdin: std::process::ChildStdin,
+    stdout: std::io::BufReader<std::process::ChildStdout>,
+    rounds: Vec<PeerRound>,
+}
+
+impl Peer {
+    fn start(solver: &str, a: &SolverBench) -> Result<Self, String> {
+        use std::process::Stdio;
+        let script = peer_script().ok_or("bench/peers/casadi_peers.py not found")?;
+        let horizons: Vec<String> = a.horizons.iter().map(|n| n.to_string()).collect();
+        let mut child = std::process::Command::new("python3")
+            .arg(&script)
+            .args(["--solver", solver, "--serve"])
+            .args(["--steps", &a.steps.to_string()])
+            .args(["--horizons", &horizons.join(",")])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("python3: {e}"))?;
+        let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
+            return Err("the peer's pipes".into());
+        };
+        let mut peer = Self {
+            label: format!("casadi+{solver}"),
+            child,
+            stdin,
+            stdout: std::io::BufReader::new(stdout),
+            rounds: Vec::new(),
+        };
+        match peer.line()?.trim() {
+            "ready" => Ok(peer),
+            other => Err(format!("{} said {other:?}, not ready", script.display())),
+        }
     }
-    let parsed: PeerOutput =
-        serde_json::from_slice(&out.stdout).map_err(|e| format!("peer output: {e}"))?;
-    Ok(parsed
-        .cases
-        .into_iter()
-        .map(|(k, c)| {
-            (
-                k,
-                Timing {
-                    solves: c.solves,
-                    median_ms: c.median_ms,
-                    median_iterations: c.median_iterations,
+
+    /// The peer's next line; at its end, the last line of its stderr.
+    fn line(&mut self) -> Result<String, String> {
+        use std::io::{BufRead, Read};
+        let mut l = String::new();
+        match self.stdout.read_line(&mut l) {
+            Ok(n) if n > 0 => Ok(l),
+            _ => {
+                let mut err = String::new();
+                if let Some(mut e) = self.child.stderr.take() {
+                    let _ = e.read_to_string(&mut err);
+                }
+                let last = err.lines().last().unwrap_or("").trim().to_owned();
+                Err(format!("the peer ended ({last}; `pip install casadi`?)"))
+            }
+        }
+    }
+
+    /// Runs one round and keeps its solves.
+    fn round(&mut self) -> Result<(), String> {
+        use std::io::Write;
+        writeln!(self.stdin, "round").map_err(|e| format!("the peer's stdin: {e}"))?;
+        let l = self.line()?;
+        let r = serde_json::from_str(&l).map_err(|e| format!("peer output: {e}"))?;
+        self.rounds.push(r);
+        Ok(())
+    }
+
+    /// Each case's timing over the rounds so far.
+    fn timings(&self, steps: usize) -> BTreeMap<String, Timing> {
+        let mut all: BTreeMap<&str, Vec<&PeerSolve>> = BTreeMap::new();
+        for r in &self.rounds {
+            for (name, solves) in &r.cases {
+                all.entry(name).or_default().extend(solves);
+            }
+        }
+        all.into_iter()
+            .map(|(name, s)| {
+                let first = first_round(name, steps);
+                let ms: Vec<f64> = s.iter().map(|p| p.ms).collect();
+                let it: Vec<f64> = s.iter().map(|p| p.iterations).collect();
+                let t = Timing {
+                    solves: s.len(),
+                    median_ms: median(&ms),
+                    median_iterations: median(&it),
                     callback_share: None,
-                    all_solved: c.solved,
-                    objectives: c.objectives,
-                },
-            )
-        })
-        .collect())
+                    all_solved: s.iter().all(|p| p.ok),
+                    objectives: s.iter().take(first).map(|p| p.objective).collect(),
+                };
+                (name.to_owned(), t)
+            })
+            .collect()
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        // Its stdin closes with it: the script ends at end of input.
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
 }
 
 /// `bench solver`'s cases (R1, M1, M2, R1 at other horizons) with every
 /// linear solver, beside the peers when asked.
 pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::Result<Output> {
-    let peers = ["ipopt", "fatrop"];
-    let n_peers = if !a.peers { 0 } else { peers.len() };
-    let mut progress =
-        Progress::new(LinearSolver::available().len() * (a.runs + a.horizons.len()) + n_peers);
-    let mut ours_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
-    let mut order = Vec::new();
-    let mut rti_row = None;
-    // Our LDLᵀ needs LSL (Ipopt 3.11); with another Ipopt its column is empty.
-    for ls in LinearSolver::available() {
-        let opts = SolveOptions {
-            linear_solver: ls,
-            ..base.clone()
-        };
-        let (cases, rti) = ours(sc, a, &opts, &mut progress)?;
-        if ls == base.linear_solver {
-            rti_row = Some(rti);
-        }
-        for (name, reps, first) in cases {
-            if !order.contains(&name) {
-                order.push(name.clone());
+    let mut skipped = Vec::new();
+    let mut peers: Vec<Peer> = Vec::new();
+    if a.peers {
+        for p in ["ipopt", "fatrop"] {
+            match Peer::start(p, a) {
+                Ok(peer) => peers.push(peer),
+                Err(e) => skipped.push(format!("casadi+{p}: {e}")),
             }
-            ours_by
-                .entry(name)
-                .or_default()
-                .insert(ls.name().to_owned(), Timing::of(&reps, first));
         }
     }
-    let mut peer_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
-    let mut skipped = Vec::new();
-    if a.peers {
-        for p in peers {
-            let label = format!("casadi+{p}");
-            match peer(p, a) {
-                Ok(cases) => {
-                    for (name, t) in cases {
-                        peer_by.entry(name).or_default().insert(label.clone(), t);
-                    }
+    let lss = LinearSolver::available();
+    let mut progress = Progress::new(a.runs * (lss.len() + peers.len()));
+    let mut reports: BTreeMap<&str, Vec<NamedCase>> = BTreeMap::new();
+    let mut m2_rti = Vec::new();
+    // Round by round, ours then each peer's, so that a slow spell of this
+    // machine falls on both sides of a ratio alike.
+    for _ in 0..a.runs {
+        // Our LDLᵀ needs LSL (Ipopt 3.11); with another Ipopt its column is empty.
+        for &ls in &lss {
+            let opts = SolveOptions {
+                linear_solver: ls,
+                ..base.clone()
+            };
+            let (cases, rti) = our_round(sc, a, &opts)?;
+            if ls == base.linear_solver {
+                m2_rti.extend(rti);
+            }
+            let acc = reports.entry(ls.name()).or_default();
+            if acc.is_empty() {
+                *acc = cases;
+            } else {
+                for ((_, all), (_, more)) in acc.iter_mut().zip(cases) {
+                    all.extend(more);
                 }
-                Err(e) => skipped.push(format!("{label}: {e}")),
+            }
+            progress.step(&format!("R1, M1, M2 with {ls}"));
+        }
+        let mut i = 0;
+        while i < peers.len() {
+            let label = peers[i].label.clone();
+            match peers[i].round() {
+                Ok(()) => i += 1,
+                Err(e) => {
+                    skipped.push(format!("{label}: {e}"));
+                    peers.remove(i);
+                }
             }
             progress.step(&label);
+        }
+    }
+    let mut order = Vec::new();
+    let mut ours_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
+    for (ls, cases) in &reports {
+        for (name, reps) in cases {
+            if !order.contains(name) {
+                order.push(name.clone());
+            }
+            ours_by.entry(name.clone()).or_default().insert(
+                (*ls).to_owned(),
+                Timing::of(reps, first_round(name, a.steps)),
+            );
+        }
+    }
+    let rti_row = reports
+        .get(base.linear_solver.name())
+        .and_then(|c| c.iter().find(|(n, _)| n == "M2"))
+        .map(|(_, m2)| RtiRow::of(&m2_rti, m2));
+    let mut peer_by: BTreeMap<String, BTreeMap<String, Timing>> = BTreeMap::new();
+    for p in &peers {
+        for (name, t) in p.timings(a.steps) {
+            peer_by.entry(name).or_default().insert(p.label.clone(), t);
         }
     }
     let mine = base.linear_solver.name().to_owned();
@@ -383,7 +473,7 @@ pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::R
     let targets = vec![
         target("M2 / casadi+fatrop", 1.0, ratio("M2", "casadi+fatrop")),
         target("M2 / casadi+ipopt", 0.5, ratio("M2", "casadi+ipopt")),
-        target("R1 / casadi+fatrop", 1.0, ratio("R1", "casadi+fatrop")),
+        target("R1 / casadi+fatrop", 0.5, ratio("R1", "casadi+fatrop")),
         target("time(N=640) / time(N=160)", 4.4, scaling),
         target(
             "M2 RTI feedback median (ms)",
