@@ -47,7 +47,7 @@ RUN touch src/main.rs src/lib.rs ipopt-ffi/src/lib.rs kkt/src/lib.rs hsl/src/lib
 
 FROM ${BASE}
 ARG IPOPT_RUNTIME=coinor-libipopt1v5
-RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${IPOPT_RUNTIME} \
+RUN apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends ${IPOPT_RUNTIME} libopenblas0-serial \
     && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/target/release/tactool /usr/local/bin/tactool
 # Used only where Ipopt has no LSL_setMA27 (Debian 13); found in

@@ -29,14 +29,24 @@ pub struct Analysis {
     /// Column pointers of L (strictly lower part) and each column's rows,
     /// ascending.
     pub(crate) lp: Vec<usize>,
-    pub(crate) li: Vec<usize>,
-    /// Row k of L: columns `rc[rp[k]..rp[k + 1]]`, ascending (an order in
-    /// which each column comes after every column that updates it), and
-    /// where each entry sits in `li`: `rq`. The numeric factor needs no
-    /// elimination-tree walk.
-    pub(crate) rp: Vec<usize>,
-    pub(crate) rc: Vec<usize>,
-    pub(crate) rq: Vec<usize>,
+    /// 32 bits: the factor's and the solves' inner loops read one index
+    /// per entry of L.
+    pub(crate) li: Vec<u32>,
+    /// The column of each entry of L (the solves run over L's entries in
+    /// one flat loop: its columns hold 2 to 3 entries on our KKT systems,
+    /// and a loop per column cost more than the arithmetic).
+    pub(crate) lcol: Vec<u32>,
+    /// The numeric factor works in one array `w` of n + nnz(L) values: D's
+    /// pivots, then L's entries before their scaling. Triplet t adds into
+    /// `w[wmap[t]]`.
+    pub(crate) wmap: Vec<u32>,
+    /// Column j's Schur-complement updates `updates[up[j]..up[j + 1]]`:
+    /// `[target, p, q]` is `w[target] −= L_p · w[n + q]`, for each pair of
+    /// the column's entries p ≥ q (the target is the pivot of q's row when
+    /// p = q, else L's entry (row p, row q)): the factor's loops are flat,
+    /// with no tree walk and no search.
+    pub(crate) up: Vec<usize>,
+    pub(crate) updates: Vec<[u32; 3]>,
     pub(crate) ordering: Ordering,
 }
 
@@ -59,6 +69,9 @@ impl Analysis {
                 expected: n,
                 got: signs.len(),
             });
+        }
+        if u32::try_from(n).is_err() {
+            return Err(Error::Order(n));
         }
         for (t, (&r, &c)) in rows.iter().zip(cols).enumerate() {
             if r >= n || c >= n {
@@ -95,7 +108,45 @@ impl Analysis {
             lp.push(next);
         }
         let sign = perm.iter().map(|&i| f64::from(signs[i].signum())).collect();
-        let Rows { li, rq, rc } = rows_of_l(&rp, rc, &lp);
+        let li = rows_of_l(&rp, rc, &lp);
+        if u32::try_from(n + lp[n]).is_err() {
+            return Err(Error::TooLarge(lp[n]));
+        }
+        let lcol = (0..n)
+            .flat_map(|j| std::iter::repeat_n(j as u32, lp[j + 1] - lp[j]))
+            .collect();
+        let find = |r: usize, s: usize| -> Result<u32, Error> {
+            let col = &li[lp[s]..lp[s + 1]];
+            col.binary_search(&(r as u32))
+                .map(|k| (n + lp[s] + k) as u32)
+                .map_err(|_| Error::Symbolic(format!("L has no entry ({r}, {s})")))
+        };
+        // The upper CSC's entries in the work array: a diagonal at its
+        // column, (i, c) with i < c at L's entry (c, i).
+        let mut at_csc = vec![0u32; ai.len()];
+        for c in 0..n {
+            for q in ap[c]..ap[c + 1] {
+                at_csc[q] = if ai[q] == c {
+                    c as u32
+                } else {
+                    find(c, ai[q])?
+                };
+            }
+        }
+        let wmap = map.iter().map(|&q| at_csc[q]).collect();
+        let (mut up, mut updates) = (Vec::with_capacity(n + 1), Vec::new());
+        up.push(0);
+        for j in 0..n {
+            let col = lp[j]..lp[j + 1];
+            for q in col.clone() {
+                for p in q..col.end {
+                    let (r, s) = (li[p] as usize, li[q] as usize);
+                    let target = if p == q { s as u32 } else { find(r, s)? };
+                    updates.push([target, p as u32, q as u32]);
+                }
+            }
+            up.push(updates.len());
+        }
         Ok(Self {
             n,
             perm,
@@ -105,9 +156,10 @@ impl Analysis {
             sign,
             lp,
             li,
-            rp,
-            rc,
-            rq,
+            lcol,
+            wmap,
+            up,
+            updates,
             ordering,
         })
     }
@@ -146,7 +198,7 @@ impl Structure {
         // (column, row, triplet) in the permuted upper triangle, plus every
         // diagonal (triplet index NONE), sorted so that each column's rows
         // ascend and its diagonal comes last.
-        let mut e: Vec<(usize, usize, usize)> = rows
+        let e: Vec<(usize, usize, usize)> = rows
             .iter()
             .zip(cols)
             .enumerate()
@@ -156,7 +208,7 @@ impl Structure {
             })
             .chain((0..n).map(|k| (k, k, NONE)))
             .collect();
-        e.sort_unstable();
+        let e = by_key(&by_key(&e, n, |x| x.1), n, |x| x.0);
         let mut ap = vec![0usize; n + 1];
         let mut ai = Vec::with_capacity(e.len());
         let mut map = vec![0usize; rows.len()];
@@ -182,6 +234,27 @@ impl Structure {
     fn fill(&self) -> usize {
         self.lnz.iter().sum()
     }
+}
+
+/// `e` stably sorted by `key` (< n): one counting pass, linear in `e`. By
+/// row, then by column: (column, row) order with equal entries as they came
+/// (the triplets in order, then the diagonal), as a sort of the tuples
+/// gives, without its n log n comparisons (half of the analysis' time on R1).
+fn by_key<T: Copy>(e: &[T], n: usize, key: impl Fn(&T) -> usize) -> Vec<T> {
+    let mut at = vec![0usize; n + 1];
+    for x in e {
+        at[key(x) + 1] += 1;
+    }
+    for k in 0..n {
+        at[k + 1] += at[k];
+    }
+    let mut out = e.to_vec();
+    for x in e {
+        let k = key(x);
+        out[at[k]] = *x;
+        at[k] += 1;
+    }
+    out
 }
 
 /// Row j of L: columns `rc[rp[j]..rp[j + 1]]`, unordered.
@@ -225,30 +298,19 @@ fn elimination_tree(
     lnz
 }
 
-/// L's row indices, its rows' columns sorted, and where each sits in `li`
-/// ([`Analysis`]'s `li`, `rc`, `rq`).
-struct Rows {
-    li: Vec<usize>,
-    rc: Vec<usize>,
-    rq: Vec<usize>,
-}
-
-/// The structure's rows sorted, and column c's rows placed in increasing k.
-fn rows_of_l(rp: &[usize], mut rc: Vec<usize>, lp: &[usize]) -> Rows {
+/// L's row indices, each column's ascending: row k's columns (the
+/// elimination tree's reach) put k into each of them in increasing k.
+fn rows_of_l(rp: &[usize], rc: Vec<usize>, lp: &[usize]) -> Vec<u32> {
     let n = rp.len() - 1;
-    let mut li = vec![0usize; rc.len()];
-    let mut rq = Vec::with_capacity(rc.len());
+    let mut li = vec![0u32; rc.len()];
     let mut next = lp[..n].to_vec();
     for k in 0..n {
-        let row = &mut rc[rp[k]..rp[k + 1]];
-        row.sort_unstable();
-        for &c in row.iter() {
-            li[next[c]] = k;
-            rq.push(next[c]);
+        for &c in &rc[rp[k]..rp[k + 1]] {
+            li[next[c]] = k as u32;
             next[c] += 1;
         }
     }
-    Rows { li, rc, rq }
+    li
 }
 
 /// AMD on the pattern (the natural structure's upper CSC is a valid input:
@@ -266,4 +328,37 @@ fn amd_order(n: usize, natural: &Structure) -> Result<Vec<usize>, Error> {
         )));
     }
     Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{by_key, NONE};
+
+    /// The two counting passes order entries as a sort of the tuples does
+    /// (column, then row, then triplet index with NONE last), duplicates
+    /// and all.
+    #[test]
+    fn counting_passes_order_entries_as_sorting_the_tuples() {
+        let n = 37;
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = |m: usize| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m as u64) as usize
+        };
+        let mut e: Vec<(usize, usize, usize)> = (0..500)
+            .map(|t| {
+                let (a, b) = (next(n), next(n));
+                (a.max(b), a.min(b), t)
+            })
+            .collect();
+        // Repeated positions, and the diagonals after the triplets.
+        let again: Vec<_> = e[..100].iter().map(|&(c, r, t)| (c, r, 500 + t)).collect();
+        e.extend(again);
+        e.extend((0..n).map(|k| (k, k, NONE)));
+        let mut want = e.clone();
+        want.sort_unstable();
+        assert_eq!(by_key(&by_key(&e, n, |x| x.1), n, |x| x.0), want);
+    }
 }

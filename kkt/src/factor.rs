@@ -32,10 +32,12 @@ pub struct Factor {
     ax: Vec<f64>,
     lx: Vec<f64>,
     dinv: Vec<f64>,
+    /// The numeric phase's values: pivots, then L's entries unscaled
+    /// ([`Analysis`]'s `wmap`).
+    w: Vec<f64>,
     inertia: Option<Inertia>,
     norm_inf: f64,
     // Workspaces.
-    y: Vec<f64>,
     x: Vec<f64>,
     r: Vec<f64>,
     dx: Vec<f64>,
@@ -50,9 +52,9 @@ impl Factor {
             ax: vec![0.0; analysis.ai.len()],
             lx: vec![0.0; nl],
             dinv: vec![0.0; n],
+            w: vec![0.0; n + nl],
             inertia: None,
             norm_inf: 0.0,
-            y: vec![0.0; n],
             x: vec![0.0; n],
             r: vec![0.0; n],
             dx: vec![0.0; n],
@@ -65,25 +67,14 @@ impl Factor {
         &self.a
     }
 
-    /// Sums the triplet `values` into the permuted upper triangle (duplicates
-    /// add up), refusing a wrong count or a value that is not finite.
-    fn load(&mut self, values: &[f64]) -> Result<(), Error> {
-        let map = &self.a.map;
-        if values.len() != map.len() {
-            return Err(Error::Dimension {
-                what: "values",
-                expected: map.len(),
-                got: values.len(),
-            });
-        }
+    /// Sums the triplet `values` (checked by [`Self::factor`]) into the
+    /// permuted upper triangle, duplicates adding up: the matrix the
+    /// refinement's residuals are taken against.
+    fn load(&mut self, values: &[f64]) {
         self.ax.iter_mut().for_each(|v| *v = 0.0);
-        for (t, (&v, &pos)) in values.iter().zip(map).enumerate() {
-            if !v.is_finite() {
-                return Err(Error::NotFinite { entry: t, value: v });
-            }
+        for (&v, &pos) in values.iter().zip(&self.a.map) {
             self.ax[pos] += v;
         }
-        Ok(())
     }
 
     /// Factors the matrix whose triplet values (in the analysis' order) are
@@ -91,39 +82,33 @@ impl Factor {
     pub fn factor(&mut self, values: &[f64]) -> Result<Inertia, Error> {
         self.inertia = None;
         let a = Arc::clone(&self.a);
-        self.load(values)?;
+        if values.len() != a.wmap.len() {
+            return Err(Error::Dimension {
+                what: "values",
+                expected: a.wmap.len(),
+                got: values.len(),
+            });
+        }
+        let n = a.n;
+        self.w.fill(0.0);
+        for (t, (&v, &at)) in values.iter().zip(&a.wmap).enumerate() {
+            if !v.is_finite() {
+                return Err(Error::NotFinite { entry: t, value: v });
+            }
+            self.w[at as usize] += v;
+        }
         if self.settings.check_residual {
+            self.load(values);
             self.norm_inf = self.row_norm_inf();
         }
+        let w = &mut self.w;
         let tiny = self.settings.pivot_tol;
         let eps = self.settings.static_reg;
         let mut inertia = Inertia::default();
-        let Self {
-            ax, lx, dinv, y, ..
-        } = self;
-        // Up-looking: row k of L by a sparse triangular solve with column k
-        // of the upper triangle (its diagonal last), in the order of row k's
-        // pattern, then the pivot d_k.
-        for k in 0..a.n {
-            let diag = a.ap[k + 1] - 1;
-            // Zipped slices, not indices: no bounds check on li, lx and ai
-            // in the loops that are the factor's time (6 % fewer
-            // instructions here, 15 % in the solves; callgrind on M2's RTI).
-            for (&i, &v) in a.ai[a.ap[k]..diag].iter().zip(&ax[a.ap[k]..diag]) {
-                y[i] = v;
-            }
-            let mut d = ax[diag] + a.sign[k] * eps;
-            let row = a.rp[k]..a.rp[k + 1];
-            for (&c, &at) in a.rc[row.clone()].iter().zip(&a.rq[row]) {
-                let yc = std::mem::take(&mut y[c]);
-                let col = a.lp[c]..at;
-                for (&i, &l) in a.li[col.clone()].iter().zip(&lx[col]) {
-                    y[i] -= l * yc;
-                }
-                let l = yc * dinv[c];
-                lx[at] = l;
-                d -= yc * l;
-            }
+        // Right-looking, column by column: the pivot, the column scaled by
+        // it, then its updates of the columns to its right.
+        for j in 0..n {
+            let mut d = w[j] + a.sign[j] * eps;
             if !d.is_finite() {
                 return Err(Error::NotFinite {
                     entry: usize::MAX,
@@ -134,14 +119,25 @@ impl Factor {
                 inertia.zero += 1;
                 // Go on with a pivot of the expected sign so that the
                 // factor stays usable (the caller learns it is singular).
-                let s = if a.sign[k] < 0.0 { -1.0 } else { 1.0 };
+                let s = if a.sign[j] < 0.0 { -1.0 } else { 1.0 };
                 d = s * tiny.max(eps).max(f64::MIN_POSITIVE);
             } else if d > 0.0 {
                 inertia.positive += 1;
             } else {
                 inertia.negative += 1;
             }
-            dinv[k] = 1.0 / d;
+            let dinv = 1.0 / d;
+            self.dinv[j] = dinv;
+            let col = a.lp[j]..a.lp[j + 1];
+            for (l, &v) in self.lx[col.clone()]
+                .iter_mut()
+                .zip(&w[n + col.start..n + col.end])
+            {
+                *l = v * dinv;
+            }
+            for &[t, p, q] in &a.updates[a.up[j]..a.up[j + 1]] {
+                w[t as usize] -= self.lx[p as usize] * w[n + q as usize];
+            }
         }
         self.inertia = Some(inertia);
         Ok(inertia)
@@ -230,26 +226,21 @@ impl Factor {
         Ok(out)
     }
 
-    /// x ← L⁻ᵀ D⁻¹ L⁻¹ x (permuted order).
+    /// x ← L⁻ᵀ D⁻¹ L⁻¹ x (permuted order), each triangle in one pass over
+    /// L's entries: forwards, x_c is final when its column's entries come
+    /// (every entry of row c lies in an earlier column); backwards, likewise
+    /// x_r.
     fn ldl_solve(&self, x: &mut [f64]) {
         let a = &self.a;
-        for i in 0..a.n {
-            let xi = x[i];
-            let col = a.lp[i]..a.lp[i + 1];
-            for (&r, &l) in a.li[col.clone()].iter().zip(&self.lx[col]) {
-                x[r] -= l * xi;
-            }
+        let entries = || a.li.iter().zip(&a.lcol).zip(&self.lx);
+        for ((&r, &c), &l) in entries() {
+            x[r as usize] -= l * x[c as usize];
         }
         for (xi, d) in x.iter_mut().zip(&self.dinv) {
             *xi *= d;
         }
-        for i in (0..a.n).rev() {
-            let col = a.lp[i]..a.lp[i + 1];
-            let s = a.li[col.clone()]
-                .iter()
-                .zip(&self.lx[col])
-                .fold(x[i], |s, (&r, &l)| s - l * x[r]);
-            x[i] = s;
+        for ((&r, &c), &l) in entries().rev() {
+            x[c as usize] -= l * x[r as usize];
         }
     }
 

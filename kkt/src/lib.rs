@@ -4,9 +4,11 @@
 //! triangle, duplicates summed), then refactored with new values many times.
 //! - [`Analysis`]: once per pattern — an AMD fill-reducing ordering (or the
 //!   natural one when it fills less), the elimination tree, the factor's
-//!   structure (each column's rows and each row's columns: the numeric
-//!   phase walks no tree), and where each triplet lands.
-//! - [`Factor`]: per matrix — an up-looking LDLᵀ without pivoting of the
+//!   structure, where each triplet lands, and the factor's schedule: each
+//!   column's Schur-complement updates as a flat list (our KKT systems'
+//!   columns of L hold 2 to 3 entries, so loops per column and per row of
+//!   L cost more than their arithmetic; the numeric phase walks no tree).
+//! - [`Factor`]: per matrix — a right-looking LDLᵀ without pivoting of the
 //!   *quasi-definite* matrix `A + diag(σ_i ε)`, where σ_i = +1 on primal rows
 //!   and −1 on constraint rows (the [`Analysis`]'s signs). A quasi-definite
 //!   matrix has an LDLᵀ for every symmetric ordering, so the ordering can be
@@ -108,4 +110,8 @@ pub enum Error {
     Ordering(String),
     #[error("the matrix is too large ({0} non-zeros in the factor)")]
     TooLarge(usize),
+    #[error("the matrix's order {0} is more than 2³² − 1 (L's row indices are 32-bit)")]
+    Order(usize),
+    #[error("symbolic factorization: {0}")]
+    Symbolic(String),
 }
