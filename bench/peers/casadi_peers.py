@@ -13,10 +13,11 @@ tactool (the caller compares objectives).
 Usage: casadi_peers.py --solver ipopt|fatrop [--runs R] [--steps 40]
                        [--horizons 80,160,320,640] [--serve]
 
-With --serve it builds its solvers, prints `ready`, then runs one round of
-every case for each line read on stdin and prints that round's solves as
-one JSON line (`tactool bench solver` interleaves its rounds with ours, so
-that both meet the same machine); it ends at end of input.
+With --serve it builds its solvers, prints `ready`, then for each line read
+on stdin runs one group of cases and prints their solves as one JSON line:
+`mpc` (R1, M1 from it and the M2 steps) or a horizon N (R1 at N). `tactool
+bench solver` runs each group with our solver and then with the peers, so
+that both meet the machine in the same seconds; it ends at end of input.
 """
 import argparse
 import json
@@ -286,15 +287,25 @@ def record(r):
     return {k: r[k] for k in ("ms", "iterations", "objective", "ok", "status")}
 
 
+def group(ocps, name, steps):
+    """One group of cases (`mpc`: R1, M1 and `steps` of M2; a horizon N: R1
+    at N): each case's solves, recorded."""
+    if name == "mpc":
+        pl = plan(ocps[160])
+        m1, m2 = mpc_cases(ocps[160], pl, steps)
+        cases = {"R1": [pl], "M1": [m1], "M2": m2}
+    else:
+        n = int(name)
+        cases = {f"R1 N={n}": [plan(ocps[n])]}
+    return {k: [record(r) for r in rs] for k, rs in cases.items()}
+
+
 def one_round(ocps, horizons, steps):
-    """One solve of R1 and M1, `steps` of M2, one of R1 at each of `horizons`:
-    each case's solves, recorded."""
-    pl = plan(ocps[160])
-    m1, m2 = mpc_cases(ocps[160], pl, steps)
-    cases = {"R1": [pl], "M1": [m1], "M2": m2}
-    for n in horizons:
-        cases[f"R1 N={n}"] = [plan(ocps[n])]
-    return {name: [record(r) for r in rs] for name, rs in cases.items()}
+    """Every group once."""
+    out = {}
+    for name in ["mpc"] + [str(n) for n in horizons]:
+        out.update(group(ocps, name, steps))
+    return out
 
 
 def summary(results, first=1):
@@ -324,8 +335,12 @@ def main():
     ocps = {n: Ocp(R1, n, a.solver) for n in {160, *horizons}}
     if a.serve:
         print("ready", flush=True)
-        for _ in sys.stdin:
-            print(json.dumps({"cases": one_round(ocps, horizons, a.steps)}), flush=True)
+        for line in sys.stdin:
+            name = line.strip()
+            if name != "mpc" and not (name.isdigit() and int(name) in ocps):
+                print(json.dumps({"error": f"no group {name!r}"}), flush=True)
+                continue
+            print(json.dumps({"cases": group(ocps, name, a.steps)}), flush=True)
         return
     rounds = [one_round(ocps, horizons, a.steps) for _ in range(a.runs)]
     firsts = {"M2": a.steps}

@@ -159,14 +159,46 @@ impl RtiRow {
 /// A case's name and its reports.
 type NamedCase = (String, Vec<Report>);
 
-/// One round of our cases with one linear solver: each case's reports in
-/// order (R1, M1, M2's steps, R1 at the other horizons), and M2's steps in
-/// RTI from the same plan.
-fn our_round(
+/// A group of cases that ours and the peers run back to back: R1 with M1
+/// and M2 from its plan, or R1 at one more horizon.
+#[derive(Debug, Clone, Copy)]
+enum Group {
+    Mpc,
+    Horizon(usize),
+}
+
+impl Group {
+    fn all(a: &SolverBench) -> Vec<Self> {
+        std::iter::once(Self::Mpc)
+            .chain(a.horizons.iter().map(|&n| Self::Horizon(n)))
+            .collect()
+    }
+    /// The peer's name of the group.
+    fn request(self) -> String {
+        match self {
+            Self::Mpc => "mpc".into(),
+            Self::Horizon(n) => n.to_string(),
+        }
+    }
+}
+
+/// One group with one linear solver: each case's reports in order (R1,
+/// M1, M2's steps; or R1 at N), and for `Mpc` M2's steps in RTI from the
+/// same plan.
+fn our_group(
     sc: &Scenario,
     a: &SolverBench,
     opts: &SolveOptions,
+    g: Group,
 ) -> anyhow::Result<(Vec<NamedCase>, Vec<Report>)> {
+    let n = match g {
+        Group::Horizon(n) => {
+            let sc_n = sc.clone().with_horizon(n)?;
+            let r1 = vec![plan(&sc_n, opts)?.report];
+            return Ok((vec![(format!("R1 N={n}"), r1)], Vec::new()));
+        }
+        Group::Mpc => sc.horizon,
+    };
     let ls = opts.linear_solver;
     let rti_opts = SolveOptions {
         scheme: crate::model::rti::Scheme::Rti,
@@ -175,7 +207,7 @@ fn our_round(
     let p = plan(sc, opts)?.report;
     anyhow::ensure!(
         p.outcome == Outcome::Solved,
-        "R1 plan not solved with {ls}: {}",
+        "R1 (N = {n}) not solved with {ls}: {}",
         p.ipopt_status
     );
     let m1_m2 = |o: &SolveOptions| {
@@ -190,15 +222,11 @@ fn our_round(
         )
     };
     let (cases, rti) = (m1_m2(opts)?, m1_m2(&rti_opts)?);
-    let mut out = vec![
+    let out = vec![
         ("R1".to_owned(), vec![p]),
         ("M1".to_owned(), vec![cases.m1]),
         ("M2".to_owned(), cases.m2),
     ];
-    for &n in &a.horizons {
-        let sc_n = sc.clone().with_horizon(n)?;
-        out.push((format!("R1 N={n}"), vec![plan(&sc_n, opts)?.report]));
-    }
     Ok((out, rti.m2))
 }
 
@@ -239,8 +267,8 @@ fn peer_script() -> Option<PathBuf> {
     .find(|p| p.exists())
 }
 
-/// A peer script in `--serve` mode: its solvers built once, one round of
-/// every case per request, so that its rounds alternate with ours.
+/// A peer script in `--serve` mode: its solvers built once, one group of
+/// cases per request, so that it runs each group right after ours.
 struct Peer {
     label: String,
     child: std::process::Child,
@@ -297,12 +325,12 @@ impl Peer {
         }
     }
 
-    /// Runs one round and keeps its solves.
-    fn round(&mut self) -> Result<(), String> {
+    /// Runs one group and keeps its solves.
+    fn run(&mut self, g: Group) -> Result<(), String> {
         use std::io::Write;
-        writeln!(self.stdin, "round").map_err(|e| format!("the peer's stdin: {e}"))?;
+        writeln!(self.stdin, "{}", g.request()).map_err(|e| format!("the peer's stdin: {e}"))?;
         let l = self.line()?;
-        let r = serde_json::from_str(&l).map_err(|e| format!("peer output: {e}"))?;
+        let r = serde_json::from_str(&l).map_err(|e| format!("peer output ({}): {e}", l.trim()))?;
         self.rounds.push(r);
         Ok(())
     }
@@ -342,6 +370,22 @@ impl Drop for Peer {
     }
 }
 
+/// Runs group `g` on each peer; a peer that fails is dropped and named.
+fn run_peers(peers: &mut Vec<Peer>, g: Group, skipped: &mut Vec<String>, progress: &mut Progress) {
+    let mut i = 0;
+    while i < peers.len() {
+        let label = peers[i].label.clone();
+        match peers[i].run(g) {
+            Ok(()) => i += 1,
+            Err(e) => {
+                skipped.push(format!("{label}: {e}"));
+                peers.remove(i);
+            }
+        }
+        progress.step(&format!("{} with {label}", g.request()));
+    }
+}
+
 /// `bench solver`'s cases (R1, M1, M2, R1 at other horizons) with every
 /// linear solver, beside the peers when asked.
 pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::Result<Output> {
@@ -355,44 +399,39 @@ pub fn measure(sc: &Scenario, a: &SolverBench, base: &SolveOptions) -> anyhow::R
             }
         }
     }
-    let lss = LinearSolver::available();
-    let mut progress = Progress::new(a.runs * (lss.len() + peers.len()));
+    // The default linear solver first, beside the peers; the others after.
+    let mut lss = LinearSolver::available();
+    lss.sort_by_key(|&ls| ls != base.linear_solver);
+    let groups = Group::all(a);
+    let mut progress = Progress::new(a.runs * groups.len() * (lss.len() + peers.len()));
     let mut reports: BTreeMap<&str, Vec<NamedCase>> = BTreeMap::new();
     let mut m2_rti = Vec::new();
-    // Round by round, ours then each peer's, so that a slow spell of this
-    // machine falls on both sides of a ratio alike.
+    // Each group by ours, then by each peer, then by our other linear
+    // solvers: the default's time and the peers' are seconds apart, so
+    // that a slow spell of this machine falls on both sides of a ratio.
     for _ in 0..a.runs {
-        // Our LDLᵀ needs LSL (Ipopt 3.11); with another Ipopt its column is empty.
-        for &ls in &lss {
-            let opts = SolveOptions {
-                linear_solver: ls,
-                ..base.clone()
-            };
-            let (cases, rti) = our_round(sc, a, &opts)?;
-            if ls == base.linear_solver {
-                m2_rti.extend(rti);
-            }
-            let acc = reports.entry(ls.name()).or_default();
-            if acc.is_empty() {
-                *acc = cases;
-            } else {
-                for ((_, all), (_, more)) in acc.iter_mut().zip(cases) {
-                    all.extend(more);
+        for &g in &groups {
+            for (k, &ls) in lss.iter().enumerate() {
+                let opts = SolveOptions {
+                    linear_solver: ls,
+                    ..base.clone()
+                };
+                let (cases, rti) = our_group(sc, a, &opts, g)?;
+                if ls == base.linear_solver {
+                    m2_rti.extend(rti);
+                }
+                let acc = reports.entry(ls.name()).or_default();
+                for (name, more) in cases {
+                    match acc.iter_mut().find(|(n, _)| *n == name) {
+                        Some((_, all)) => all.extend(more),
+                        None => acc.push((name, more)),
+                    }
+                }
+                progress.step(&format!("{} with {ls}", g.request()));
+                if k == 0 {
+                    run_peers(&mut peers, g, &mut skipped, &mut progress);
                 }
             }
-            progress.step(&format!("R1, M1, M2 with {ls}"));
-        }
-        let mut i = 0;
-        while i < peers.len() {
-            let label = peers[i].label.clone();
-            match peers[i].round() {
-                Ok(()) => i += 1,
-                Err(e) => {
-                    skipped.push(format!("{label}: {e}"));
-                    peers.remove(i);
-                }
-            }
-            progress.step(&label);
         }
     }
     let mut order = Vec::new();
