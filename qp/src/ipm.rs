@@ -17,18 +17,15 @@ use crate::structure::{Compressed, HPlace, Structure, FIXED};
 use crate::{Error, Qp, Settings, Solution, INFINITY, MAX_COMPONENT};
 use kkt::Factor;
 
-/// Where an inequality lives: a free variable or a kept row.
-#[derive(Clone, Copy)]
-pub(crate) enum On {
-    Var(usize),
-    Row(usize),
-}
-
 /// The inequalities' bounds, slacks and multipliers (a side without a bound
-/// has s = z = 0 and takes no part).
+/// has s = z = 0 and takes no part). The bounded free variables come first
+/// (`nv` of them), then the bounded rows: the loops over each kind need no
+/// branch on it.
 #[derive(Clone, Default)]
 pub(crate) struct Items {
-    pub on: Vec<On>,
+    /// Item k's free variable (k < nv) or kept row (k ≥ nv).
+    pub at: Vec<usize>,
+    pub nv: usize,
     pub lo: Vec<f64>,
     pub hi: Vec<f64>,
     s_l: Vec<f64>,
@@ -54,7 +51,7 @@ impl Items {
     }
     /// The inverse slacks at the iterate.
     fn invert(&mut self) {
-        let k = self.on.len();
+        let k = self.at.len();
         self.inv_l.resize(k, 0.0);
         self.inv_u.resize(k, 0.0);
         for i in 0..k {
@@ -88,7 +85,6 @@ pub(crate) struct Prep {
     pub b: Vec<f64>,
     /// Bounded free variables, then bounded inequality rows (no s, z yet).
     pub items: Items,
-    pub var_item: Vec<Option<usize>>,
     pub row_item: Vec<Option<usize>>,
     pub q_norm: f64,
     pub p_norm: f64,
@@ -96,7 +92,7 @@ pub(crate) struct Prep {
 
 impl Prep {
     fn new(st: &Structure, qp: &Qp, min_curvature: f64) -> Self {
-        let (nf, nr) = (st.free.len(), st.rows.len());
+        let nr = st.rows.len();
         let hlen = st.comp_at.last().map_or(0, |&at| {
             let k = st.comps.last().map_or(0, Vec::len);
             at + k * (k + 1) / 2
@@ -149,23 +145,22 @@ impl Prep {
             }
         }
         let mut items = Items::default();
-        let mut var_item = vec![None; nf];
         let mut row_item = vec![None; nr];
         for (fi, &j) in st.free.iter().enumerate() {
             if st.var_class[j] != 0 {
-                var_item[fi] = Some(items.on.len());
-                items.on.push(On::Var(fi));
+                items.at.push(fi);
                 items.lo.push(qp.x_lo[j]);
                 items.hi.push(qp.x_hi[j]);
             }
         }
+        items.nv = items.at.len();
         let mut b = vec![0.0; nr];
         for (t, &r) in st.rows.iter().enumerate() {
             if st.row_class[r] == FIXED {
                 b[t] = qp.a_lo[r];
             } else {
-                row_item[t] = Some(items.on.len());
-                items.on.push(On::Row(t));
+                row_item[t] = Some(items.at.len());
+                items.at.push(t);
                 items.lo.push(qp.a_lo[r]);
                 items.hi.push(qp.a_hi[r]);
             }
@@ -189,7 +184,6 @@ impl Prep {
             a_off,
             b,
             items,
-            var_item,
             row_item,
             q_norm,
             p_norm,
@@ -257,8 +251,6 @@ struct System<'a> {
     st: &'a Structure,
     ops: &'a Ops<'a>,
     items: &'a Items,
-    var_item: &'a [Option<usize>],
-    row_item: &'a [Option<usize>],
 }
 
 impl System<'_> {
@@ -273,7 +265,7 @@ impl System<'_> {
         s: &mut Step,
     ) -> Result<(), Error> {
         let (st, items) = (self.st, self.items);
-        let (nf, ni) = (st.free.len(), items.on.len());
+        let (nf, ni) = (st.free.len(), items.at.len());
         // A side without a bound has rc = r = z = 1/s = 0: no branches.
         let (z_l, z_u, inv_l, inv_u) = (
             &items.z_l[..ni],
@@ -285,13 +277,19 @@ impl System<'_> {
         for (k, g) in work.g[..ni].iter_mut().enumerate() {
             *g = (rc_l[k] - z_l[k] * r_l[k]) * inv_l[k] - (rc_u[k] - z_u[k] * r_u[k]) * inv_u[k];
         }
-        let g = &work.g;
+        let nv = items.nv;
+        let (g_var, g_row) = work.g[..ni].split_at(nv);
+        let (var_at, row_at) = items.at.split_at(nv);
         let rhs = &mut work.rhs;
         rhs.clear();
-        rhs.extend((0..nf).map(|fi| -r.r_d[fi] + self.var_item[fi].map_or(0.0, |k| g[k])));
-        // A_Iᵀ g: the condensed rows' part of the right side.
-        for (n, k) in work.neg_g.iter_mut().zip(self.row_item) {
-            *n = k.map_or(0.0, |k| -g[k]);
+        rhs.extend(r.r_d[..nf].iter().map(|v| -v));
+        for (&fi, &g) in var_at.iter().zip(g_var) {
+            rhs[fi] += g;
+        }
+        // A_Iᵀ g: the condensed rows' part of the right side (an equality
+        // row's entry stays 0).
+        for (&t, &g) in row_at.iter().zip(g_row) {
+            work.neg_g[t] = -g;
         }
         self.ops.sub_atw(&work.neg_g, &mut rhs[..nf]);
         rhs.extend(st.eq.iter().map(|&t| -r.r_e[t]));
@@ -299,31 +297,42 @@ impl System<'_> {
         s.x.copy_from_slice(&rhs[..nf]);
         self.ops.ax_lin_into(&s.x, &mut work.adx);
         // −Δz_I = Σ A_I Δx − g of a condensed row.
-        for (t, k) in self.row_item.iter().enumerate() {
-            s.y[t] = k.map_or(0.0, |k| g[k] - work.sig[t] * work.adx[t]);
+        for (&t, &g) in row_at.iter().zip(g_row) {
+            s.y[t] = g - work.sig[t] * work.adx[t];
         }
         for (e, &t) in st.eq.iter().enumerate() {
             s.y[t] = -rhs[nf + e];
         }
         Ops::values_into(items, &s.x, &work.adx, &mut work.dv);
-        let dv = &work.dv;
+        let dv = &work.dv[..ni];
+        let (lo, hi) = (&items.lo[..ni], &items.hi[..ni]);
+        let (ds_l, ds_u) = (&mut s.s_l[..ni], &mut s.s_u[..ni]);
+        let (dz_l, dz_u) = (&mut s.z_l[..ni], &mut s.z_u[..ni]);
         for k in 0..ni {
-            s.s_l[k] = if items.has_lo(k) { dv[k] + r_l[k] } else { 0.0 };
-            s.s_u[k] = if items.has_hi(k) { r_u[k] - dv[k] } else { 0.0 };
-            s.z_l[k] = (rc_l[k] - z_l[k] * s.s_l[k]) * inv_l[k];
-            s.z_u[k] = (rc_u[k] - z_u[k] * s.s_u[k]) * inv_u[k];
-            // A row's Δz_lo − Δz_hi is Σ A Δx − g (−Δz_I): from Δs it
-            // would carry the solve's error times Σ once more. The side
-            // with the larger Σ takes the difference.
-            if let On::Row(t) = items.on[k] {
-                let dz = s.y[t];
-                let (lo, hi) = (items.has_lo(k), items.has_hi(k));
-                let lo_active = lo && (!hi || z_l[k] * inv_l[k] >= z_u[k] * inv_u[k]);
-                if lo_active {
-                    s.z_l[k] = dz + s.z_u[k];
-                } else {
-                    s.z_u[k] = s.z_l[k] - dz;
-                }
+            // r = 0 on a side without a bound, and so Δs = Δz = 0 there.
+            ds_l[k] = if lo[k] > -INFINITY {
+                dv[k] + r_l[k]
+            } else {
+                0.0
+            };
+            ds_u[k] = if hi[k] < INFINITY {
+                r_u[k] - dv[k]
+            } else {
+                0.0
+            };
+            dz_l[k] = (rc_l[k] - z_l[k] * ds_l[k]) * inv_l[k];
+            dz_u[k] = (rc_u[k] - z_u[k] * ds_u[k]) * inv_u[k];
+        }
+        // A row's Δz_lo − Δz_hi is Σ A Δx − g (−Δz_I): from Δs it would
+        // carry the solve's error times Σ once more. The side with the
+        // larger Σ takes the difference.
+        for k in items.nv..ni {
+            let dz = s.y[items.at[k]];
+            let (l, h) = (lo[k] > -INFINITY, hi[k] < INFINITY);
+            if l && (!h || z_l[k] * inv_l[k] >= z_u[k] * inv_u[k]) {
+                dz_l[k] = dz + dz_u[k];
+            } else {
+                dz_u[k] = dz_l[k] - dz;
             }
         }
         Ok(())
@@ -435,12 +444,11 @@ impl Solver {
             a_off,
             b,
             mut items,
-            var_item,
             row_item,
             q_norm,
             p_norm,
         } = prep;
-        let ni = items.on.len();
+        let ni = items.at.len();
         let a_free = FreeA::new(st, &qp.a);
         let ops = Ops {
             st,
@@ -509,54 +517,53 @@ impl Solver {
             // Residuals at the iterate.
             ops.ax_into(&x, &mut ax);
             Ops::values_into(&items, &x, &ax, &mut v);
+            let nv = items.nv;
+            let (var_at, row_at) = items.at.split_at(nv);
+            let dz = |k: usize| items.z_l[k] - items.z_u[k];
             w.copy_from_slice(&y);
-            for (t, k) in row_item.iter().enumerate() {
-                if let Some(k) = *k {
-                    w[t] = items.z_l[k] - items.z_u[k];
-                }
+            for (i, &t) in row_at.iter().enumerate() {
+                w[t] = dz(nv + i);
             }
             ops.hx_into(&x, &mut r_d);
             r_d.iter_mut().zip(&q_eff).for_each(|(r, q)| *r += q);
             ops.sub_atw(&w, &mut r_d);
-            for (fi, k) in var_item.iter().enumerate() {
-                if let Some(k) = *k {
-                    r_d[fi] -= items.z_l[k] - items.z_u[k];
-                }
+            for (k, &fi) in var_at.iter().enumerate() {
+                r_d[fi] -= dz(k);
             }
-            for k in 0..ni {
-                r_l[k] = if items.has_lo(k) {
-                    v[k] - items.lo[k] - items.s_l[k]
-                } else {
-                    0.0
-                };
-                r_u[k] = if items.has_hi(k) {
-                    items.hi[k] - v[k] - items.s_u[k]
-                } else {
-                    0.0
-                };
+            {
+                let (lo, hi, v) = (&items.lo[..ni], &items.hi[..ni], &v[..ni]);
+                let (s_l, s_u) = (&items.s_l[..ni], &items.s_u[..ni]);
+                let (r_l, r_u) = (&mut r_l[..ni], &mut r_u[..ni]);
+                for k in 0..ni {
+                    r_l[k] = if lo[k] > -INFINITY {
+                        v[k] - lo[k] - s_l[k]
+                    } else {
+                        0.0
+                    };
+                    r_u[k] = if hi[k] < INFINITY {
+                        hi[k] - v[k] - s_u[k]
+                    } else {
+                        0.0
+                    };
+                }
             }
             let mu = mean_complementarity(&items, None, n_comp);
             let inf = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            for t in 0..nr {
-                r_e[t] = if row_item[t].is_none() {
-                    ax[t] - b[t]
-                } else {
-                    0.0
-                };
+            // Only the equality rows' entries are set (the others stay 0).
+            for &t in &st.eq {
+                r_e[t] = ax[t] - b[t];
             }
             let res_p = inf(&r_e).max(inf(&r_l)).max(inf(&r_u)) / p_norm;
             let converged = inf(&r_d) / q_norm <= set.tol && res_p <= set.tol && mu <= set.tol;
             // The KKT matrix at the iterate (also the tangent's, at the end).
             items.invert();
-            for (t, k) in row_item.iter().enumerate() {
-                work.sig[t] = k.map_or(0.0, |k| row_sigma(items.sigma(k)));
+            for (i, &t) in items.at[nv..].iter().enumerate() {
+                work.sig[t] = row_sigma(items.sigma(nv + i));
             }
             assemble_kkt(st, &hblk, &cond, &work.sig, &mut vals);
-            for (fi, k) in var_item.iter().enumerate() {
-                if let Some(k) = *k {
-                    let (c, i) = st.diag_of[fi];
-                    vals[st.comp_at[c] + i * (i + 1) / 2 + i] += items.sigma(k);
-                }
+            for (k, &fi) in items.at[..nv].iter().enumerate() {
+                let (c, i) = st.diag_of[fi];
+                vals[st.comp_at[c] + i * (i + 1) / 2 + i] += items.sigma(k);
             }
             factor.factor(&vals)?;
             if converged {
@@ -576,14 +583,16 @@ impl Solver {
                 st,
                 ops: &ops,
                 items: &items,
-                var_item: &var_item,
-                row_item: &row_item,
             };
             // Predictor (σ = 0), then the corrector with its second-order term.
-            for k in 0..ni {
-                rc_l[k] = -items.s_l[k] * items.z_l[k];
-                rc_u[k] = -items.s_u[k] * items.z_u[k];
-            }
+            let products = |s: &[f64], z: &[f64], rc: &mut [f64]| {
+                rc.iter_mut()
+                    .zip(s)
+                    .zip(z)
+                    .for_each(|((r, s), z)| *r = -s * z);
+            };
+            products(&items.s_l[..ni], &items.z_l[..ni], &mut rc_l[..ni]);
+            products(&items.s_u[..ni], &items.z_u[..ni], &mut rc_u[..ni]);
             sys.newton(factor, &residuals, (&rc_l, &rc_u), &mut work, &mut aff)?;
             let a_aff = max_step(&items, &aff, 1.0);
             let mu_aff = mean_complementarity(&items, Some((&aff, a_aff)), n_comp);
@@ -592,17 +601,34 @@ impl Solver {
             } else {
                 0.0
             };
-            for k in 0..ni {
-                rc_l[k] = if items.has_lo(k) {
-                    sigma * mu - items.s_l[k] * items.z_l[k] - aff.s_l[k] * aff.z_l[k]
-                } else {
-                    0.0
-                };
-                rc_u[k] = if items.has_hi(k) {
-                    sigma * mu - items.s_u[k] * items.z_u[k] - aff.s_u[k] * aff.z_u[k]
-                } else {
-                    0.0
-                };
+            {
+                let (lo, hi) = (&items.lo[..ni], &items.hi[..ni]);
+                let (s_l, z_l, s_u, z_u) = (
+                    &items.s_l[..ni],
+                    &items.z_l[..ni],
+                    &items.s_u[..ni],
+                    &items.z_u[..ni],
+                );
+                let (a_sl, a_zl, a_su, a_zu) = (
+                    &aff.s_l[..ni],
+                    &aff.z_l[..ni],
+                    &aff.s_u[..ni],
+                    &aff.z_u[..ni],
+                );
+                let (rc_l, rc_u) = (&mut rc_l[..ni], &mut rc_u[..ni]);
+                let target = sigma * mu;
+                for k in 0..ni {
+                    rc_l[k] = if lo[k] > -INFINITY {
+                        target - s_l[k] * z_l[k] - a_sl[k] * a_zl[k]
+                    } else {
+                        0.0
+                    };
+                    rc_u[k] = if hi[k] < INFINITY {
+                        target - s_u[k] * z_u[k] - a_su[k] * a_zu[k]
+                    } else {
+                        0.0
+                    };
+                }
             }
             sys.newton(factor, &residuals, (&rc_l, &rc_u), &mut work, &mut step)?;
             let alpha = max_step(&items, &step, set.to_boundary);
@@ -611,11 +637,13 @@ impl Solver {
             }
             x.iter_mut().zip(&step.x).for_each(|(a, d)| *a += alpha * d);
             y.iter_mut().zip(&step.y).for_each(|(a, d)| *a += alpha * d);
-            for k in 0..ni {
-                items.s_l[k] += alpha * step.s_l[k];
-                items.z_l[k] += alpha * step.z_l[k];
-                items.s_u[k] += alpha * step.s_u[k];
-                items.z_u[k] += alpha * step.z_u[k];
+            for (v, d) in [
+                (&mut items.s_l, &step.s_l),
+                (&mut items.z_l, &step.z_l),
+                (&mut items.s_u, &step.s_u),
+                (&mut items.z_u, &step.z_u),
+            ] {
+                v.iter_mut().zip(d).for_each(|(a, d)| *a += alpha * d);
             }
         }
         let solution = ops.solution(qp, &x, &y, &items, &row_item, &p, iterations, projected);
@@ -699,7 +727,7 @@ impl Solver {
         let dv = ops.values(&last.items, &dx);
         let mut items = last.items.clone();
         let (mut primal, mut dual) = (0.0f64, 0.0f64);
-        for k in 0..items.on.len() {
+        for k in 0..items.at.len() {
             if items.has_lo(k) {
                 let ds = dv[k];
                 items.z_l[k] -= items.z_l[k] * ds / items.s_l[k];
@@ -751,7 +779,7 @@ fn mean_complementarity(it: &Items, step: Option<(&Step, f64)>, n: usize) -> f64
     if n == 0 {
         return 0.0;
     }
-    let k = it.on.len();
+    let k = it.at.len();
     let (s_l, z_l, s_u, z_u) = (&it.s_l[..k], &it.z_l[..k], &it.s_u[..k], &it.z_u[..k]);
     let sum = match step {
         None => (0..k)
@@ -781,19 +809,16 @@ fn max_step(it: &Items, d: &Step, tau: f64) -> f64 {
             a = -tau * v / dv;
         }
     };
-    // Every slice cut to the items' count: no bounds check in the loop.
-    let k = it.on.len();
+    // Every slice cut to the items' count: no bounds check in the loop. A
+    // side without a bound has v = Δv = 0, which never limits α.
+    let k = it.at.len();
     let (s_l, z_l, s_u, z_u) = (&it.s_l[..k], &it.z_l[..k], &it.s_u[..k], &it.z_u[..k]);
     let (ds_l, dz_l, ds_u, dz_u) = (&d.s_l[..k], &d.z_l[..k], &d.s_u[..k], &d.z_u[..k]);
     for i in 0..k {
-        if it.has_lo(i) {
-            limit(s_l[i], ds_l[i]);
-            limit(z_l[i], dz_l[i]);
-        }
-        if it.has_hi(i) {
-            limit(s_u[i], ds_u[i]);
-            limit(z_u[i], dz_u[i]);
-        }
+        limit(s_l[i], ds_l[i]);
+        limit(z_l[i], dz_l[i]);
+        limit(s_u[i], ds_u[i]);
+        limit(z_u[i], dz_u[i]);
     }
     a
 }
@@ -886,15 +911,13 @@ impl Ops<'_> {
     }
     /// Each inequality's value, from x and A x.
     fn values_into(it: &Items, x: &[f64], ax: &[f64], out: &mut [f64]) {
-        for (o, on) in out.iter_mut().zip(&it.on) {
-            *o = match *on {
-                On::Var(fi) => x[fi],
-                On::Row(t) => ax[t],
-            };
-        }
+        let (vars, rows) = out.split_at_mut(it.nv);
+        let (v_at, r_at) = it.at.split_at(it.nv);
+        vars.iter_mut().zip(v_at).for_each(|(o, &fi)| *o = x[fi]);
+        rows.iter_mut().zip(r_at).for_each(|(o, &t)| *o = ax[t]);
     }
     fn values(&self, it: &Items, x: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; it.on.len()];
+        let mut out = vec![0.0; it.at.len()];
         Self::values_into(it, x, &self.ax(x), &mut out);
         out
     }
@@ -920,11 +943,9 @@ impl Ops<'_> {
             })
             .collect();
         let (mut z_lo, mut z_hi) = (vec![0.0; st.free.len()], vec![0.0; st.free.len()]);
-        for (k, on) in it.on.iter().enumerate() {
-            if let On::Var(fi) = *on {
-                z_lo[fi] = it.z_l[k];
-                z_hi[fi] = it.z_u[k];
-            }
+        for (k, &fi) in it.at[..it.nv].iter().enumerate() {
+            z_lo[fi] = it.z_l[k];
+            z_hi[fi] = it.z_u[k];
         }
         let mut s = assemble(st, qp, x, p, &lam, (&z_lo, &z_hi));
         s.iterations = iterations;
