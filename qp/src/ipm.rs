@@ -39,12 +39,22 @@ pub(crate) struct Items {
     inv_u: Vec<f64>,
 }
 
+/// Whether a lower bound `lo` is one (−INFINITY: none).
+fn is_lo(lo: f64) -> bool {
+    lo > -INFINITY
+}
+
+/// Whether an upper bound `hi` is one (INFINITY: none).
+fn is_hi(hi: f64) -> bool {
+    hi < INFINITY
+}
+
 impl Items {
     pub fn has_lo(&self, k: usize) -> bool {
-        self.lo[k] > -INFINITY
+        is_lo(self.lo[k])
     }
     pub fn has_hi(&self, k: usize) -> bool {
-        self.hi[k] < INFINITY
+        is_hi(self.hi[k])
     }
     fn sigma(&self, k: usize) -> f64 {
         self.z_l[k] * self.inv_l[k] + self.z_u[k] * self.inv_u[k]
@@ -85,7 +95,6 @@ pub(crate) struct Prep {
     pub b: Vec<f64>,
     /// Bounded free variables, then bounded inequality rows (no s, z yet).
     pub items: Items,
-    pub row_item: Vec<Option<usize>>,
     pub q_norm: f64,
     pub p_norm: f64,
 }
@@ -145,7 +154,6 @@ impl Prep {
             }
         }
         let mut items = Items::default();
-        let mut row_item = vec![None; nr];
         for (fi, &j) in st.free.iter().enumerate() {
             if st.var_class[j] != 0 {
                 items.at.push(fi);
@@ -159,7 +167,6 @@ impl Prep {
             if st.row_class[r] == FIXED {
                 b[t] = qp.a_lo[r];
             } else {
-                row_item[t] = Some(items.at.len());
                 items.at.push(t);
                 items.lo.push(qp.a_lo[r]);
                 items.hi.push(qp.a_hi[r]);
@@ -184,7 +191,6 @@ impl Prep {
             a_off,
             b,
             items,
-            row_item,
             q_norm,
             p_norm,
         }
@@ -310,16 +316,8 @@ impl System<'_> {
         let (dz_l, dz_u) = (&mut s.z_l[..ni], &mut s.z_u[..ni]);
         for k in 0..ni {
             // r = 0 on a side without a bound, and so Δs = Δz = 0 there.
-            ds_l[k] = if lo[k] > -INFINITY {
-                dv[k] + r_l[k]
-            } else {
-                0.0
-            };
-            ds_u[k] = if hi[k] < INFINITY {
-                r_u[k] - dv[k]
-            } else {
-                0.0
-            };
+            ds_l[k] = if is_lo(lo[k]) { dv[k] + r_l[k] } else { 0.0 };
+            ds_u[k] = if is_hi(hi[k]) { r_u[k] - dv[k] } else { 0.0 };
             dz_l[k] = (rc_l[k] - z_l[k] * ds_l[k]) * inv_l[k];
             dz_u[k] = (rc_u[k] - z_u[k] * ds_u[k]) * inv_u[k];
         }
@@ -328,7 +326,7 @@ impl System<'_> {
         // larger Σ takes the difference.
         for k in items.nv..ni {
             let dz = s.y[items.at[k]];
-            let (l, h) = (lo[k] > -INFINITY, hi[k] < INFINITY);
+            let (l, h) = (is_lo(lo[k]), is_hi(hi[k]));
             if l && (!h || z_l[k] * inv_l[k] >= z_u[k] * inv_u[k]) {
                 dz_l[k] = dz + dz_u[k];
             } else {
@@ -353,7 +351,6 @@ struct Last {
     x: Vec<f64>,
     y: Vec<f64>,
     items: Items,
-    row_item: Vec<Option<usize>>,
     solution: Solution,
 }
 
@@ -444,7 +441,6 @@ impl Solver {
             a_off,
             b,
             mut items,
-            row_item,
             q_norm,
             p_norm,
         } = prep;
@@ -464,8 +460,11 @@ impl Solver {
         let mut v0 = vec![0.0; ni];
         Ops::values_into(&items, &x, &ax0, &mut v0);
         let mu_0 = {
-            let eq = (0..nr).filter(|&t| row_item[t].is_none());
-            let e = eq.map(|t| (ax0[t] - b[t]).abs()).fold(0.0f64, f64::max);
+            let e = st
+                .eq
+                .iter()
+                .map(|&t| (ax0[t] - b[t]).abs())
+                .fold(0.0f64, f64::max);
             let e = (0..ni).fold(e, |e, k| {
                 e.max(items.lo[k] - v0[k]).max(v0[k] - items.hi[k])
             });
@@ -473,12 +472,12 @@ impl Solver {
         };
         for k in 0..ni {
             let (lo, hi) = (items.lo[k], items.hi[k]);
-            let sl = if lo > -INFINITY {
+            let sl = if is_lo(lo) {
                 (v0[k] - lo).max(S_MIN)
             } else {
                 0.0
             };
-            let su = if hi < INFINITY {
+            let su = if is_hi(hi) {
                 (hi - v0[k]).max(S_MIN)
             } else {
                 0.0
@@ -535,12 +534,12 @@ impl Solver {
                 let (s_l, s_u) = (&items.s_l[..ni], &items.s_u[..ni]);
                 let (r_l, r_u) = (&mut r_l[..ni], &mut r_u[..ni]);
                 for k in 0..ni {
-                    r_l[k] = if lo[k] > -INFINITY {
+                    r_l[k] = if is_lo(lo[k]) {
                         v[k] - lo[k] - s_l[k]
                     } else {
                         0.0
                     };
-                    r_u[k] = if hi[k] < INFINITY {
+                    r_u[k] = if is_hi(hi[k]) {
                         hi[k] - v[k] - s_u[k]
                     } else {
                         0.0
@@ -618,12 +617,12 @@ impl Solver {
                 let (rc_l, rc_u) = (&mut rc_l[..ni], &mut rc_u[..ni]);
                 let target = sigma * mu;
                 for k in 0..ni {
-                    rc_l[k] = if lo[k] > -INFINITY {
+                    rc_l[k] = if is_lo(lo[k]) {
                         target - s_l[k] * z_l[k] - a_sl[k] * a_zl[k]
                     } else {
                         0.0
                     };
-                    rc_u[k] = if hi[k] < INFINITY {
+                    rc_u[k] = if is_hi(hi[k]) {
                         target - s_u[k] * z_u[k] - a_su[k] * a_zu[k]
                     } else {
                         0.0
@@ -646,7 +645,7 @@ impl Solver {
                 v.iter_mut().zip(d).for_each(|(a, d)| *a += alpha * d);
             }
         }
-        let solution = ops.solution(qp, &x, &y, &items, &row_item, &p, iterations, projected);
+        let solution = ops.solution(qp, &x, &y, &items, &p, iterations, projected);
         self.last = Some(Last {
             hblk,
             h: qp.h.clone(),
@@ -657,7 +656,6 @@ impl Solver {
             x,
             y,
             items,
-            row_item,
             solution: solution.clone(),
         });
         Ok(solution)
@@ -707,9 +705,11 @@ impl Solver {
             a_off: &a_dp,
         };
         // A condensed row's right side −A_f Δp enters as −A_Iᵀ Σ A_f Δp.
-        let w: Vec<f64> = (0..nr)
-            .map(|t| last.row_item[t].map_or(0.0, |k| row_sigma(last.items.sigma(k)) * a_dp[t]))
-            .collect();
+        let mut w = vec![0.0; nr];
+        let nv = last.items.nv;
+        for (i, &t) in last.items.at[nv..].iter().enumerate() {
+            w[t] = row_sigma(last.items.sigma(nv + i)) * a_dp[t];
+        }
         ops.sub_atw(&w, &mut rhs[..nf]);
         for (e, &t) in st.eq.iter().enumerate() {
             rhs[nf + e] = -a_dp[t];
@@ -749,7 +749,6 @@ impl Solver {
             &x,
             &y,
             &items,
-            &last.row_item,
             &p,
             last.solution.iterations,
             last.solution.projected,
@@ -930,18 +929,16 @@ impl Ops<'_> {
         x: &[f64],
         y: &[f64],
         it: &Items,
-        row_item: &[Option<usize>],
         p: &[f64],
         iterations: usize,
         projected: usize,
     ) -> Solution {
         let st = self.st;
-        let lam: Vec<f64> = (0..st.rows.len())
-            .map(|t| match row_item[t] {
-                None => -y[t],
-                Some(k) => it.z_u[k] - it.z_l[k],
-            })
-            .collect();
+        // An equality row's λ is −y, an inequality row's z_hi − z_lo.
+        let mut lam: Vec<f64> = y.iter().map(|v| -v).collect();
+        for (i, &t) in it.at[it.nv..].iter().enumerate() {
+            lam[t] = it.z_u[it.nv + i] - it.z_l[it.nv + i];
+        }
         let (mut z_lo, mut z_hi) = (vec![0.0; st.free.len()], vec![0.0; st.free.len()]);
         for (k, &fi) in it.at[..it.nv].iter().enumerate() {
             z_lo[fi] = it.z_l[k];
