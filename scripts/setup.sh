@@ -10,8 +10,8 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 # Ipopt (C interface) with MUMPS, LAPACK/BLAS it links against, libclang for
 # bindgen, protoc for the gRPC service, pkg-config to find Ipopt. OpenBLAS
 # (single-threaded) takes the place of the reference BLAS that Ipopt's vector
-# operations call (as the CasADi peers' bundled one does): R1 0.93x the time
-# (docs/BENCHMARKS.md).
+# operations call (as the CasADi peers' bundled one does): R1 0.95x the solve
+# time in paired runs (bench/RESULTS.md).
 APT_PACKAGES=(coinor-libipopt-dev liblapack-dev libblas-dev libopenblas0-serial
   libclang-dev clang protobuf-compiler pkg-config ca-certificates)
 

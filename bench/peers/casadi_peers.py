@@ -327,7 +327,7 @@ def main():
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--horizons", default="80,160,320,640")
     ap.add_argument("--serve", action="store_true",
-                    help="one round per line on stdin, one JSON line each")
+                    help="one group of cases per line on stdin, one JSON line each")
     a = ap.parse_args()
     if a.runs < 1 or a.steps < 1:
         ap.error("--runs and --steps must be at least 1")

@@ -70,9 +70,6 @@ impl Analysis {
                 got: signs.len(),
             });
         }
-        if u32::try_from(n).is_err() {
-            return Err(Error::Order(n));
-        }
         for (t, (&r, &c)) in rows.iter().zip(cols).enumerate() {
             if r >= n || c >= n {
                 return Err(Error::IndexOutOfRange {
@@ -108,10 +105,11 @@ impl Analysis {
             lp.push(next);
         }
         let sign = perm.iter().map(|&i| f64::from(signs[i].signum())).collect();
-        let li = rows_of_l(&rp, rc, &lp);
+        // The work array's n + nnz(L) entries are indexed in 32 bits.
         if u32::try_from(n + lp[n]).is_err() {
             return Err(Error::TooLarge(lp[n]));
         }
+        let li = rows_of_l(&rp, rc, &lp);
         let lcol = (0..n)
             .flat_map(|j| std::iter::repeat_n(j as u32, lp[j + 1] - lp[j]))
             .collect();

@@ -110,8 +110,6 @@ pub enum Error {
     Ordering(String),
     #[error("the matrix is too large ({0} non-zeros in the factor)")]
     TooLarge(usize),
-    #[error("the matrix's order {0} is more than 2³² − 1 (L's row indices are 32-bit)")]
-    Order(usize),
     #[error("symbolic factorization: {0}")]
     Symbolic(String),
 }

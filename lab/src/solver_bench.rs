@@ -1,8 +1,8 @@
 //! `bench solver`: R1, M1, M2 and R1 at other horizons, with MUMPS and
 //! with our LDLᵀ, beside the CasADi peers (`bench/peers/`), in one run:
-//! round by round, ours then the peers', each peer one process that builds
-//! its solvers once. Build with `--release`; timings belong here, not in
-//! tests.
+//! each group of cases by our default linear solver, then by each peer (one
+//! process that builds its solvers once), then by the other linear solver.
+//! Build with `--release`; timings belong here, not in tests.
 use crate::model::mpc::run_cases;
 use crate::model::plan::plan;
 use crate::model::{Outcome, Report, Scenario, SolveOptions};
@@ -40,25 +40,37 @@ pub struct Timing {
     objectives: Vec<f64>,
 }
 
+/// One solve as a timing counts it: milliseconds, iterations, solved,
+/// objective.
+type Solve = (f64, f64, bool, f64);
+
 impl Timing {
+    /// Medians over `solves`, the objectives of the first run's
+    /// `first_run` of them.
+    fn of_solves(solves: &[Solve], first_run: usize, callback_share: Option<f64>) -> Self {
+        let col = |f: fn(&Solve) -> f64| solves.iter().map(f).collect::<Vec<_>>();
+        Self {
+            solves: solves.len(),
+            median_ms: median(&col(|s| s.0)),
+            median_iterations: median(&col(|s| s.1)),
+            callback_share,
+            all_solved: solves.iter().all(|s| s.2),
+            objectives: solves.iter().take(first_run).map(|s| s.3).collect(),
+        }
+    }
+
     fn of(reports: &[Report], first_run: usize) -> Self {
         // What a caller waits (NLP built + solved), as the peers are timed.
-        let ms: Vec<f64> = reports.iter().map(|r| r.wall_ms).collect();
+        let solves: Vec<Solve> = reports
+            .iter()
+            .map(|r| {
+                let ok = r.outcome == Outcome::Solved;
+                (r.wall_ms, f64::from(r.iterations), ok, r.objective)
+            })
+            .collect();
         let total: f64 = reports.iter().map(|r| r.solve_ms).sum();
         let cb: f64 = reports.iter().map(|r| r.callback_ms).sum();
-        Self {
-            solves: reports.len(),
-            median_ms: median(&ms),
-            median_iterations: median(
-                &reports
-                    .iter()
-                    .map(|r| f64::from(r.iterations))
-                    .collect::<Vec<_>>(),
-            ),
-            callback_share: Some(cb / total),
-            all_solved: reports.iter().all(|r| r.outcome == Outcome::Solved),
-            objectives: reports[..first_run].iter().map(|r| r.objective).collect(),
-        }
+        Self::of_solves(&solves, first_run, Some(cb / total))
     }
 }
 
@@ -345,17 +357,11 @@ impl Peer {
         }
         all.into_iter()
             .map(|(name, s)| {
-                let first = first_round(name, steps);
-                let ms: Vec<f64> = s.iter().map(|p| p.ms).collect();
-                let it: Vec<f64> = s.iter().map(|p| p.iterations).collect();
-                let t = Timing {
-                    solves: s.len(),
-                    median_ms: median(&ms),
-                    median_iterations: median(&it),
-                    callback_share: None,
-                    all_solved: s.iter().all(|p| p.ok),
-                    objectives: s.iter().take(first).map(|p| p.objective).collect(),
-                };
+                let solves: Vec<Solve> = s
+                    .iter()
+                    .map(|p| (p.ms, p.iterations, p.ok, p.objective))
+                    .collect();
+                let t = Timing::of_solves(&solves, first_round(name, steps), None);
                 (name.to_owned(), t)
             })
             .collect()
